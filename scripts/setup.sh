@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# One-shot, idempotent set-up for a fresh Debian machine (run as root):
+# system packages, a virtual environment at .venv/ and the srmgen package in it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+need_apt=()
+command -v liggghts >/dev/null 2>&1 || need_apt+=(liggghts)
+command -v mpirun >/dev/null 2>&1 || need_apt+=(openmpi-bin)
+python3 -c "import venv, ensurepip" >/dev/null 2>&1 || need_apt+=(python3 python3-venv python3-pip)
+if [ ${#need_apt[@]} -gt 0 ]; then
+    echo "setup: installing Debian packages: ${need_apt[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    # --no-install-recommends: otherwise liggghts pulls ParaView and ~280 packages.
+    apt-get install -y -qq --no-install-recommends "${need_apt[@]}"
+fi
+
+if [ ! -x .venv/bin/python ]; then
+    python3 -m venv .venv
+fi
+stamp=.venv/.srmgen-installed
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+    .venv/bin/python -m pip install -q --upgrade pip
+    .venv/bin/python -m pip install -q -e .
+    touch "$stamp"
+fi

@@ -1,0 +1,192 @@
+"""The ``srmgen`` command line: a thin layer over the library API.
+
+Each subcommand parses its arguments, calls one library function and
+prints either a short human-readable table or, with ``--json``, the same
+data as JSON. Bad input ends with one line naming the field and exit 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict
+
+from . import contact, gradation, porosity, roller
+from .errors import InputError
+
+EXIT_BAD_INPUT = 2
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error as one line, exit status 2."""
+
+    def error(self, message):
+        raise InputError(self.prog, message, None)
+
+
+def _emit(data: dict, as_json: bool, lines: list[str]) -> None:
+    if as_json:
+        print(json.dumps(data, indent=2))
+    else:
+        print("\n".join(lines))
+
+
+def cmd_doctor(args) -> int:
+    from . import doctor
+
+    checks = doctor.run_checks()
+    if args.json:
+        print(json.dumps([asdict(c) for c in checks], indent=2))
+    else:
+        for c in checks:
+            print(f"[{'ok' if c.ok else 'MISSING'}] {c.name}: {c.found}")
+            if c.fix:
+                print(f"        fix: {c.fix}")
+        missing = [c for c in checks if not c.ok]
+        print("all checks passed" if not missing else f"{len(missing)} check(s) failed")
+    return 0 if all(c.ok for c in checks) else 1
+
+
+def cmd_gradation(args) -> int:
+    grad = gradation.load(args.file)
+    original = gradation.descriptors(grad)
+    model = gradation.substitute_oversize(grad, max_mm=args.max_size_mm)
+    if args.rock_content is not None:
+        model = gradation.with_rock_content(model, args.rock_content)
+    fractions = gradation.model_fractions(model)
+    data = {
+        **asdict(original),
+        "model": {
+            **asdict(gradation.descriptors(model)),
+            "curve": model.to_dict(),
+            "fractions": [asdict(f) for f in fractions],
+            "phase_mass_percent": gradation.phase_mass_percent(fractions),
+        },
+    }
+    lines = [
+        f"gradation {args.file}",
+        f"  D10 {original.d10_mm:.4g} mm  D30 {original.d30_mm:.4g} mm  D60 {original.d60_mm:.4g} mm",
+        f"  Cu {original.cu:.4g}  Cc {original.cc:.4g}  dmax {original.dmax_mm:g} mm  "
+        f"rock content {original.rock_content_percent:.2f} %",
+        f"model curve (oversize > {args.max_size_mm:g} mm substituted"
+        + (f", rock content {args.rock_content:g} %" if args.rock_content is not None else "") + "):",
+        *(f"  {f.lower_mm:6.3g}-{f.upper_mm:<6.3g} mm {f.mass_percent:6.2f} %  {f.phase}" for f in fractions),
+    ]
+    _emit(data, args.json, lines)
+    return 0
+
+
+def cmd_stress(args) -> int:
+    if args.mode:
+        if args.force_kn is not None or args.frequency_hz is not None:
+            raise InputError("--mode", "give either --mode or --force-kn/--frequency-hz, not both", None)
+        setting = roller.mode(args.mode)
+    else:
+        if args.force_kn is None or args.frequency_hz is None:
+            raise InputError("stress", "give --mode strong|weak, or both --force-kn and --frequency-hz", None)
+        setting = roller.Roller(
+            force_kn=args.force_kn, frequency_hz=args.frequency_hz, drum_mass_kg=args.drum_mass_kg,
+            drum_width_m=args.drum_width_m, contact_width_m=args.contact_width_m, k0=args.k0,
+        )
+    result = roller.stress(setting)
+    _emit(asdict(result), args.json, [
+        f"roller: F0 {setting.force_kn:g} kN at {setting.frequency_hz:g} Hz, drum {setting.drum_mass_kg:g} kg, "
+        f"{setting.drum_width_m:g} m x {setting.contact_width_m:g} m contact, K0 {setting.k0:.4g}",
+        f"  sigma_p = {result.sigma_p_kpa:.1f} kPa   sigma_3 = {result.sigma3_kpa:.1f} kPa",
+    ])
+    return 0
+
+
+def cmd_porosity(args) -> int:
+    result = porosity.split(args.n0, args.rock_content)
+    data = {"b": result.b, "a": result.a, "n_stone": result.n_stone, "n_soil": result.n_soil,
+            "n0": result.n0, "rock_content_percent": result.rock_content_percent}
+    _emit(data, args.json, [
+        f"n0 {result.n0:g}, rock content {result.rock_content_percent:g} %",
+        f"  stone volume fraction b = {result.b:.4f}   soil volume fraction a = {result.a:.4f}",
+        f"  stone-phase porosity {result.n_stone:.4f}   soil-phase porosity {result.n_soil:.4f}",
+    ])
+    return 0
+
+
+def cmd_contact(args) -> int:
+    kinds = [contact.AtomType(1, args.phase_1, args.radius_1_mm / 1e3, args.density_kg_m3)]
+    if args.phase_2 == "wall":
+        kinds.append(contact.AtomType(2, "wall"))
+    else:
+        radius_2 = args.radius_2_mm if args.radius_2_mm is not None else args.radius_1_mm
+        kinds.append(contact.AtomType(2, args.phase_2, radius_2 / 1e3, args.density_kg_m3))
+    law = contact.contact_law(kinds[0], kinds[1], damping_ratio=args.damping_ratio)
+    _emit(asdict(law), args.json, [
+        f"{args.phase_1}-{args.phase_2}: kn {law.kn_n_per_m:.6g} N/m  kt {law.kt_n_per_m:.6g} N/m  "
+        f"friction {law.friction:g}  gamman {law.gamman_per_s:.4g} 1/s  gammat {law.gammat_per_s:.4g} 1/s",
+    ])
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from . import demo
+    return demo.main(args)
+
+
+def build_parser() -> Parser:
+    parser = Parser(prog="srmgen", description="Soil-rock mixture dynamic triaxial tests in LIGGGHTS")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+
+    p = sub.add_parser("doctor", help="check LIGGGHTS, MPI and the styles the decks need")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_doctor)
+
+    p = sub.add_parser("gradation", help="descriptors and model fractions of a sieve curve")
+    p.add_argument("file", help="CSV (size_mm,percent_passing) or TOML sieve curve")
+    p.add_argument("--rock-content", type=float, metavar="P", help="rescale to this rock content, percent")
+    p.add_argument("--max-size-mm", type=float, default=gradation.INSTRUMENT_MAX_MM,
+                   help="instrument maximum size for the equal-mass substitution (default 20)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_gradation)
+
+    p = sub.add_parser("stress", help="roller setting to triaxial stresses (Formula 12)")
+    p.add_argument("--mode", choices=sorted(roller.MODES))
+    p.add_argument("--force-kn", type=float, help="vibratory force amplitude F0, kN")
+    p.add_argument("--frequency-hz", type=float, help="vibration frequency, Hz")
+    defaults = roller.Roller(force_kn=1.0, frequency_hz=1.0)
+    p.add_argument("--drum-mass-kg", type=float, default=defaults.drum_mass_kg)
+    p.add_argument("--drum-width-m", type=float, default=defaults.drum_width_m)
+    p.add_argument("--contact-width-m", type=float, default=defaults.contact_width_m)
+    p.add_argument("--k0", type=float, default=defaults.k0, help="lateral pressure coefficient")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_stress)
+
+    p = sub.add_parser("porosity", help="stone/soil split of an initial porosity (Tables 5-7)")
+    p.add_argument("--n0", type=float, required=True, help="initial porosity, fraction")
+    p.add_argument("--rock-content", type=float, required=True, metavar="P", help="rock content, percent")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_porosity)
+
+    p = sub.add_parser("contact", help="Table 8 to hooke/stiffness kn, kt for given radii")
+    p.add_argument("phase_1", choices=["soil", "stone"])
+    p.add_argument("phase_2", choices=["soil", "stone", "wall"])
+    p.add_argument("--radius-1-mm", type=float, required=True)
+    p.add_argument("--radius-2-mm", type=float)
+    p.add_argument("--density-kg-m3", type=float, default=2650.0)
+    p.add_argument("--damping-ratio", type=float, default=0.3)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_contact)
+
+    p = sub.add_parser("demo", help="the default case end to end")
+    p.add_argument("--out", default=None, help="run folder (default: runs/demo-<time>)")
+    p.set_defaults(func=cmd_demo)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        return args.func(args)
+    except InputError as exc:
+        print(f"srmgen: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

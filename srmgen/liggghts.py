@@ -1,0 +1,130 @@
+"""Locating and launching the LIGGGHTS binary.
+
+The one place that knows how LIGGGHTS and MPI are started, so that the
+runner, ``srmgen doctor`` and the tests launch it the same way.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+BINARY_NAMES = ("liggghts", "lmp_auto", "lmp")
+UNBUFFER = shutil.which("stdbuf")
+
+
+class LiggghtsNotFound(RuntimeError):
+    """Raised when no LIGGGHTS binary (or no mpirun) is on the PATH."""
+
+
+def find_binary() -> Path:
+    """Return the path of the LIGGGHTS executable.
+
+    ``SRMGEN_LIGGGHTS`` overrides the search, which is how a user points
+    srmgen at a self-built binary.
+    """
+    override = os.environ.get("SRMGEN_LIGGGHTS")
+    candidates = [override] if override else list(BINARY_NAMES)
+    for name in candidates:
+        path = shutil.which(name)
+        if path:
+            return Path(path)
+    raise LiggghtsNotFound(
+        "LIGGGHTS binary not found (looked for "
+        + ", ".join(candidates)
+        + "); install it with: apt-get install -y --no-install-recommends liggghts openmpi-bin"
+    )
+
+
+def find_mpirun() -> Path:
+    path = shutil.which("mpirun")
+    if not path:
+        raise LiggghtsNotFound(
+            "mpirun not found; install it with: apt-get install -y --no-install-recommends openmpi-bin"
+        )
+    return Path(path)
+
+
+def mpi_env() -> dict[str, str]:
+    """Environment for mpirun: Open MPI refuses root unless told explicitly."""
+    env = dict(os.environ)
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+    # Oversubscription lets np=2 work on a one-core machine instead of failing.
+    env.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
+    return env
+
+
+def command(input_file: str | Path, np: int = 2, log_file: str | Path = "log.liggghts") -> list[str]:
+    """Argument list that runs ``input_file`` on ``np`` MPI ranks.
+
+    ``-echo screen`` keeps the deck echo in the captured output so a
+    failing command can be located; ``-screen none`` is avoided because it
+    segfaults on the Debian 3.8.0 build when an STL mesh is read.
+    """
+    if np < 1:
+        raise ValueError(f"np must be >= 1, got {np}")
+    exe = str(find_binary())
+    # Unbuffered stdout: on an error one rank calls MPI_Abort, and a buffered
+    # ERROR line would die with the process.
+    unbuffered = [UNBUFFER, "-o0", "-e0"] if UNBUFFER else []
+    args = [*unbuffered, exe, "-in", str(input_file), "-log", str(log_file), "-echo", "screen"]
+    if np == 1:
+        return args
+    return [str(find_mpirun()), "-np", str(np), *args]
+
+
+@dataclass(frozen=True)
+class Completed:
+    returncode: int
+    output: str
+    error_lines: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.returncode == 0 and not self.error_lines
+
+
+ERROR_RE = re.compile(r"^(ERROR.*)$", re.MULTILINE)
+
+
+def run(input_file: str | Path, cwd: str | Path, np: int = 2, timeout_s: float = 600) -> Completed:
+    """Run a deck to completion and collect its screen output.
+
+    Intended for small decks (tests, checks). The production runner with
+    progress and fault handling lives in :mod:`srmgen.run`.
+    """
+    proc = subprocess.run(
+        command(input_file, np=np),
+        cwd=str(cwd),
+        env=mpi_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=timeout_s,
+    )
+    return Completed(proc.returncode, proc.stdout, tuple(ERROR_RE.findall(proc.stdout)))
+
+
+VERSION_RE = re.compile(r"LIGGGHTS \(Version ([^,]+),")
+
+
+def version() -> str:
+    """Version string printed in the banner, e.g. ``LIGGGHTS-PUBLIC 3.8.0``."""
+    proc = subprocess.run(
+        [str(find_binary()), "-h"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, timeout=60, stdin=subprocess.DEVNULL,
+    )
+    match = VERSION_RE.search(proc.stdout)
+    return match.group(1).strip() if match else "unknown"
+
+
+def help_text() -> str:
+    proc = subprocess.run(
+        [str(find_binary()), "-h"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True, timeout=60, stdin=subprocess.DEVNULL,
+    )
+    return proc.stdout

@@ -1,0 +1,41 @@
+"""Rendering the Jinja2 templates in ``templates/``.
+
+LIGGGHTS syntax lives in template files; Python only fills in numbers.
+``StrictUndefined`` turns a missing variable into an error instead of a
+silently empty command.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import jinja2
+
+TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
+
+
+def fmt(value) -> str:
+    """Stable text for a number in a deck: 10 significant digits, no locale."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    return f"{float(value):.10g}"
+
+
+@lru_cache(maxsize=1)
+def environment() -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        undefined=jinja2.StrictUndefined,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
+    env.filters["fmt"] = fmt
+    return env
+
+
+def render(name: str, **variables) -> str:
+    """Render ``templates/<name>`` with the given variables."""
+    return environment().get_template(name).render(**variables)

@@ -1,0 +1,282 @@
+"""Case specs: one TOML file per case, checked field by field.
+
+A case names its material (gradation, rock content, initial porosity),
+its loading (a roller mode, roller-style stresses, or lab-style confining
+stress plus cyclic amplitude), the specimen, the resolution and the seed.
+Every key is known: an unknown key, a wrong type or a value out of range
+is an :class:`~srmgen.errors.InputError` naming the dotted key.
+
+Loading styles (all resolve to a frequency, sigma3 and the band
+[sigma1_min, sigma1_max] in which the axial stress cycles sinusoidally)::
+
+    [loading]                          # 1. roller mode (Table 2)
+    mode = "strong"                    #    sigma1 cycles sigma3 .. sigma_p
+    [loading]                          # 2. roller-style stresses
+    frequency_hz = 29
+    sigma1_kpa = 781                   #    peak axial stress
+    sigma3_kpa = 260
+    [loading]                          # 3. lab style
+    frequency_hz = 5
+    confining_kpa = 200
+    axial_amplitude_kpa = 200          #    sinusoid amplitude: sigma1 = sigma3 .. sigma3 + 2 * amplitude
+
+``sigma1_min_kpa`` may be given in styles 2 and 3 (default: sigma3, the
+isotropic state, so the platen never pulls).
+"""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from . import gradation, roller
+from .errors import InputError, require_range
+
+PRESETS = ("smoke", "lab", "custom")
+PRESET_DEFAULTS = {
+    # a few hundred particles, two cycles: the whole pipeline in well under a minute
+    "smoke": {"target_particles": 400, "cycles": 2},
+    # the study's particle classes at full scale (fines < 0.5 mm given to 1..5 mm)
+    "lab": {"coarse_graining": 1.0, "cycles": 50},
+    "custom": {},
+}
+
+
+@dataclass(frozen=True)
+class Loading:
+    frequency_hz: float
+    sigma3_kpa: float
+    sigma1_min_kpa: float
+    sigma1_max_kpa: float
+    style: str                 # "mode:strong", "roller", "lab"
+
+    @property
+    def amplitude_kpa(self) -> float:
+        return 0.5 * (self.sigma1_max_kpa - self.sigma1_min_kpa)
+
+
+@dataclass(frozen=True)
+class Resolution:
+    preset: str
+    target_particles: int | None = None
+    coarse_graining: float | None = None
+    min_particle_mm: float | None = None
+    timestep_s: float | None = None
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    name: str
+    seed: int
+    cycles: int
+    rock_content_percent: float
+    n0: float
+    density_kg_m3: float
+    max_size_mm: float
+    gradation: gradation.Gradation
+    gradation_source: str
+    loading: Loading
+    diameter_mm: float
+    height_mm: float
+    resolution: Resolution
+    dump_cycles: tuple[int, ...] = ()
+    effects: tuple[str, ...] = ()
+    effect_parameters: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """Fully resolved spec as plain data (TOML/JSON writable), defaults filled in."""
+        data = asdict(self)
+        data["gradation"] = self.gradation.to_dict()
+        data["resolution"] = {k: v for k, v in asdict(self.resolution).items() if v is not None}
+        data["dump_cycles"] = list(self.dump_cycles)
+        data["effects"] = list(self.effects)
+        return data
+
+
+TOP_KEYS = {"name", "seed", "cycles", "effects", "material", "loading", "specimen", "resolution", "output",
+            "effect_parameters"}
+MATERIAL_KEYS = {"gradation", "rock_content_percent", "n0", "density_kg_m3", "max_size_mm"}
+LOADING_KEYS = {"mode", "frequency_hz", "sigma1_kpa", "sigma3_kpa", "confining_kpa", "axial_amplitude_kpa",
+                "sigma1_min_kpa"}
+SPECIMEN_KEYS = {"diameter_mm", "height_mm"}
+RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s"}
+OUTPUT_KEYS = {"dump_cycles"}
+
+
+def _check_keys(table, allowed: set[str], where: str) -> dict:
+    if not isinstance(table, dict):
+        raise InputError(where or "spec", f"must be a table, got {type(table).__name__}", "a TOML table")
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise InputError(prefix + unknown[0], "unknown key", ", ".join(sorted(allowed)))
+    return table
+
+
+def _int(name: str, value, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InputError(name, f"{value!r} is not an integer", f"an integer in [{lo}, {hi}]")
+    return int(require_range(name, value, lo, hi))
+
+
+def _num(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(name, f"{value!r} is not a number", "a number")
+    return require_range(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
+
+
+def load_spec(path: str | Path) -> CaseSpec:
+    """Read and check a case spec file. Relative gradation paths are relative to the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("case", f"{str(path)!r} does not exist", "an existing .toml case file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("case", f"{path} is not valid TOML: {exc}", "TOML") from None
+    data.setdefault("name", path.stem)
+    return parse_spec(data, base_dir=path.parent)
+
+
+def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:
+    """Check a spec given as a mapping (as read from TOML) and fill in defaults."""
+    _check_keys(data, TOP_KEYS, "")
+    name = data.get("name", "case")
+    if not isinstance(name, str) or not name or not all(c.isalnum() or c in "-_." for c in name):
+        raise InputError("name", f"{name!r} is not a plain name", "letters, digits, '-', '_', '.'")
+
+    resolution = _resolution(data.get("resolution", {}))
+    preset = PRESET_DEFAULTS[resolution.preset]
+    cycles = _int("cycles", data.get("cycles", preset.get("cycles", 10)), 1, 100000)
+    seed = _int("seed", data.get("seed", 1), 1, 2**31 - 1)
+
+    material = _check_keys(data.get("material", {}), MATERIAL_KEYS, "material")
+    grad, source = _gradation(material.get("gradation", "gradation_jinan.toml"), Path(base_dir))
+    rock = _num("material.rock_content_percent", material.get("rock_content_percent", 30.0), 0, 100)
+    n0 = _num("material.n0", material.get("n0", 0.35), 0.1, 0.7)
+    density = _num("material.density_kg_m3", material.get("density_kg_m3", 2650.0), 500, 10000)
+    max_size = _num("material.max_size_mm", material.get("max_size_mm", gradation.INSTRUMENT_MAX_MM), 5, 1000,
+                    lo_open=True)
+
+    specimen = _check_keys(data.get("specimen", {}), SPECIMEN_KEYS, "specimen")
+    diameter = _num("specimen.diameter_mm", specimen.get("diameter_mm", 100.0), 10, 1000)
+    height = _num("specimen.height_mm", specimen.get("height_mm", 200.0), 10, 2000)
+    if max_size > diameter / 2:
+        raise InputError("material.max_size_mm", f"{max_size:g} mm is more than half the specimen diameter",
+                         f"<= {diameter / 2:g} mm")
+
+    output = _check_keys(data.get("output", {}), OUTPUT_KEYS, "output")
+    dump_cycles = output.get("dump_cycles", [])
+    if not isinstance(dump_cycles, list):
+        raise InputError("output.dump_cycles", f"{dump_cycles!r} is not a list", f"cycle numbers in [1, {cycles}]")
+    dump_cycles = tuple(sorted({_int("output.dump_cycles", c, 1, cycles) for c in dump_cycles}))
+
+    effects = data.get("effects", [])
+    if not isinstance(effects, list) or not all(isinstance(e, str) for e in effects):
+        raise InputError("effects", f"{effects!r} is not a list of names", "a list of effect names")
+    params = data.get("effect_parameters", {})
+    if not isinstance(params, dict):
+        raise InputError("effect_parameters", "must be a table", "a table of {effect: {parameter: value}}")
+
+    return CaseSpec(
+        name=name, seed=seed, cycles=cycles, rock_content_percent=rock, n0=n0, density_kg_m3=density,
+        max_size_mm=max_size, gradation=grad, gradation_source=source,
+        loading=_loading(data.get("loading", {})), diameter_mm=diameter, height_mm=height,
+        resolution=resolution, dump_cycles=dump_cycles, effects=tuple(effects), effect_parameters=params,
+    )
+
+
+def _gradation(value, base_dir: Path) -> tuple[gradation.Gradation, str]:
+    if isinstance(value, dict):
+        return gradation.from_table(value, "material.gradation"), "inline"
+    if not isinstance(value, str):
+        raise InputError("material.gradation", f"{value!r} is neither a file name nor a table",
+                         "a .csv/.toml path or an inline table with size_mm and percent_passing")
+    candidates = [base_dir / value, Path(__file__).resolve().parent.parent / "decks" / value]
+    for candidate in candidates:
+        if candidate.is_file():
+            return gradation.load(candidate), value
+    raise InputError("material.gradation", f"file {value!r} not found next to the case or in decks/",
+                     "an existing .csv or .toml file")
+
+
+def _loading(table) -> Loading:
+    table = _check_keys(table, LOADING_KEYS, "loading")
+    if not table:
+        raise InputError("loading", "missing", "mode = 'strong'|'weak', or frequency_hz with sigma1_kpa/"
+                         "sigma3_kpa, or frequency_hz with confining_kpa/axial_amplitude_kpa")
+    if "mode" in table:
+        extra = sorted(set(table) - {"mode"})
+        if extra:
+            raise InputError(f"loading.{extra[0]}", "cannot be combined with loading.mode", "mode alone")
+        if not isinstance(table["mode"], str):
+            raise InputError("loading.mode", f"{table['mode']!r} is not a name", "strong or weak")
+        try:
+            stress = roller.stress(roller.mode(table["mode"]))
+        except InputError as exc:
+            raise InputError("loading.mode", exc.problem, exc.allowed) from None
+        return Loading(stress.frequency_hz, stress.sigma3_kpa, stress.sigma3_kpa, stress.sigma_p_kpa,
+                       f"mode:{table['mode']}")
+    if "frequency_hz" not in table:
+        raise InputError("loading.frequency_hz", "missing", "(0, 1000] Hz")
+    frequency = _num("loading.frequency_hz", table["frequency_hz"], 0, 1000, lo_open=True)
+    roller_style = {"sigma1_kpa", "sigma3_kpa"} & set(table)
+    lab_style = {"confining_kpa", "axial_amplitude_kpa"} & set(table)
+    if roller_style and lab_style:
+        raise InputError(f"loading.{sorted(lab_style)[0]}", "mixes lab style with sigma1_kpa/sigma3_kpa",
+                         "either sigma1_kpa + sigma3_kpa, or confining_kpa + axial_amplitude_kpa")
+    if roller_style:
+        for key in ("sigma1_kpa", "sigma3_kpa"):
+            if key not in table:
+                raise InputError(f"loading.{key}", "missing", "a stress in kPa")
+        sigma3 = _num("loading.sigma3_kpa", table["sigma3_kpa"], 0, 1e5, lo_open=True)
+        sigma1_max = _num("loading.sigma1_kpa", table["sigma1_kpa"], sigma3, 1e5, lo_open=True)
+        style = "roller"
+    elif lab_style:
+        for key in ("confining_kpa", "axial_amplitude_kpa"):
+            if key not in table:
+                raise InputError(f"loading.{key}", "missing", "a stress in kPa")
+        sigma3 = _num("loading.confining_kpa", table["confining_kpa"], 0, 1e5, lo_open=True)
+        amplitude = _num("loading.axial_amplitude_kpa", table["axial_amplitude_kpa"], 0, 1e5, lo_open=True)
+        sigma1_max = None
+        style = "lab"
+    else:
+        raise InputError("loading", "no stresses given", "sigma1_kpa + sigma3_kpa, or confining_kpa + "
+                         "axial_amplitude_kpa")
+    sigma1_min = _num("loading.sigma1_min_kpa", table.get("sigma1_min_kpa", sigma3), sigma3, 1e5)
+    if sigma1_max is None:
+        sigma1_max = sigma1_min + 2.0 * amplitude
+    if sigma1_max <= sigma1_min:
+        raise InputError("loading.sigma1_min_kpa", f"{sigma1_min:g} kPa is not below the peak {sigma1_max:g} kPa",
+                         f"[{sigma3:g}, {sigma1_max:g})")
+    return Loading(frequency, sigma3, sigma1_min, sigma1_max, style)
+
+
+def _resolution(table) -> Resolution:
+    table = _check_keys(table, RESOLUTION_KEYS, "resolution")
+    explicit = {"target_particles", "coarse_graining", "min_particle_mm"} & set(table)
+    preset = table.get("preset", "custom" if explicit else "smoke")
+    if preset not in PRESETS:
+        raise InputError("resolution.preset", f"unknown preset {preset!r}", ", ".join(PRESETS))
+    if preset != "custom" and explicit:
+        raise InputError(f"resolution.{sorted(explicit)[0]}", f"cannot be combined with preset {preset!r}",
+                         "preset = 'custom' (or no preset) with explicit settings")
+    defaults = PRESET_DEFAULTS[preset]
+    target = table.get("target_particles", defaults.get("target_particles"))
+    cg = table.get("coarse_graining", defaults.get("coarse_graining"))
+    min_mm = table.get("min_particle_mm")
+    if preset == "custom" and target is None and cg is None and min_mm is None:
+        raise InputError("resolution", "custom resolution needs a setting",
+                         "target_particles, coarse_graining or min_particle_mm")
+    if target is not None and cg is not None:
+        raise InputError("resolution.coarse_graining", "cannot be combined with target_particles",
+                         "one of target_particles, coarse_graining")
+    return Resolution(
+        preset=preset,
+        target_particles=None if target is None else _int("resolution.target_particles", target, 10, 10_000_000),
+        coarse_graining=None if cg is None else _num("resolution.coarse_graining", cg, 1, 100),
+        min_particle_mm=None if min_mm is None else _num("resolution.min_particle_mm", min_mm, 0.05, 50,
+                                                         lo_open=True),
+        timestep_s=None if "timestep_s" not in table else _num("resolution.timestep_s", table["timestep_s"], 0,
+                                                               1e-2, lo_open=True),
+    )

@@ -124,6 +124,31 @@ def cmd_contact(args) -> int:
     return 0
 
 
+def cmd_generate(args) -> int:
+    from .generate import generate
+
+    folder = generate(args.case, out=args.out)
+    print(folder)
+    return 0
+
+
+def cmd_run(args) -> int:
+    from . import runfolder
+    from .run import SUMMARY_FILE, run
+
+    folder = run(args.target, np=args.np, show_progress=not args.quiet)
+    summary = runfolder.read_json(folder / SUMMARY_FILE)
+    if args.json:
+        print(json.dumps({"run_dir": str(folder), **summary}, indent=2))
+    else:
+        print(f"{folder}: {summary['status']}" + (f" ({summary['failure']})" if summary.get("failure") else ""))
+        for key in ("particles", "achieved_porosity", "achieved_rock_content", "cycles_done", "sigma3_error_max",
+                    "axial_amplitude_error_max", "peak_stress_ratio", "wall_time_s", "particle_steps_per_s"):
+            if key in summary:
+                print(f"  {key}: {summary[key]}")
+    return 0 if summary["status"] == "complete" else 1
+
+
 def cmd_demo(args) -> int:
     from . import demo
     return demo.main(args)
@@ -172,6 +197,18 @@ def build_parser() -> Parser:
     p.add_argument("--damping-ratio", type=float, default=0.3)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_contact)
+
+    p = sub.add_parser("generate", help="write a run folder (deck, meshes, manifest) from a case spec")
+    p.add_argument("case", help="case spec (.toml)")
+    p.add_argument("--out", help="run folder to create (default: runs/<name>-<time>)")
+    p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("run", help="run a case or a generated run folder in LIGGGHTS")
+    p.add_argument("target", help="case spec (.toml) or run folder")
+    p.add_argument("--np", type=int, default=2, help="MPI ranks (default 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("demo", help="the default case end to end")
     p.add_argument("--out", default=None, help="run folder (default: runs/demo-<time>)")

@@ -280,3 +280,25 @@ def _resolution(table) -> Resolution:
         timestep_s=None if "timestep_s" not in table else _num("resolution.timestep_s", table["timestep_s"], 0,
                                                                1e-2, lo_open=True),
     )
+
+
+def to_input_dict(spec: CaseSpec) -> dict:
+    """A self-contained input spec (inline gradation, explicit stresses) equal to ``spec``.
+
+    Parsing it gives back the same :class:`CaseSpec` up to the preset name,
+    so a run folder can regenerate its deck from its own copy.
+    """
+    res = {k: v for k, v in asdict(spec.resolution).items() if v is not None and k != "preset"}
+    res["preset"] = "custom"
+    load = spec.loading
+    return {
+        "name": spec.name, "seed": spec.seed, "cycles": spec.cycles, "effects": list(spec.effects),
+        "effect_parameters": spec.effect_parameters,
+        "material": {"gradation": spec.gradation.to_dict(), "rock_content_percent": spec.rock_content_percent,
+                     "n0": spec.n0, "density_kg_m3": spec.density_kg_m3, "max_size_mm": spec.max_size_mm},
+        "loading": {"frequency_hz": load.frequency_hz, "sigma3_kpa": load.sigma3_kpa,
+                    "sigma1_kpa": load.sigma1_max_kpa, "sigma1_min_kpa": load.sigma1_min_kpa},
+        "specimen": {"diameter_mm": spec.diameter_mm, "height_mm": spec.height_mm},
+        "resolution": res,
+        "output": {"dump_cycles": list(spec.dump_cycles)},
+    }

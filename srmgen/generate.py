@@ -1,0 +1,85 @@
+"""Case spec to a run folder: deck, meshes, resolved spec and manifest.
+
+Everything a rerun needs is inside the folder: ``case.toml`` is the
+user's file as given, ``case.resolved.toml`` the same case made
+self-contained (inline gradation, explicit stresses), from which
+``srmgen generate`` writes a byte-identical deck.
+"""
+from __future__ import annotations
+
+import getpass
+import platform
+import sys
+from dataclasses import asdict
+from importlib import metadata
+from pathlib import Path
+
+import tomli_w
+
+from . import deck, liggghts, runfolder
+from .resolve import ResolvedCase, resolve
+from .spec import CaseSpec, load_spec, to_input_dict
+
+RUNS_ROOT = Path("runs")
+RESOLVED_SPEC = "case.resolved.toml"
+ORIGINAL_SPEC = "case.toml"
+
+
+def srmgen_version() -> str:
+    try:
+        return metadata.version("srmgen")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Path]) -> dict:
+    """What a rerun needs to know, with a hash of every input file."""
+    spec = case.spec
+    inputs = [ORIGINAL_SPEC, RESOLVED_SPEC, *(str(p.relative_to(folder)) for p in deck_files)]
+    try:
+        lig_version = liggghts.version()
+    except liggghts.LiggghtsNotFound:
+        lig_version = "not installed"
+    return {
+        "case": spec.name,
+        "source_spec": str(source),
+        "gradation_source": spec.gradation_source,
+        "seeds": {"case": spec.seed},
+        "srmgen_version": srmgen_version(),
+        "liggghts_version": lig_version,
+        "python": sys.version.split()[0],
+        "host": platform.node(),
+        "user": getpass.getuser(),
+        "command": sys.argv,
+        "created": runfolder.now_iso(),
+        "input_hashes": runfolder.file_hashes(folder, inputs),
+        "deck": deck.DECK_NAME,
+        "particles": case.design.particles,
+        "coarse_graining": case.design.coarse_graining,
+        "timestep": asdict(case.timestep),
+        "design": {"classes": [asdict(c) for c in case.design.classes],
+                   "rock_content_percent": case.design.rock_content_percent,
+                   "solid_volume_m3": case.design.solid_volume_m3,
+                   "specimen_volume_m3": case.design.specimen_volume_m3},
+    }
+
+
+def write_case(case: ResolvedCase, source_text: str, source: Path, folder: Path) -> list[Path]:
+    """Write the whole run folder content into ``folder`` (which must be empty)."""
+    (folder / ORIGINAL_SPEC).write_text(source_text)
+    (folder / RESOLVED_SPEC).write_text(tomli_w.dumps(to_input_dict(case.spec)))
+    deck_files = deck.write_deck(case.inputs, folder)
+    runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest(case, source, folder, deck_files))
+    runfolder.set_status(folder, "generated")
+    return deck_files
+
+
+def generate(case_path: str | Path, out: str | Path | None = None, runs_root: Path = RUNS_ROOT) -> Path:
+    """Check the case, resolve it and write a new run folder; returns its path."""
+    case_path = Path(case_path)
+    spec: CaseSpec = load_spec(case_path)
+    case = resolve(spec)
+    destination = Path(out) if out else runfolder.default_run_dir(runs_root, spec.name)
+    with runfolder.Staging(destination) as staging:
+        write_case(case, case_path.read_text(), case_path, staging.path)
+        return staging.commit()

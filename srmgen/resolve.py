@@ -1,0 +1,67 @@
+"""A checked case spec to the numbers a deck needs (the resolved model).
+
+This is where the study's closed-form parts meet: the specimen design
+gives particle classes, Table 8 gives a contact law per pair of atom
+types, the loading gives the stress band, and the time step follows from
+the stiffest contact and the lightest particle.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from . import contact, deck, specimen, timestep
+from .errors import InputError
+from .spec import CaseSpec
+
+DAMPING_RATIO = 0.3
+
+
+@dataclass(frozen=True)
+class ResolvedCase:
+    spec: CaseSpec
+    design: specimen.SpecimenDesign
+    inputs: deck.DeckInputs
+    timestep: timestep.TimestepChoice
+
+
+def atom_types(design: specimen.SpecimenDesign, density_kg_m3: float) -> list[contact.AtomType]:
+    """One atom type per particle class (1..n), then the wall (n + 1)."""
+    types = [contact.AtomType(i + 1, c.phase, c.diameter_mm / 2e3, density_kg_m3) for i, c in enumerate(design.classes)]
+    return types + [contact.AtomType(len(types) + 1, "wall")]
+
+
+def particle_classes(design: specimen.SpecimenDesign, density_kg_m3: float) -> tuple[deck.ParticleClass, ...]:
+    return tuple(
+        deck.ParticleClass(name=f"{c.phase}{i + 1}", kind="sphere", atom_type=i + 1,
+                           radii_m=(c.diameter_mm / 2e3,), density_kg_m3=density_kg_m3, phase=c.phase,
+                           count=c.count, number_fractions=(1.0,))
+        for i, c in enumerate(design.classes)
+    )
+
+
+def contact_pairs(types: list[contact.AtomType]) -> dict[tuple[int, int], deck.ContactPair]:
+    laws = contact.contact_table(types, damping_ratio=DAMPING_RATIO)
+    pairs = {key: deck.ContactPair(law.kn_n_per_m, law.kt_n_per_m, law.gamman_per_s, law.gammat_per_s,
+                                   law.friction) for key, law in laws.items()}
+    wall = types[-1].atom_type
+    # LIGGGHTS wants the full matrix; walls never touch walls, so the entry is inert.
+    pairs[(wall, wall)] = deck.ContactPair(0.0, 0.0, 0.0, 0.0, 0.0)
+    return pairs
+
+
+def resolve(spec: CaseSpec) -> ResolvedCase:
+    """Everything the deck needs, from a checked spec."""
+    if spec.effects:
+        raise InputError("effects", f"unknown effect {spec.effects[0]!r}", "no effects are available yet")
+    design = specimen.design(spec)
+    types = atom_types(design, spec.density_kg_m3)
+    load = spec.loading
+    inputs = deck.DeckInputs(
+        name=spec.name, diameter_m=spec.diameter_mm / 1e3, height_m=spec.height_mm / 1e3,
+        particle_classes=particle_classes(design, spec.density_kg_m3), wall_atom_type=types[-1].atom_type,
+        contact=contact_pairs(types), target_porosity=spec.n0,
+        sigma3_pa=load.sigma3_kpa * 1e3, sigma1_min_pa=load.sigma1_min_kpa * 1e3,
+        sigma1_max_pa=load.sigma1_max_kpa * 1e3, frequency_hz=load.frequency_hz, cycles=spec.cycles,
+        timestep_s=spec.resolution.timestep_s, seed=spec.seed, dump_cycles=spec.dump_cycles,
+    )
+    return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deck.plan(inputs).timestep)

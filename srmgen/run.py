@@ -1,0 +1,167 @@
+"""Running a run folder's deck under MPI, with progress and honest failure.
+
+LIGGGHTS is started with an argument list (never through a shell), its
+screen output streamed to ``screen.txt`` and parsed on the fly for the
+deck's ``SRMGEN ...`` progress lines and for ``ERROR`` lines. After the
+process ends, the history is checked: did the servos hold their targets,
+did the specimen carry the load? Only a run that finished every cycle,
+with no error and a carried load, is marked ``complete``.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from . import deck, liggghts, runfolder
+from .assess import assess_run
+from .errors import InputError
+from .generate import RUNS_ROOT, generate
+
+SCREEN_FILE = "screen.txt"
+LOG_FILE = "log.liggghts"
+SUMMARY_FILE = "summary.json"
+
+CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+) time (\S+)")
+ERROR_RE = re.compile(r"^(ERROR.*|.*Lost atoms.*)$")
+NAN_RE = re.compile(r"\b(-?nan|-?inf)\b", re.IGNORECASE)
+
+
+@dataclass
+class Progress:
+    """Live state of a run as read from its screen output."""
+
+    cycles_total: int
+    cycle: int = 0
+    sim_time_s: float = 0.0
+    started: float = field(default_factory=time.monotonic)
+    errors: list[str] = field(default_factory=list)
+    nan_lines: list[str] = field(default_factory=list)
+    show: bool = True
+
+    def feed(self, line: str) -> None:
+        match = CYCLE_RE.match(line)
+        if match:
+            self.cycle, self.sim_time_s = int(match.group(1)), float(match.group(3))
+            self.draw()
+        elif ERROR_RE.match(line):
+            self.errors.append(line.strip())
+        elif line.startswith("SRMGEN") and NAN_RE.search(line):
+            self.nan_lines.append(line.strip())
+
+    def draw(self) -> None:
+        if not self.show:
+            return
+        elapsed = time.monotonic() - self.started
+        done = self.cycle / max(self.cycles_total, 1)
+        eta = elapsed * (1 - done) / done if done > 0 else math.nan
+        width = 24
+        bar = "#" * int(round(width * done)) + "-" * (width - int(round(width * done)))
+        text = (f"[{bar}] cycle {self.cycle}/{self.cycles_total}  t = {self.sim_time_s:.4g} s  "
+                f"elapsed {elapsed:.0f} s  ETA {'--' if math.isnan(eta) else f'{eta:.0f} s'}")
+        end = "\r" if sys.stderr.isatty() else "\n"
+        print(text, end=end, file=sys.stderr, flush=True)
+
+
+class Interrupted(Exception):
+    pass
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signal.Signals(signum).name)
+
+
+def prepare(target: str | Path, runs_root: Path = RUNS_ROOT) -> Path:
+    """A run folder ready to run: generated from a case file, or an existing fresh folder."""
+    target = Path(target)
+    if target.is_file():
+        return generate(target, runs_root=runs_root)
+    if not target.is_dir():
+        raise InputError("target", f"{str(target)!r} is neither a case file nor a run folder",
+                         "a .toml case or a folder made by srmgen generate")
+    state = runfolder.status(target)["status"]
+    if state != "generated":
+        raise InputError("target", f"{target} is {state}; a run folder is run once and never overwritten",
+                         "a freshly generated folder (srmgen generate CASE.toml)")
+    return target
+
+
+def run(target: str | Path, np: int = 2, runs_root: Path = RUNS_ROOT, show_progress: bool = True,
+        timeout_s: float | None = None) -> Path:
+    """Run a case (or a generated folder) to completion; returns the run folder.
+
+    The folder ends ``complete`` or ``failed``; ``summary.json`` says why.
+    """
+    if np < 1:
+        raise InputError("--np", f"{np} ranks", ">= 1")
+    folder = prepare(target, runs_root)
+    manifest = runfolder.read_json(folder / runfolder.MANIFEST_FILE)
+    cycles = int(manifest.get("cycles") or _cycles_from_spec(folder))
+    args = liggghts.command(deck.DECK_NAME, np=np, log_file=LOG_FILE)
+    started_iso = runfolder.now_iso()
+    manifest.update({"mpi_ranks": np, "liggghts_command": args, "started": started_iso})
+    runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)
+    runfolder.set_status(folder, "running", pid=os.getpid(), mpi_ranks=np)
+
+    progress = Progress(cycles_total=cycles, show=show_progress)
+    previous = {s: signal.signal(s, _raise_interrupted) for s in (signal.SIGTERM, signal.SIGINT)}
+    interrupted = None
+    t0 = time.monotonic()
+    returncode = None
+    try:
+        with (folder / SCREEN_FILE).open("w") as screen:
+            proc = subprocess.Popen(args, cwd=folder, env=liggghts.mpi_env(), stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
+            try:
+                for line in proc.stdout:
+                    screen.write(line)
+                    progress.feed(line)
+                    if timeout_s is not None and time.monotonic() - t0 > timeout_s:
+                        raise Interrupted(f"timeout after {timeout_s:g} s")
+                returncode = proc.wait()
+            except Interrupted as exc:
+                interrupted = str(exc)
+                _stop(proc)
+                returncode = proc.returncode
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    wall = time.monotonic() - t0
+    if show_progress and sys.stderr.isatty():
+        print(file=sys.stderr)
+
+    summary = assess_run(folder, cycles=cycles, returncode=returncode, errors=progress.errors,
+                         nan_lines=progress.nan_lines, interrupted=interrupted, wall_time_s=wall)
+    runfolder.write_json_atomic(folder / SUMMARY_FILE, summary)
+    manifest["finished"] = runfolder.now_iso()
+    manifest["status"] = summary["status"]
+    runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)
+    runfolder.set_status(folder, summary["status"], reason=summary.get("failure", ""))
+    return folder
+
+
+def _cycles_from_spec(folder: Path) -> int:
+    import tomllib
+
+    from .generate import RESOLVED_SPEC
+    return int(tomllib.loads((folder / RESOLVED_SPEC).read_text())["cycles"])
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """Stop mpirun and its ranks: TERM the process group, then KILL."""
+    for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 10)):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue

@@ -149,6 +149,25 @@ def cmd_run(args) -> int:
     return 0 if summary["status"] == "complete" else 1
 
 
+def cmd_diff(args) -> int:
+    from .diff import diff
+
+    result = diff(args.a, args.b)
+    if args.json:
+        print(json.dumps({k: [{"key": d.key, "a": d.a, "b": d.b, "delta": d.delta} for d in v]
+                          for k, v in result.items()}, indent=2, default=str))
+        return 0
+    for section, title in (("inputs", "inputs (resolved spec)"), ("files", "input files (sha256)"),
+                           ("outputs", "outputs (summary, metrics)")):
+        rows = result[section]
+        print(f"{title}: {'identical' if not rows else f'{len(rows)} differ'}")
+        for d in rows:
+            delta = f"  (delta {d.delta:+.6g})" if d.delta is not None else ""
+            a, b = (str(v)[:16] + "..." if section == "files" and v else v for v in (d.a, d.b))
+            print(f"  {d.key}: {a}  |  {b}{delta}")
+    return 0
+
+
 def cmd_demo(args) -> int:
     from . import demo
     return demo.main(args)
@@ -209,6 +228,12 @@ def build_parser() -> Parser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("diff", help="inputs and metrics of two run folders side by side")
+    p.add_argument("a")
+    p.add_argument("b")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_diff)
 
     p = sub.add_parser("demo", help="the default case end to end")
     p.add_argument("--out", default=None, help="run folder (default: runs/demo-<time>)")

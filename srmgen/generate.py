@@ -42,6 +42,7 @@ def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Pa
         lig_version = "not installed"
     return {
         "case": spec.name,
+        "cycles": spec.cycles,
         "source_spec": str(source),
         "gradation_source": spec.gradation_source,
         "seeds": {"case": spec.seed},

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import contact, deck, specimen, timestep
-from .errors import InputError
+from . import contact, deck, effects, specimen, timestep
 from .spec import CaseSpec
 
 DAMPING_RATIO = 0.3
@@ -51,8 +50,6 @@ def contact_pairs(types: list[contact.AtomType]) -> dict[tuple[int, int], deck.C
 
 def resolve(spec: CaseSpec) -> ResolvedCase:
     """Everything the deck needs, from a checked spec."""
-    if spec.effects:
-        raise InputError("effects", f"unknown effect {spec.effects[0]!r}", "no effects are available yet")
     design = specimen.design(spec)
     types = atom_types(design, spec.density_kg_m3)
     load = spec.loading
@@ -64,4 +61,7 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
         sigma1_max_pa=load.sigma1_max_kpa * 1e3, frequency_hz=load.frequency_hz, cycles=spec.cycles,
         timestep_s=spec.resolution.timestep_s, seed=spec.seed, dump_cycles=spec.dump_cycles,
     )
+    # Effects act before the packing is built: LIGGGHTS cannot switch to a
+    # contact model with other history on a restart.
+    inputs = effects.apply_all(inputs, spec.effects, spec.effect_parameters)
     return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deck.plan(inputs).timestep)

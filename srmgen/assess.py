@@ -1,0 +1,175 @@
+"""Reading a finished (or dead) run: did it complete, and did the cell do its job?
+
+A run is ``complete`` only if LIGGGHTS exited cleanly, printed no error,
+finished every cycle with every particle, and the specimen carried the
+load: the lateral servos held sigma3 and the axial stress followed its
+sinusoid. Everything else is ``failed`` with the reason spelled out,
+including a specimen that failed mechanically (its peak stress ratio is
+reported, never a strain curve).
+"""
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+HISTORY_FILE = "history.txt"
+TOLERANCE = 0.05                 # sigma3 and axial amplitude must stay within 5 %
+CARRY_FRACTION = 0.9             # a cycle whose axial peak stays below 90 % of target was not carried
+
+LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.MULTILINE)
+POROSITY_RE = re.compile(r"^SRMGEN porosity achieved (\S+)", re.MULTILINE)
+CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+)", re.MULTILINE)
+INSERTED_RE = re.compile(r"^SRMGEN inserted (\d+) of (\d+)", re.MULTILINE)
+
+
+def read_history(path: Path) -> pd.DataFrame:
+    """The deck's history file (whitespace separated, one title line) as a DataFrame."""
+    with Path(path).open() as handle:
+        names = handle.readline().lstrip("#").split()
+    return pd.read_csv(path, sep=r"\s+", skiprows=1, names=names, engine="c")
+
+
+def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float, sigma1_max_pa: float) -> dict:
+    """Largest relative errors of the confining and axial loading over the cycles.
+
+    ``sigma3_error_max``: max over samples of the loading phase (cycle >= 1)
+    and over panels of |sigma_panel - sigma3| / sigma3.
+    ``axial_amplitude_error_max``: max over cycles of
+    |(max - min)/2 of the measured axial stress - target amplitude| / target amplitude.
+    ``peak_stress_ratio``: the largest sigma1/sigma3 the specimen carried.
+    """
+    loading = history[history["cycle"] >= 1]
+    if loading.empty:
+        return {"sigma3_error_max": None, "axial_amplitude_error_max": None, "peak_stress_ratio": None,
+                "cycles_carried": 0}
+    panels = [c for c in loading.columns if re.fullmatch(r"sig_p\d+_pa", c)] or ["sig_lat_pa"]
+    lateral = loading[panels].to_numpy()
+    sigma3_error = float(np.max(np.abs(lateral - sigma3_pa)) / sigma3_pa)
+    amplitude = 0.5 * (sigma1_max_pa - sigma1_min_pa)
+    per_cycle = loading.groupby("cycle")["sig_ax_pa"].agg(["min", "max"])
+    measured = 0.5 * (per_cycle["max"] - per_cycle["min"])
+    amplitude_error = float(np.max(np.abs(measured - amplitude)) / amplitude)
+    carried = per_cycle["max"] >= sigma1_min_pa + CARRY_FRACTION * (sigma1_max_pa - sigma1_min_pa)
+    ratio = loading["sig_ax_pa"] / loading["sig_lat_pa"].where(loading["sig_lat_pa"] > 0)
+    return {
+        "sigma3_error_max": sigma3_error,
+        "axial_amplitude_error_max": amplitude_error,
+        "peak_stress_ratio": float(np.nanmax(ratio.to_numpy())),
+        "target_stress_ratio": sigma1_max_pa / sigma3_pa,
+        "cycles_carried": int(carried.sum()),
+        "first_cycle_not_carried": None if carried.all() else int(carried.index[~carried.to_numpy()][0]),
+    }
+
+
+def screen_facts(text: str) -> dict:
+    """Particle count, steps, loop time, porosity and cycles from the screen output."""
+    loops = [(float(t), int(p), int(s), int(a)) for t, p, s, a in LOOP_RE.findall(text)]
+    loop_time = sum(t for t, _, _, _ in loops)
+    particle_steps = sum(s * a for _, _, s, a in loops)
+    porosity = POROSITY_RE.findall(text)
+    cycles = CYCLE_RE.findall(text)
+    inserted = INSERTED_RE.findall(text)
+    return {
+        "loop_time_s": loop_time,
+        "steps": sum(s for _, _, s, _ in loops),
+        "particle_steps": particle_steps,
+        "achieved_porosity": float(porosity[-1]) if porosity else None,
+        "cycles_done": int(cycles[-1][0]) if cycles else 0,
+        "particles": int(inserted[-1][0]) if inserted else None,
+        "particles_expected": int(inserted[-1][1]) if inserted else None,
+        "atoms_at_end": loops[-1][3] if loops else None,
+    }
+
+
+def rock_content_from_dump(path: Path, stone_types: set[int]) -> float | None:
+    """Mass percent of stone-type particles in a particle dump (equal density assumed per type)."""
+    if not path.is_file():
+        return None
+    with path.open() as handle:
+        for line in handle:
+            if line.startswith("ITEM: ATOMS"):
+                names = line.split()[2:]
+                break
+        else:
+            return None
+    table = pd.read_csv(path, sep=r"\s+", skiprows=9, names=names, usecols=["type", "radius"])
+    mass = table["radius"].to_numpy() ** 3
+    stone = np.isin(table["type"].to_numpy(), list(stone_types))
+    return float(100.0 * mass[stone].sum() / mass.sum())
+
+
+def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[str], nan_lines: list[str],
+               interrupted: str | None, wall_time_s: float) -> dict:
+    """The ``summary.json`` of a run folder."""
+    folder = Path(folder)
+    screen = (folder / "screen.txt").read_text(errors="replace") if (folder / "screen.txt").is_file() else ""
+    facts = screen_facts(screen)
+    resolved = tomllib.loads((folder / "case.resolved.toml").read_text())
+    load = resolved["loading"]
+    manifest = _read_manifest(folder)
+    summary = {
+        "status": "failed",
+        "particles": facts["particles"],
+        "achieved_porosity": facts["achieved_porosity"],
+        "achieved_rock_content": None,
+        "timestep_s": manifest.get("timestep", {}).get("dt_s"),
+        "timestep_margin": manifest.get("timestep", {}).get("margin"),
+        "cycles": cycles,
+        "cycles_done": facts["cycles_done"],
+        "wall_time_s": wall_time_s,
+        "loop_time_s": facts["loop_time_s"],
+        "particle_steps_per_s": facts["particle_steps"] / wall_time_s if wall_time_s > 0 else None,
+        "returncode": returncode,
+        "errors": errors,
+        "sigma3_error_max": None,
+        "axial_amplitude_error_max": None,
+    }
+    stone_types = {i + 1 for i, c in enumerate(manifest.get("design", {}).get("classes", [])) if c["phase"] == "stone"}
+    summary["achieved_rock_content"] = rock_content_from_dump(folder / "dumps" / "particles_c0000.txt", stone_types)
+    if (folder / HISTORY_FILE).is_file():
+        history = read_history(folder / HISTORY_FILE)
+        summary.update(loading_errors(history, load["sigma3_kpa"] * 1e3, load["sigma1_min_kpa"] * 1e3,
+                                      load["sigma1_kpa"] * 1e3))
+        if not np.isfinite(history.select_dtypes("number").to_numpy()).all():
+            nan_lines = nan_lines + ["history.txt holds NaN or inf"]
+    summary["failure"] = _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted)
+    if not summary["failure"]:
+        summary["status"] = "complete"
+    return summary
+
+
+def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted) -> str:
+    """The first reason the run is not complete, in words; '' if it is."""
+    if interrupted:
+        return f"interrupted ({interrupted}) after cycle {facts['cycles_done']} of {cycles}"
+    if errors:
+        return f"LIGGGHTS error: {errors[0]}"
+    if returncode != 0:
+        return f"LIGGGHTS exited with code {returncode} after cycle {facts['cycles_done']} of {cycles} (see screen.txt)"
+    if nan_lines:
+        return f"NaN in the output: {nan_lines[0]}"
+    if facts["particles"] is not None and facts["atoms_at_end"] is not None and facts["atoms_at_end"] < facts["particles"]:
+        return f"lost atoms: {facts['particles'] - facts['atoms_at_end']} of {facts['particles']} left the cell"
+    if facts["cycles_done"] < cycles:
+        return f"stopped after cycle {facts['cycles_done']} of {cycles}"
+    first_bad = summary.get("first_cycle_not_carried")
+    if first_bad is not None:
+        return (f"specimen failed: the axial stress could not follow its target from cycle {first_bad}; peak "
+                f"sigma1/sigma3 reached {summary['peak_stress_ratio']:.2f} of {summary['target_stress_ratio']:.2f}")
+    for key in ("sigma3_error_max", "axial_amplitude_error_max"):
+        value = summary.get(key)
+        if value is None or not math.isfinite(value) or value > TOLERANCE:
+            shown = "missing" if value is None else f"{100 * value:.1f} %"
+            return f"servo did not hold its target: {key} = {shown} (limit {100 * TOLERANCE:g} %)"
+    return ""
+
+
+def _read_manifest(folder: Path) -> dict:
+    import json
+    path = folder / "manifest.json"
+    return json.loads(path.read_text()) if path.is_file() else {}

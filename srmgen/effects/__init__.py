@@ -1,0 +1,144 @@
+"""The library of candidate physical effects.
+
+An effect is one small module that says what physics it adds and how the
+deck changes. It defines:
+
+``NAME``        the name used in a case's ``effects = [...]``;
+``SUMMARY``     a paragraph of physics: what the effect is and what it changes;
+``PARAMETERS``  a tuple of :class:`Parameter` (default and bounds);
+``apply(inputs, params) -> DeckInputs``
+                the deck change: a new :class:`srmgen.deck.DeckInputs`, usually with
+                fragments from ``templates/effects/<NAME>/<hook>.j2`` appended to
+                ``effects`` (hooks: see ``srmgen.deck.HOOKS``) or with changed
+                contact laws.
+
+Built-in effects live in this package. Others are found, in this order,
+in the modules of every folder on ``SRMGEN_EFFECT_PATH`` (``os.pathsep``
+separated) and in the ``srmgen.effects`` entry-point group, so a user adds
+an effect by writing one such module (see ``docs/effects.md``).
+"""
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import os
+from dataclasses import dataclass, replace
+from functools import cache
+from importlib import metadata
+from pathlib import Path
+from types import ModuleType
+from typing import Callable
+
+from ..errors import InputError, require_range
+from ..templating import TEMPLATE_DIR, environment
+
+BUILT_IN = ("rolling_resistance", "cohesion", "rate_damping")
+ENTRY_POINT_GROUP = "srmgen.effects"
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    default: float
+    lo: float
+    hi: float
+    unit: str
+    doc: str
+
+
+@dataclass(frozen=True)
+class Effect:
+    name: str
+    summary: str
+    parameters: tuple[Parameter, ...]
+    apply: Callable
+    source: str
+
+    def resolve_parameters(self, given: dict | None) -> dict[str, float]:
+        """Defaults filled in, every value checked against its bounds."""
+        given = dict(given or {})
+        known = {p.name: p for p in self.parameters}
+        unknown = sorted(set(given) - set(known))
+        if unknown:
+            raise InputError(f"effect_parameters.{self.name}.{unknown[0]}", "unknown parameter",
+                             ", ".join(known) or "none")
+        return {name: require_range(f"effect_parameters.{self.name}.{name}", given.get(name, p.default), p.lo, p.hi)
+                for name, p in known.items()}
+
+
+def _from_module(module: ModuleType, source: str) -> Effect:
+    for attr in ("NAME", "SUMMARY", "PARAMETERS", "apply"):
+        if not hasattr(module, attr):
+            raise InputError("effects", f"effect module {source} lacks {attr}", "NAME, SUMMARY, PARAMETERS, apply")
+    return Effect(module.NAME, module.SUMMARY.strip(), tuple(module.PARAMETERS), module.apply, source)
+
+
+def _path_modules() -> list[Effect]:
+    found = []
+    for folder in filter(None, os.environ.get("SRMGEN_EFFECT_PATH", "").split(os.pathsep)):
+        for path in sorted(Path(folder).glob("*.py")):
+            spec = importlib.util.spec_from_file_location(f"srmgen_user_effect_{path.stem}", path)
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            found.append(_from_module(module, str(path)))
+    return found
+
+
+@cache
+def _entry_point_modules() -> tuple[Effect, ...]:
+    return tuple(_from_module(ep.load(), f"entry point {ep.name}")
+                 for ep in metadata.entry_points(group=ENTRY_POINT_GROUP))
+
+
+def available() -> dict[str, Effect]:
+    """Every effect that can be named in a case, by name."""
+    effects = {}
+    for name in BUILT_IN:
+        effects[name] = _from_module(importlib.import_module(f"{__name__}.{name}"), f"srmgen.effects.{name}")
+    for effect in (*_path_modules(), *_entry_point_modules()):
+        effects.setdefault(effect.name, effect)
+    return effects
+
+
+def apply_all(inputs, names, parameters: dict | None = None):
+    """Apply the named effects in order; returns the changed deck inputs."""
+    parameters = parameters or {}
+    library = available()
+    extra = sorted(set(parameters) - set(names))
+    if extra:
+        raise InputError(f"effect_parameters.{extra[0]}", "parameters for an effect the case does not use",
+                         ", ".join(names) or "no effects")
+    for name in names:
+        if name not in library:
+            raise InputError("effects", f"unknown effect {name!r}", ", ".join(sorted(library)))
+        effect = library[name]
+        inputs = effect.apply(inputs, effect.resolve_parameters(parameters.get(name)))
+    return inputs
+
+
+def fragment(effect_name: str, hook: str, **variables):
+    """A deck fragment from ``templates/effects/<effect>/<hook>.j2`` for the given hook."""
+    from ..deck import Effect as DeckEffect
+
+    text = environment().get_template(f"effects/{effect_name}/{hook}.j2").render(**variables)
+    return DeckEffect(hook=hook, text=text, name=effect_name)
+
+
+def with_fragments(inputs, *fragments):
+    return replace(inputs, effects=tuple(inputs.effects) + tuple(fragments))
+
+
+def pair_matrix(inputs, value_for_pair: Callable[[int, int], float]) -> list[float]:
+    """Row-major n x n matrix of a per-type-pair property, as LIGGGHTS reads it."""
+    n = inputs.n_types
+    return [value_for_pair(i, j) for i in range(1, n + 1) for j in range(1, n + 1)]
+
+
+def phase_of(inputs, atom_type: int) -> str:
+    if atom_type == inputs.wall_atom_type:
+        return "wall"
+    return next(pc.phase for pc in inputs.particle_classes if pc.atom_type == atom_type)
+
+
+__all__ = ["Parameter", "Effect", "available", "apply_all", "fragment", "with_fragments", "pair_matrix",
+           "phase_of", "TEMPLATE_DIR"]

@@ -1,0 +1,26 @@
+"""Rolling resistance: a resisting torque against the relative rolling of two grains."""
+from . import Parameter, fragment, pair_matrix, with_fragments
+
+NAME = "rolling_resistance"
+SUMMARY = """
+Spheres roll far more easily than angular grains, so a sphere packing is weaker
+and creeps more under cyclic load than the soil it stands for. The elastic-
+plastic spring-dashpot model (EPSD2, Iwashita and Oda) puts a rotational spring
+of stiffness k_r = 2.25 kt r^2 mu_r^2 at every contact whose torque is capped at
+mu_r * r * Fn; above the cap the contact rolls plastically. It stands in for the
+interlocking of real particle shapes: it raises the peak stress ratio and cuts
+the accumulated plastic strain, strongly (shakedown after the first cycle at
+mu_r = 0.2 on a 600-sphere cell).
+"""
+PARAMETERS = (
+    Parameter("coefficient", 0.1, 0.0, 1.0, "-", "rolling friction coefficient mu_r of every pair"),
+)
+
+
+def apply(inputs, params):
+    mu_r = params["coefficient"]
+    return with_fragments(
+        inputs,
+        fragment(NAME, "pair_model"),
+        fragment(NAME, "materials", n_types=inputs.n_types, values=pair_matrix(inputs, lambda i, j: mu_r)),
+    )

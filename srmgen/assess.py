@@ -22,7 +22,7 @@ TOLERANCE = 0.05                 # sigma3 and axial amplitude must stay within 5
 CARRY_FRACTION = 0.9             # a cycle whose axial peak stays below 90 % of target was not carried
 
 LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.MULTILINE)
-POROSITY_RE = re.compile(r"^SRMGEN porosity achieved (\S+)", re.MULTILINE)
+POROSITY_RE = re.compile(r"^SRMGEN prepared porosity (\S+)", re.MULTILINE)
 CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+)", re.MULTILINE)
 INSERTED_RE = re.compile(r"^SRMGEN inserted (\d+) of (\d+)", re.MULTILINE)
 
@@ -47,15 +47,15 @@ def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float
     if loading.empty:
         return {"sigma3_error_max": None, "axial_amplitude_error_max": None, "peak_stress_ratio": None,
                 "cycles_carried": 0}
-    panels = [c for c in loading.columns if re.fullmatch(r"sig_p\d+_pa", c)] or ["sig_lat_pa"]
+    panels = [c for c in loading.columns if re.fullmatch(r"sig_p\d+_pa", c)] or ["sig_lateral_pa"]
     lateral = loading[panels].to_numpy()
     sigma3_error = float(np.max(np.abs(lateral - sigma3_pa)) / sigma3_pa)
     amplitude = 0.5 * (sigma1_max_pa - sigma1_min_pa)
-    per_cycle = loading.groupby("cycle")["sig_ax_pa"].agg(["min", "max"])
+    per_cycle = loading.groupby("cycle")["sig_axial_pa"].agg(["min", "max"])
     measured = 0.5 * (per_cycle["max"] - per_cycle["min"])
     amplitude_error = float(np.max(np.abs(measured - amplitude)) / amplitude)
     carried = per_cycle["max"] >= sigma1_min_pa + CARRY_FRACTION * (sigma1_max_pa - sigma1_min_pa)
-    ratio = loading["sig_ax_pa"] / loading["sig_lat_pa"].where(loading["sig_lat_pa"] > 0)
+    ratio = loading["sig_axial_pa"] / loading["sig_lateral_pa"].where(loading["sig_lateral_pa"] > 0)
     return {
         "sigma3_error_max": sigma3_error,
         "axial_amplitude_error_max": amplitude_error,
@@ -130,7 +130,7 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
         "axial_amplitude_error_max": None,
     }
     stone_types = {i + 1 for i, c in enumerate(manifest.get("design", {}).get("classes", [])) if c["phase"] == "stone"}
-    summary["achieved_rock_content"] = rock_content_from_dump(folder / "dumps" / "particles_c0000.txt", stone_types)
+    summary["achieved_rock_content"] = rock_content_from_dump(folder / "dumps" / "particles_c0.txt", stone_types)
     if (folder / HISTORY_FILE).is_file():
         history = read_history(folder / HISTORY_FILE)
         summary.update(loading_errors(history, load["sigma3_kpa"] * 1e3, load["sigma1_min_kpa"] * 1e3,

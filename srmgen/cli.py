@@ -168,6 +168,29 @@ def cmd_diff(args) -> int:
     return 0
 
 
+def cmd_metrics(args) -> int:
+    from pathlib import Path
+
+    from post.metrics import snapshot_metrics
+
+    for flag, path in (("--dump", args.dump), ("--contacts", args.contacts)):
+        if path is not None and not Path(path).is_file():
+            raise InputError(flag, f"{path!r} does not exist", "an existing LIGGGHTS dump file")
+    try:
+        data = snapshot_metrics(args.dump, args.contacts, box=args.box)
+    except ValueError as exc:
+        raise InputError("--dump", str(exc), "a dump custom file with id x y z radius") from None
+    lines = [f"{args.dump} (timestep {data['timestep']}): {data['particles']} particles, {data['contacts']} contacts "
+             f"({data['contact_source']})",
+             f"  porosity {data['porosity']:.4f}   coordination {data['coordination_number']:.3f}   "
+             f"mechanical coordination {data['mechanical_coordination_number']:.3f}",
+             "  fabric " + "  ".join("[" + " ".join(f"{v:+.3f}" for v in row) + "]" for row in data["fabric"])]
+    if data.get("vertical_force_share") is not None:
+        lines.append(f"  vertical force share {data['vertical_force_share']:.3f}")
+    _emit(data, args.json, lines)
+    return 0
+
+
 def cmd_demo(args) -> int:
     from . import demo
     return demo.main(args)
@@ -234,6 +257,13 @@ def build_parser() -> Parser:
     p.add_argument("b")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_diff)
+
+    p = sub.add_parser("metrics", help="porosity, coordination and fabric of the last snapshot of any dump")
+    p.add_argument("--dump", required=True, help="dump custom file (id x y z radius ...)")
+    p.add_argument("--contacts", help="dump local file of compute pair/gran/local")
+    p.add_argument("--box", type=float, nargs=6, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"))
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_metrics)
 
     p = sub.add_parser("demo", help="the default case end to end")
     p.add_argument("--out", default=None, help="run folder (default: runs/demo-<time>)")

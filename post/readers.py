@@ -1,0 +1,450 @@
+"""Readers for the text files LIGGGHTS writes.
+
+* ``dump custom`` / ``dump local`` text dumps: :func:`iter_snapshots` streams
+  them one snapshot at a time (memory is bounded by one snapshot, so files
+  larger than RAM can be read), :func:`last_snapshot` seeks from the end.
+* ``dump local`` tables from ``compute pair/gran/local`` and
+  ``compute wall/gran/local``: :func:`contact_table` names the anonymous
+  ``c_ID[k]`` columns from the compute's keyword list.
+* ``dump mesh/stl`` and ``dump mesh/vtk``: :func:`read_mesh`.
+* Log files: :func:`read_log` returns every thermo block as a DataFrame.
+
+The numeric body of each snapshot is parsed in one call (polars' CSV
+reader for LIGGGHTS' single-space layout, pandas' C parser for any other
+whitespace); Python only touches the few header lines of each snapshot.
+"""
+from __future__ import annotations
+
+import io
+import os
+import re
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import polars as pl
+import pyvista as pv
+import trimesh
+
+#: Per-atom columns that LIGGGHTS writes as integers.
+INTEGER_COLUMNS = frozenset({"id", "type", "mol", "proc", "ix", "iy", "iz", "id1", "id2",
+                             "periodic", "mesh_id", "tri_id", "particle_id"})
+
+_CHUNK_BYTES = 1 << 22
+_NEXT_ITEM = b"\nITEM:"
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One timestep of a text dump.
+
+    Attributes
+    ----------
+    timestep : int
+        Value under ``ITEM: TIMESTEP``.
+    bounds : numpy.ndarray, shape (3, 2)
+        ``[[xlo, xhi], [ylo, yhi], [zlo, zhi]]`` in the dump's length units.
+        For a triclinic box these are LIGGGHTS' bounding-box values.
+    boundary : str
+        The boundary flags after ``BOX BOUNDS`` (e.g. ``"pp pp fm"``).
+    data : pandas.DataFrame
+        One row per atom (``ITEM: ATOMS``) or per entry (``ITEM: ENTRIES``),
+        columns named as in that header.
+    tilt : numpy.ndarray or None, shape (3,)
+        ``xy xz yz`` of a triclinic box, else None.
+    """
+
+    timestep: int
+    bounds: np.ndarray
+    boundary: str
+    data: pd.DataFrame
+    tilt: np.ndarray | None = None
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """Box edge lengths, shape (3,)."""
+        return self.bounds[:, 1] - self.bounds[:, 0]
+
+    @property
+    def periodic(self) -> np.ndarray:
+        """Boolean per axis, shape (3,): True where the boundary is periodic."""
+        flags = self.boundary.split()
+        return np.array([len(flags) == 3 and flags[k].startswith("p") for k in range(3)])
+
+    @property
+    def period(self) -> np.ndarray:
+        """Box length along periodic axes, 0 along the others, shape (3,)."""
+        return np.where(self.periodic, self.lengths, 0.0)
+
+
+class _Stream:
+    """Binary file reader that hands out header lines and blocks of whole lines."""
+
+    def __init__(self, fh):
+        self._fh = fh
+        self._buf = b""
+        self._pos = 0
+
+    def readline(self) -> bytes:
+        end = self._buf.find(b"\n", self._pos)
+        while end < 0:
+            chunk = self._fh.read(_CHUNK_BYTES)
+            if not chunk:
+                line, self._buf, self._pos = self._buf[self._pos:], b"", 0
+                return line
+            self._buf = self._buf[self._pos:] + chunk
+            self._pos = 0
+            end = self._buf.find(b"\n")
+        line = self._buf[self._pos:end + 1]
+        self._pos = end + 1
+        return line
+
+    def read_block(self) -> bytes:
+        """Return the bytes up to the next line starting with ``ITEM:`` (or to end of file).
+
+        In a dump the rows of a snapshot are followed by the next
+        snapshot's ``ITEM: TIMESTEP`` line, so this is one snapshot's body,
+        found by one C-level search instead of counting lines.
+        """
+        hit = self._buf.find(_NEXT_ITEM, self._pos)
+        if hit >= 0:
+            body = self._buf[self._pos:hit + 1]
+            self._pos = hit + 1
+            return body
+        # The body runs past the buffer: collect chunks, keeping a few bytes
+        # of overlap so a marker split between two reads is still found.
+        pieces, tail = [], self._buf[self._pos:]
+        keep = len(_NEXT_ITEM) - 1
+        while True:
+            chunk = self._fh.read(_CHUNK_BYTES)
+            if not chunk:
+                pieces.append(tail)
+                self._buf, self._pos = b"", 0
+                return b"".join(pieces)
+            split = max(len(tail) - keep, 0)
+            pieces.append(tail[:split])
+            tail = tail[split:] + chunk
+            hit = tail.find(_NEXT_ITEM)
+            if hit >= 0:
+                pieces.append(tail[:hit + 1])
+                self._buf, self._pos = tail, hit + 1
+                return b"".join(pieces)
+
+
+def _parse_single_spaced(body: bytes, names: list[str]) -> dict[str, np.ndarray] | None:
+    """Fast path: rows of values separated by exactly one space (LIGGGHTS' own format).
+
+    polars' multi-threaded CSV reader parses these about 1.5x faster than
+    pandas' C parser. Returns None when the layout does not fit (padded
+    columns give empty fields), so the caller can fall back.
+    """
+    first = body[:body.find(b"\n")]
+    fields = first.count(b" ") + 1  # LIGGGHTS ends rows with a space: one empty extra field
+    if fields < len(names):
+        return None
+    all_names = names + [f"_extra{k}" for k in range(fields - len(names))]
+    try:
+        frame = pl.read_csv(body, separator=" ", has_header=False, new_columns=all_names,
+                            schema_overrides={n: pl.Float64 for n in all_names}, columns=list(range(len(names))))
+    except pl.exceptions.PolarsError:
+        return None
+    if any(frame.null_count().row(0)):
+        return None
+    return {name: frame.get_column(name).to_numpy() for name in names}
+
+
+def _parse_table(body: bytes, columns: Sequence[str]) -> pd.DataFrame:
+    """Parse whitespace-separated numbers into a DataFrame named ``columns``."""
+    names = list(columns)
+    if not body:
+        return pd.DataFrame({name: np.empty(0, dtype=np.int64 if name in INTEGER_COLUMNS else float)
+                             for name in names})
+    values = _parse_single_spaced(body, names)
+    if values is None:
+        # Any whitespace layout, e.g. dump_modify formats that pad columns.
+        table = pd.read_csv(io.BytesIO(body), sep=r"\s+", header=None, names=names,
+                            usecols=range(len(names)), dtype=np.float64, engine="c")
+        values = {name: table[name].to_numpy() for name in names}
+    for name in names:
+        if name in INTEGER_COLUMNS:
+            values[name] = np.rint(values[name]).astype(np.int64)
+    return pd.DataFrame(values, copy=False)
+
+
+def _read_snapshot(stream: _Stream) -> Snapshot | None:
+    """Read one snapshot from ``stream``; None at a clean end of file."""
+    line = stream.readline()
+    while line and not line.strip():
+        line = stream.readline()
+    if not line:
+        return None
+    if not line.startswith(b"ITEM: TIMESTEP"):
+        raise ValueError(f"expected 'ITEM: TIMESTEP', got {line[:60]!r}")
+    timestep = int(stream.readline())
+    header = stream.readline()
+    if not header.startswith(b"ITEM: NUMBER OF"):
+        raise ValueError(f"expected 'ITEM: NUMBER OF ...', got {header[:60]!r}")
+    count = int(stream.readline())
+    box_header = stream.readline().decode()
+    if not box_header.startswith("ITEM: BOX BOUNDS"):
+        raise ValueError(f"expected 'ITEM: BOX BOUNDS', got {box_header[:60]!r}")
+    box_words = box_header.split()[3:]
+    triclinic = box_words[:3] == ["xy", "xz", "yz"]
+    boundary = " ".join(box_words[3:] if triclinic else box_words)
+    rows = np.array([stream.readline().split() for _ in range(3)], dtype=np.float64)
+    columns_line = stream.readline().decode()
+    if not columns_line.startswith(("ITEM: ATOMS", "ITEM: ENTRIES")):
+        raise ValueError(f"expected 'ITEM: ATOMS' or 'ITEM: ENTRIES', got {columns_line[:60]!r}")
+    columns = columns_line.split()[2:]
+    body = stream.read_block() if count else b""
+    # LIGGGHTS ends every row with a newline: a missing one or missing rows mean a cut-off file.
+    if count and not body.endswith(b"\n"):
+        raise EOFError(f"snapshot at step {timestep} is truncated inside a row")
+    data = _parse_table(body, columns)
+    if len(data) != count:
+        kind = EOFError if len(data) < count else ValueError
+        raise kind(f"snapshot at step {timestep} has {len(data)} rows, its header says {count}")
+    return Snapshot(timestep, rows[:, :2].copy(), boundary, data,
+                    rows[:, 2].copy() if triclinic else None)
+
+
+def iter_snapshots(path: str | Path) -> Iterator[Snapshot]:
+    """Yield the snapshots of a ``dump custom``/``dump atom``/``dump local`` text file.
+
+    Parameters
+    ----------
+    path : str or Path
+        Text dump written by LIGGGHTS (one file, any number of snapshots).
+
+    Yields
+    ------
+    Snapshot
+        In file order. Only one snapshot is held in memory at a time.
+    """
+    with open(path, "rb") as fh:
+        stream = _Stream(fh)
+        while (snap := _read_snapshot(stream)) is not None:
+            yield snap
+
+
+def last_snapshot(path: str | Path) -> Snapshot:
+    """Return the last complete snapshot of a text dump without parsing the rest.
+
+    The file is scanned backwards in blocks for ``ITEM: TIMESTEP`` at the
+    start of a line; if the last snapshot is truncated (a run still
+    writing, or killed), the one before it is returned.
+    """
+    marker = b"ITEM: TIMESTEP"
+    with open(path, "rb") as fh:
+        end = fh.seek(0, os.SEEK_END)
+        while end > 0:
+            start = max(0, end - _CHUNK_BYTES)
+            fh.seek(start)
+            # The overlap lets a marker that straddles ``end`` be found here.
+            block = fh.read(end - start + len(marker))
+            hit = block.rfind(marker, 0, end - start - 1 + len(marker))
+            while hit >= 0:
+                if start + hit == 0 or block[hit - 1:hit] == b"\n":
+                    fh.seek(start + hit)
+                    try:
+                        snap = _read_snapshot(_Stream(fh))
+                    except (EOFError, ValueError):
+                        snap = None
+                    if snap is not None:
+                        return snap
+                hit = block.rfind(marker, 0, hit)
+            end = start
+    raise ValueError(f"{path}: no complete snapshot found")
+
+
+# --------------------------------------------------------------------------
+# dump local from compute pair/gran/local and wall/gran/local
+
+#: Keywords in the order LIGGGHTS writes them, whatever order the compute lists them in.
+LOCAL_KEYWORD_ORDER = ("pos", "vel", "id", "force", "force_normal", "force_tangential", "torque",
+                       "torque_normal", "torque_tangential", "history", "contactArea", "delta",
+                       "contactPoint", "ms_id", "heatFlux")
+
+_PAIR_NAMES = {
+    "pos": ("x1", "y1", "z1", "x2", "y2", "z2"),
+    "vel": ("vx1", "vy1", "vz1", "vx2", "vy2", "vz2"),
+    "id": ("id1", "id2", "periodic"),
+    "force": ("fx", "fy", "fz"),
+    "force_normal": ("fnx", "fny", "fnz"),
+    "force_tangential": ("ftx", "fty", "ftz"),
+    "torque": ("tx", "ty", "tz"),
+    "torque_normal": ("tnx", "tny", "tnz"),
+    "torque_tangential": ("ttx", "tty", "ttz"),
+    "contactArea": ("contact_area",),
+    "delta": ("delta",),
+    "contactPoint": ("cpx", "cpy", "cpz"),
+    "ms_id": ("ms_id1", "ms_id2"),
+    "heatFlux": ("heat_flux",),
+}
+
+# wall/gran/local writes the contact point where pair/gran/local writes the
+# first particle, and mesh/triangle/particle ids in the id slots.
+_WALL_NAMES = dict(_PAIR_NAMES, pos=("cpx", "cpy", "cpz", "x", "y", "z"),
+                   vel=("wvx", "wvy", "wvz", "vx", "vy", "vz"),
+                   id=("mesh_id", "tri_id", "particle_id"),
+                   contactPoint=("cpx_unused", "cpy_unused", "cpz_unused"))
+
+#: Keyword sets assumed when the caller gives none, keyed by column count.
+#: 22 is srmgen's own set (see the templates); 25 is LIGGGHTS' default output
+#: (no keywords) with a 3-value tangential history.
+KEYWORDS_BY_COLUMN_COUNT = {
+    22: ("pos", "id", "force", "force_normal", "force_tangential", "delta", "contactPoint"),
+    25: ("pos", "vel", "id", "force", "torque", "history", "contactArea"),
+    12: ("pos", "id", "force"),
+    18: ("pos", "id", "force", "force_normal", "force_tangential"),
+    19: ("pos", "id", "force", "force_normal", "force_tangential", "delta"),
+}
+
+
+def local_column_names(keywords: Sequence[str], wall: bool = False, history_values: int = 3) -> list[str]:
+    """Meaningful column names for a ``compute pair/gran/local`` (or wall) keyword list.
+
+    Parameters
+    ----------
+    keywords : sequence of str
+        The keywords given to the compute, in any order.
+    wall : bool
+        True for ``compute wall/gran/local``.
+    history_values : int
+        Number of history values of the contact model (3 for
+        ``tangential history``), used only if ``history`` is listed.
+    """
+    unknown = set(keywords) - set(LOCAL_KEYWORD_ORDER)
+    if unknown:
+        raise ValueError(f"unknown pair/gran/local keywords: {sorted(unknown)}")
+    table = _WALL_NAMES if wall else _PAIR_NAMES
+    names: list[str] = []
+    for key in LOCAL_KEYWORD_ORDER:
+        if key in keywords:
+            names.extend(table[key] if key != "history"
+                         else tuple(f"history{k + 1}" for k in range(history_values)))
+    return names
+
+
+def contact_table(snapshot: Snapshot, keywords: Sequence[str] | None = None, wall: bool = False,
+                  history_values: int = 3) -> pd.DataFrame:
+    """Rename the ``c_ID[k]`` columns of a ``dump local`` snapshot to their meaning.
+
+    Parameters
+    ----------
+    snapshot : Snapshot
+        A snapshot from :func:`iter_snapshots` of a ``dump local`` that
+        dumps all columns of one ``compute pair/gran/local`` or
+        ``wall/gran/local`` in order (``c_ID[1] c_ID[2] ...``).
+    keywords : sequence of str, optional
+        Keywords of the compute. Inferred from the column count when
+        omitted (see :data:`KEYWORDS_BY_COLUMN_COUNT`).
+    wall : bool
+        True if the compute is ``wall/gran/local``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Same rows; columns such as ``x1 y1 z1 x2 y2 z2 id1 id2 periodic fx
+        fy fz fnx ... delta cpx cpy cpz`` (pair) or ``cpx cpy cpz x y z
+        mesh_id tri_id particle_id fx ...`` (wall; the contact point is
+        the ``pos`` block, force acts on the particle).
+    """
+    frame = snapshot.data
+    ncols = frame.shape[1]
+    if keywords is None:
+        if ncols not in KEYWORDS_BY_COLUMN_COUNT:
+            raise ValueError(f"cannot infer the compute keywords of a {ncols}-column dump local; "
+                             "pass keywords=")
+        keywords = KEYWORDS_BY_COLUMN_COUNT[ncols]
+    names = local_column_names(keywords, wall=wall, history_values=history_values)
+    if len(names) != ncols:
+        raise ValueError(f"keywords {list(keywords)} give {len(names)} columns, the dump has {ncols}")
+    out = frame.copy()
+    out.columns = names
+    for name in names:
+        if name in INTEGER_COLUMNS:
+            out[name] = out[name].to_numpy().astype(np.int64)
+    return out.drop(columns=[n for n in names if n.endswith("_unused")])
+
+
+# --------------------------------------------------------------------------
+# meshes and logs
+
+@dataclass(frozen=True)
+class TriangleMesh:
+    """Triangles of a mesh dump.
+
+    Attributes
+    ----------
+    points : numpy.ndarray, shape (n, 3)
+        Vertex coordinates in the dump's length units.
+    triangles : numpy.ndarray, shape (m, 3), int
+        Vertex indices of each triangle.
+    cell_data : dict of str to numpy.ndarray
+        Per-triangle fields of ``dump mesh/vtk`` (``area``, ``meshid``,
+        ``normal_stress_average`` ...), each of length m; empty for STL.
+    """
+
+    points: np.ndarray
+    triangles: np.ndarray
+    cell_data: dict
+
+    @property
+    def areas(self) -> np.ndarray:
+        """Triangle areas, shape (m,), in length units squared."""
+        a, b, c = (self.points[self.triangles[:, k]] for k in range(3))
+        return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+
+
+def read_mesh(path: str | Path) -> TriangleMesh:
+    """Read a ``dump mesh/stl`` (ASCII STL) or ``dump mesh/vtk`` (legacy VTK polydata) file."""
+    path = Path(path)
+    if path.suffix.lower() == ".stl":
+        mesh = trimesh.load_mesh(path, file_type="stl", process=False)
+        return TriangleMesh(np.asarray(mesh.vertices, dtype=float),
+                            np.asarray(mesh.faces, dtype=np.int64), {})
+    # meshio cannot read legacy POLYDATA, which is what dump mesh/vtk writes.
+    poly = pv.read(path)
+    faces = np.asarray(poly.faces).reshape(-1, 4)
+    if not np.all(faces[:, 0] == 3):
+        raise ValueError(f"{path}: only triangle meshes are supported")
+    return TriangleMesh(np.asarray(poly.points, dtype=float), faces[:, 1:].astype(np.int64),
+                        {name: np.asarray(poly.cell_data[name]) for name in poly.cell_data.keys()})
+
+
+_THERMO_BLOCK_RE = re.compile(rb"^[ \t]*(Step[ \t][^\n]*)\n(.*?)^Loop time", re.M | re.S)
+_NUMERIC_ROW_RE = re.compile(rb"^[ \t]*-?\d+(?:[ \t]+[-+0-9.eEnaifINF]+)*[ \t]*\n", re.M)
+
+
+def read_log(path: str | Path) -> list[pd.DataFrame]:
+    """Every thermo block of a LIGGGHTS log file.
+
+    A block runs from a header line starting with ``Step`` to the
+    ``Loop time`` line of that run; lines inside it that are not numeric
+    rows (INFO and WARNING messages) are skipped. A run still in progress
+    (no ``Loop time`` yet) is returned too.
+
+    Returns
+    -------
+    list of pandas.DataFrame
+        One per ``run``, columns named from the header as LIGGGHTS prints
+        it (``Step``, ``KinEng``, ``top[3]`` for ``f_top[3]`` ...).
+    """
+    text = Path(path).read_bytes()
+    matches = list(_THERMO_BLOCK_RE.finditer(text))
+    blocks = [(m.group(1), m.group(2)) for m in matches]
+    last_end = matches[-1].end() if matches else 0
+    unfinished = re.search(rb"^[ \t]*(Step[ \t][^\n]*)\n(.*)\Z", text[last_end:], re.M | re.S)
+    if unfinished:
+        blocks.append((unfinished.group(1), unfinished.group(2)))
+    frames = []
+    for header, body in blocks:
+        columns = header.decode().split()
+        rows = b"".join(_NUMERIC_ROW_RE.findall(body))
+        frame = pd.read_csv(io.BytesIO(rows), sep=r"\s+", header=None, names=columns,
+                            engine="c") if rows else pd.DataFrame(columns=columns)
+        frames.append(frame)
+    return frames

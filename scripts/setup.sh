@@ -8,6 +8,10 @@ need_apt=()
 command -v liggghts >/dev/null 2>&1 || need_apt+=(liggghts)
 command -v mpirun >/dev/null 2>&1 || need_apt+=(openmpi-bin)
 python3 -c "import venv, ensurepip" >/dev/null 2>&1 || need_apt+=(python3 python3-venv python3-pip)
+# Off-screen rendering of stone templates (pyvista/VTK through EGL, no X server).
+for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri; do
+    dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "ok installed" || need_apt+=("$pkg")
+done
 if [ ${#need_apt[@]} -gt 0 ]; then
     echo "setup: installing Debian packages: ${need_apt[*]}"
     export DEBIAN_FRONTEND=noninteractive

@@ -27,11 +27,20 @@ CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+)", re.MULTILINE)
 INSERTED_RE = re.compile(r"^SRMGEN inserted (\d+) of (\d+)", re.MULTILINE)
 
 
+def screen_files(folder: Path) -> list[Path]:
+    """The screen outputs of a run folder in the order they were written (first run, then resumes)."""
+    folder = Path(folder)
+    first = [folder / "screen.txt"] if (folder / "screen.txt").is_file() else []
+    resumes = sorted(folder.glob("screen.resume*.txt"), key=lambda p: int(p.name[len("screen.resume"):-4]))
+    return first + resumes
+
+
 def read_history(path: Path) -> pd.DataFrame:
     """The deck's history file (whitespace separated, one title line) as a DataFrame."""
     with Path(path).open() as handle:
         names = handle.readline().lstrip("#").split()
-    return pd.read_csv(path, sep=r"\s+", skiprows=1, names=names, engine="c")
+    # '#' lines: fix print writes its own header again when a resumed run appends
+    return pd.read_csv(path, sep=r"\s+", skiprows=1, names=names, engine="c", comment="#")
 
 
 def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float, sigma1_max_pa: float) -> dict:
@@ -107,7 +116,7 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
                interrupted: str | None, wall_time_s: float) -> dict:
     """The ``summary.json`` of a run folder."""
     folder = Path(folder)
-    screen = (folder / "screen.txt").read_text(errors="replace") if (folder / "screen.txt").is_file() else ""
+    screen = "".join(p.read_text(errors="replace") for p in screen_files(folder))
     facts = screen_facts(screen)
     resolved = tomllib.loads((folder / "case.resolved.toml").read_text())
     load = resolved["loading"]

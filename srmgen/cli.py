@@ -134,9 +134,12 @@ def cmd_generate(args) -> int:
 
 def cmd_run(args) -> int:
     from . import runfolder
-    from .run import SUMMARY_FILE, run
+    from .run import SUMMARY_FILE, resume, run
 
-    folder = run(args.target, np=args.np, show_progress=not args.quiet)
+    if args.resume:
+        folder = resume(args.target, np=args.np, show_progress=not args.quiet)
+    else:
+        folder = run(args.target, np=args.np or 2, show_progress=not args.quiet)
     summary = runfolder.read_json(folder / SUMMARY_FILE)
     if args.json:
         print(json.dumps({"run_dir": str(folder), **summary}, indent=2))
@@ -188,6 +191,70 @@ def cmd_metrics(args) -> int:
     if data.get("vertical_force_share") is not None:
         lines.append(f"  vertical force share {data['vertical_force_share']:.3f}")
     _emit(data, args.json, lines)
+    return 0
+
+
+def cmd_post(args) -> int:
+    from post.rundir import post_process
+
+    result = post_process(args.run_dir)
+    if args.json:
+        print(json.dumps(result["metrics"], indent=2))
+    else:
+        print(f"wrote {result['metrics_path']}")
+        for item in result["figures"] + result["vtk"]:
+            print(f"  report/{item['file']}: {item['title']}")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from post.report import write_report
+
+    print(write_report(args.run_dir))
+    return 0
+
+
+def cmd_shapes_show(args) -> int:
+    from . import multisphere, shapes
+
+    try:
+        multisphere.check_budget(args.spheres)
+    except ValueError as exc:
+        raise InputError("--spheres", str(exc), "1..1000") from None
+    meshes = shapes.load_templates()
+    fills = None if args.no_fill else [multisphere.fill(m, args.spheres) for m in meshes]
+    print(shapes.render_templates(args.out, meshes=meshes, fills=fills))
+    return 0
+
+
+def cmd_shapes_import(args) -> int:
+    from pathlib import Path
+
+    from . import multisphere, shapes
+
+    try:
+        multisphere.check_budget(args.spheres)
+    except ValueError as exc:
+        raise InputError("--spheres", str(exc), "1..1000") from None
+    out = Path(args.out)
+    written = []
+    for scan in args.scans:
+        try:
+            mesh = shapes.import_scan(scan)
+            clump = multisphere.fill(mesh, args.spheres, overlapping=not args.disjoint)
+        except ValueError as exc:
+            raise InputError(f"scan {scan}", str(exc), "a closed, single-body STL with volume") from None
+        out.mkdir(parents=True, exist_ok=True)
+        stem = Path(scan).stem
+        (out / f"{stem}.stl").write_bytes(shapes.stl_bytes(mesh))
+        template = out / f"{stem}_n{args.spheres}{'_disjoint' if args.disjoint else ''}.txt"
+        multisphere.write_template(clump, template)
+        written.append({"scan": str(scan), "stl": str(out / f"{stem}.stl"), "template": str(template),
+                        "volume_error": clump.volume_error, "moment_error": list(map(float, clump.moment_error)),
+                        "surface_mean_deviation": clump.surface_mean_dev_m})
+    _emit({"templates": written}, args.json, [
+        f"{w['scan']}: {w['template']}  volume error {100 * w['volume_error']:+.2f} %  moment errors "
+        + " ".join(f"{100 * e:+.1f} %" for e in w["moment_error"]) for w in written])
     return 0
 
 
@@ -247,7 +314,8 @@ def build_parser() -> Parser:
 
     p = sub.add_parser("run", help="run a case or a generated run folder in LIGGGHTS")
     p.add_argument("target", help="case spec (.toml) or run folder")
-    p.add_argument("--np", type=int, default=2, help="MPI ranks (default 2)")
+    p.add_argument("--np", type=int, default=None, help="MPI ranks (default 2; on --resume, as before)")
+    p.add_argument("--resume", action="store_true", help="continue a killed or crashed run from its last restart")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_run)
@@ -264,6 +332,30 @@ def build_parser() -> Parser:
     p.add_argument("--box", type=float, nargs=6, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"))
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_metrics)
+
+    p = sub.add_parser("post", help="metrics.json, pictures and VTK files of a finished run folder")
+    p.add_argument("run_dir")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_post)
+
+    p = sub.add_parser("report", help="one HTML page with the metrics and pictures of a run folder")
+    p.add_argument("run_dir")
+    p.set_defaults(func=cmd_report)
+
+    shapes_parser = sub.add_parser("shapes", help="stone templates: show them, import scans")
+    shapes_sub = shapes_parser.add_subparsers(dest="shapes_command", required=True, parser_class=Parser)
+    p = shapes_sub.add_parser("show", help="render the stone templates and their sphere fills to PNG")
+    p.add_argument("--out", default="stones.png")
+    p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
+    p.add_argument("--no-fill", action="store_true")
+    p.set_defaults(func=cmd_shapes_show)
+    p = shapes_sub.add_parser("import", help="repair scanned STL stones and fill them with spheres")
+    p.add_argument("scans", nargs="+", metavar="SCAN.stl")
+    p.add_argument("--out", default="templates/stones/user")
+    p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
+    p.add_argument("--disjoint", action="store_true", help="non-overlapping spheres (for multisphere/break)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_shapes_import)
 
     p = sub.add_parser("demo", help="the default case end to end")
     p.add_argument("--out", default=None, help="run folder (default: runs/demo-<time>)")

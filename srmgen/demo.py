@@ -1,7 +1,8 @@
 """``srmgen demo``: the default case end to end.
 
 Prints the closed-form part of the study (roller stresses, porosity split,
-default gradation); later stages extend it with the LIGGGHTS run.
+default gradation), then generates the smoke case, runs it in LIGGGHTS on
+two ranks, post-processes it and writes its HTML report.
 """
 from __future__ import annotations
 
@@ -33,5 +34,23 @@ def closed_form_report() -> list[str]:
 
 
 def main(args) -> int:
+    from post.report import write_report
+
+    from . import runfolder
+    from .generate import generate
+    from .run import SUMMARY_FILE, run
+
     print("\n".join(closed_form_report()))
-    return 0
+    case = DECKS / "smoke.toml"
+    folder = generate(case, out=args.out) if args.out else generate(case)
+    print(f"\nSmoke case {case.name} -> {folder}")
+    run(folder, np=2)
+    summary = runfolder.read_json(folder / SUMMARY_FILE)
+    print(f"status: {summary['status']}" + (f" ({summary['failure']})" if summary["failure"] else ""))
+    for key in ("particles", "achieved_porosity", "achieved_rock_content", "sigma3_error_max",
+                "axial_amplitude_error_max", "peak_stress_ratio", "cycles_done", "wall_time_s",
+                "particle_steps_per_s"):
+        print(f"  {key}: {summary[key]}")
+    report = write_report(folder)
+    print(f"report: {report}")
+    return 0 if summary["status"] == "complete" else 1

@@ -55,11 +55,17 @@ def mpi_env() -> dict[str, str]:
     env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
     # Oversubscription lets np=2 work on a one-core machine instead of failing.
     env.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
+    # Ranks that spin while waiting starve each other when the cores are shared
+    # (other runs, a busy CI machine); yielding costs little on idle cores.
+    env.setdefault("OMPI_MCA_mpi_yield_when_idle", "1")
     return env
 
 
-def command(input_file: str | Path, np: int = 2, log_file: str | Path = "log.liggghts") -> list[str]:
+def command(input_file: str | Path, np: int = 2, log_file: str | Path = "log.liggghts",
+            variables: dict[str, str] | None = None) -> list[str]:
     """Argument list that runs ``input_file`` on ``np`` MPI ranks.
+
+    ``variables`` become ``-var NAME VALUE`` (index-style deck variables).
 
     ``-echo screen`` keeps the deck echo in the captured output so a
     failing command can be located; ``-screen none`` is avoided because it
@@ -72,6 +78,8 @@ def command(input_file: str | Path, np: int = 2, log_file: str | Path = "log.lig
     # ERROR line would die with the process.
     unbuffered = [UNBUFFER, "-o0", "-e0"] if UNBUFFER else []
     args = [*unbuffered, exe, "-in", str(input_file), "-log", str(log_file), "-echo", "screen"]
+    for name, value in (variables or {}).items():
+        args += ["-var", str(name), str(value)]
     if np == 1:
         return args
     return [str(find_mpirun()), "-np", str(np), *args]
@@ -104,6 +112,7 @@ def run(input_file: str | Path, cwd: str | Path, np: int = 2, timeout_s: float =
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
+        errors="replace",      # LIGGGHTS may print raw bytes (e.g. after a bad seed)
         timeout=timeout_s,
     )
     return Completed(proc.returncode, proc.stdout, tuple(ERROR_RE.findall(proc.stdout)))

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -19,8 +20,10 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from . import deck, liggghts, runfolder
-from .assess import assess_run
+from .assess import HISTORY_FILE, assess_run, screen_files
 from .errors import InputError
 from .generate import RUNS_ROOT, generate
 
@@ -101,23 +104,84 @@ def run(target: str | Path, np: int = 2, runs_root: Path = RUNS_ROOT, show_progr
     if np < 1:
         raise InputError("--np", f"{np} ranks", ">= 1")
     folder = prepare(target, runs_root)
+    return _execute(folder, np, {}, SCREEN_FILE, show_progress, timeout_s)
+
+
+RESTART_RE = re.compile(r"cycle_(\d+)\.restart$")
+COMMAND_RE = re.compile(r"^SRMGEN cycle (\d+)/\d+ .* cmd_p (\S+) cmd_q (\S+)", re.MULTILINE)
+
+
+def resume(folder: str | Path, np: int | None = None, show_progress: bool = True,
+           timeout_s: float | None = None) -> Path:
+    """Continue a failed (killed, crashed) run from its last cycle-boundary restart.
+
+    The deck carries the sinusoid's phase on its own step clock and is told
+    the axial command it had learned by the end of that cycle, so the
+    resumed cycles continue the load exactly where the restart left it.
+    """
+    folder = Path(folder)
+    state = runfolder.status(folder)["status"]
+    if state not in ("failed", "running"):
+        raise InputError("--resume", f"{folder} is {state}", "a failed or interrupted run folder")
+    tags = sorted((int(m.group(1)), m.group(1)) for p in (folder / "restart").glob("cycle_*.restart")
+                  if (m := RESTART_RE.search(p.name)))
+    if not tags:
+        raise InputError("--resume", f"{folder} has no restart file (it stopped before the specimen was "
+                         "prepared)", "a run that reached a cycle boundary; rerun it with srmgen generate")
+    cycle, tag = tags[-1]
+    manifest = runfolder.read_json(folder / runfolder.MANIFEST_FILE)
+    np = np or manifest.get("mpi_ranks") or 2
+    variables = {"resume": tag}
+    screens = screen_files(folder)
+    commands = {int(c): (p, q) for text in (s.read_text(errors="replace") for s in screens)
+                for c, p, q in COMMAND_RE.findall(text)}
+    if cycle in commands:
+        variables["cmd_p"], variables["cmd_q"] = commands[cycle]
+    screen = f"screen.resume{len(screens)}.txt"
+    _rewind_history(folder, cycle, keep_as=f"history.before_resume{len(screens)}.txt")
+    manifest.setdefault("resumed", []).append({"from_cycle": cycle, "at": runfolder.now_iso(), "mpi_ranks": np})
+    runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)
+    return _execute(folder, np, variables, screen, show_progress, timeout_s, start_cycle=cycle)
+
+
+def _rewind_history(folder: Path, cycle: int, keep_as: str) -> None:
+    """Drop history rows written after the restart point (kept whole in ``keep_as``)."""
+    path = folder / HISTORY_FILE
+    if not path.is_file():
+        return
+    shutil.copy2(path, folder / keep_as)
+    lines = path.read_text().splitlines(keepends=True)
+    column = lines[0].split().index("cycle")
+    rows = [line for line in lines[1:] if line.strip() and not line.startswith("#")]
+    cycles = np.array([float(line.split()[column]) for line in rows])
+    kept = [lines[0]] + [line for line, c in zip(rows, cycles) if c <= cycle]
+    tmp = path.with_suffix(".rewind")
+    tmp.write_text("".join(kept))
+    os.replace(tmp, path)
+
+
+def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_progress: bool,
+             timeout_s: float | None, start_cycle: int = 0) -> Path:
     manifest = runfolder.read_json(folder / runfolder.MANIFEST_FILE)
     cycles = int(manifest.get("cycles") or _cycles_from_spec(folder))
-    args = liggghts.command(deck.DECK_NAME, np=np, log_file=LOG_FILE)
-    started_iso = runfolder.now_iso()
-    manifest.update({"mpi_ranks": np, "liggghts_command": args, "started": started_iso})
+    log_name = LOG_FILE if screen_name == SCREEN_FILE else screen_name.replace("screen.", "log.").replace(".txt", ".liggghts")
+    args = liggghts.command(deck.DECK_NAME, np=np, log_file=log_name, variables=variables)
+    manifest.update({"mpi_ranks": np, "liggghts_command": args, "started": manifest.get("started",
+                                                                                      runfolder.now_iso())})
     runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)
     runfolder.set_status(folder, "running", pid=os.getpid(), mpi_ranks=np)
 
-    progress = Progress(cycles_total=cycles, show=show_progress)
+    progress = Progress(cycles_total=cycles, cycle=start_cycle, show=show_progress)
     previous = {s: signal.signal(s, _raise_interrupted) for s in (signal.SIGTERM, signal.SIGINT)}
     interrupted = None
     t0 = time.monotonic()
     returncode = None
     try:
-        with (folder / SCREEN_FILE).open("w") as screen:
+        with (folder / screen_name).open("w") as screen:
             proc = subprocess.Popen(args, cwd=folder, env=liggghts.mpi_env(), stdout=subprocess.PIPE,
-                                    stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
+                                    stderr=subprocess.STDOUT, text=True, errors="replace", bufsize=1,
+                                    start_new_session=True)
+            runfolder.set_status(folder, "running", pid=os.getpid(), mpi_ranks=np, liggghts_pgid=proc.pid)
             try:
                 for line in proc.stdout:
                     screen.write(line)

@@ -79,13 +79,9 @@ def _mesh(vertices: np.ndarray, faces: np.ndarray) -> trimesh.Trimesh:
 
 
 def platen(radius: float, z: float, n_segments: int, normal_up: bool) -> trimesh.Trimesh:
-    """Regular polygon disc (triangle fan around the centre) in plane ``z``.
-
-    The rim vertices sit at azimuths ``2*pi*k/n_segments - pi/n_panels``-free
-    multiples, i.e. at ``k * 2*pi/n_segments`` offset so that they coincide
-    with the panel facet edges (see :func:`_panel_angles`).
-    """
-    angles = _rim_angles(n_segments)
+    """Regular polygon disc (triangle fan around the centre) in plane ``z``,
+    rim vertices at the azimuths ``2*pi*k/n_segments``."""
+    angles = np.arange(n_segments) * 2.0 * math.pi / n_segments
     rim = np.column_stack([radius * np.cos(angles), radius * np.sin(angles), np.full(n_segments, z)])
     vertices = np.vstack([[0.0, 0.0, z], rim])
     faces = []
@@ -93,13 +89,6 @@ def platen(radius: float, z: float, n_segments: int, normal_up: bool) -> trimesh
         a, b = 1 + k, 1 + (k + 1) % n_segments
         faces.append((0, a, b) if normal_up else (0, b, a))
     return _mesh(vertices, np.array(faces, dtype=np.int64))
-
-
-def _rim_angles(n_segments: int) -> np.ndarray:
-    # Panel i spans [phi_i - sector/2, phi_i + sector/2]; its facet edges are
-    # at multiples of sector/facets offset by -sector/2. n_segments =
-    # n_panels * facets_per_panel, so offset = -pi/n_panels = -(fpp/2) steps.
-    return (np.arange(n_segments) * 2.0 * math.pi / n_segments)
 
 
 def _panel_angles(geom: CellGeometry, i: int) -> np.ndarray:
@@ -131,7 +120,8 @@ def panel(geom: CellGeometry, i: int) -> trimesh.Trimesh:
 def _platen_for(geom: CellGeometry, z: float, normal_up: bool) -> trimesh.Trimesh:
     n_seg = geom.n_panels * geom.facets_per_panel
     mesh = platen(geom.platen_radius, z, n_seg, normal_up)
-    # Rotate so rim vertices line up with the panel facet edges.
+    # Panel i spans phi_i -/+ sector/2 with facet edges every sector/fpp:
+    # rotating by -sector/2 puts the rim vertices on those edges.
     shift = -0.5 * geom.sector_rad
     rot = trimesh.transformations.rotation_matrix(shift, [0, 0, 1])
     mesh.apply_transform(rot)

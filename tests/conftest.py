@@ -20,3 +20,12 @@ def paper() -> dict:
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO
+
+
+@pytest.fixture(scope="session")
+def smoke_run(tmp_path_factory) -> Path:
+    """One real end-to-end run of ``decks/smoke.toml`` on two ranks, shared by the suite."""
+    from srmgen.run import run
+
+    root = tmp_path_factory.mktemp("runs")
+    return run(REPO / "decks" / "smoke.toml", np=2, runs_root=root, show_progress=False, timeout_s=1500)

@@ -1,0 +1,131 @@
+"""Cost of the triaxial cell against a bare deck of the same particles.
+
+For the smoke case (427 particles) and the bench case (11,542 particles) it
+prepares the specimen once on 2 ranks (full deck), times the cyclic loading
+run there, resumes the same prepared specimen on 1 rank to time the loading
+again, and times a bare deck (templates/triaxial/bare.j2: the same particles
+and contact model read from the cycle-0 restart, no walls, no servos, held
+in place) on 1 and 2 ranks.  Figures are particle-steps per second of the
+LIGGGHTS loop ("Loop time of ... for N steps with M atoms").
+
+    .venv/bin/python benchmarks/bench_cell.py [--out DIR] [--json FILE] [--cases smoke,bench]
+
+Targets (docs/liggghts-notes.md): cell <= 1.3 x the bare deck's time per
+step; np=2 >= 1.5 x faster than np=1 at 10,000 particles.  The machine's other
+load is printed with the results; on a shared machine the figures scatter.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import re
+import shutil
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from srmgen import deck, liggghts  # noqa: E402
+
+LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.MULTILINE)
+PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)$", re.MULTILINE)
+BARE_STEPS = {"smoke": 4000, "bench": 1500}
+
+
+def loops(output: str) -> list[tuple[float, int, int, int]]:
+    return [(float(t), int(p), int(n), int(a)) for t, p, n, a in LOOP_RE.findall(output)]
+
+
+def rate(entries) -> dict:
+    t = sum(e[0] for e in entries)
+    steps = sum(e[2] for e in entries)
+    atoms = entries[0][3]
+    return {"seconds": t, "steps": steps, "atoms": atoms, "us_per_step": 1e6 * t / steps,
+            "particle_steps_per_s": atoms * steps / t}
+
+
+def run(folder: Path, deck_file: str, np_: int, extra: list[str] | None = None) -> str:
+    cmd = liggghts.command(deck_file, np=np_) + (extra or [])
+    import subprocess
+    proc = subprocess.run(cmd, cwd=folder, env=liggghts.mpi_env(), stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True, timeout=3600)
+    if proc.returncode != 0 or "ERROR" in proc.stdout:
+        tail = proc.stdout[-3000:]
+        raise RuntimeError(f"{deck_file} np={np_} failed in {folder}:\n{tail}")
+    return proc.stdout
+
+
+def bench_case(name: str, out: Path) -> dict:
+    inputs = deck.example_inputs(name)
+    inputs = dataclasses.replace(inputs, dump_cycles=())       # one run per cycle
+    plan = deck.plan(inputs)
+    spc = plan.steps_per_cycle
+    folder = out / name
+    shutil.rmtree(folder, ignore_errors=True)
+    deck.write_deck(inputs, folder)
+    t0 = time.time()
+    full = run(folder, deck.DECK_NAME, 2)
+    wall_full = time.time() - t0
+    cell2 = rate([e for e in loops(full) if e[2] == spc])
+    cmd_p, cmd_q = PROBE_RE.search(full).groups()
+    # same prepared specimen on one rank: resume after cycle 0 in a copy
+    one = out / f"{name}_np1"
+    shutil.rmtree(one, ignore_errors=True)
+    one.mkdir(parents=True)
+    shutil.copytree(folder / "meshes", one / "meshes")
+    (one / "restart").mkdir()
+    zero = "0" * len(str(inputs.cycles))
+    shutil.copy(folder / "restart" / f"cycle_{zero}.restart", one / "restart")
+    shutil.copy(folder / deck.DECK_NAME, one)
+    resumed = run(one, deck.DECK_NAME, 1, ["-var", "resume", zero, "-var", "cmd_p", cmd_p, "-var", "cmd_q", cmd_q])
+    cell1 = rate([e for e in loops(resumed) if e[2] == spc])
+    (folder / "in.bare").write_text(deck.render_bare(inputs, f"restart/cycle_{zero}.restart", BARE_STEPS[name]))
+    bare = {np_: rate([e for e in loops(run(folder, "in.bare", np_)) if e[2] == BARE_STEPS[name]])
+            for np_ in (1, 2)}
+    n_meshes = 2 + inputs.n_panels
+    result = {
+        "case": name, "atoms": cell2["atoms"], "steps_per_cycle": spc, "dt_s": plan.dt_s,
+        "full_run_wall_s": wall_full,
+        "cell": {"np1": cell1, "np2": cell2}, "bare": {"np1": bare[1], "np2": bare[2]},
+        "cell_over_bare": {f"np{k}": c["us_per_step"] / b["us_per_step"]
+                           for k, c, b in ((1, cell1, bare[1]), (2, cell2, bare[2]))},
+        "speedup_np2": {"cell": cell1["us_per_step"] / cell2["us_per_step"],
+                        "bare": bare[1]["us_per_step"] / bare[2]["us_per_step"]},
+        "wall_cost_us_per_mesh_step_np1": (cell1["us_per_step"] - bare[1]["us_per_step"]) / n_meshes,
+    }
+    return result
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="scratch/bench_cell")
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--cases", default="smoke,bench")
+    args = ap.parse_args(argv)
+    out = Path(args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    load_before = os.getloadavg()
+    results = [bench_case(c, out) for c in args.cases.split(",")]
+    report = {"liggghts": liggghts.version(), "loadavg_before": load_before,
+              "loadavg_after": os.getloadavg(), "results": results}
+    for r in results:
+        print(f"{r['case']}: {r['atoms']} atoms, dt {r['dt_s']:.3g} s, {r['steps_per_cycle']} steps/cycle, "
+              f"full run {r['full_run_wall_s']:.0f} s on 2 ranks")
+        for k in ("np1", "np2"):
+            c, b = r["cell"][k], r["bare"][k]
+            print(f"  {k}: cell {c['particle_steps_per_s'] / 1e6:.3f} M p-steps/s ({c['us_per_step']:.0f} us/step), "
+                  f"bare {b['particle_steps_per_s'] / 1e6:.3f} M p-steps/s ({b['us_per_step']:.0f} us/step), "
+                  f"cell/bare {r['cell_over_bare'][k]:.2f}")
+        print(f"  np2 speedup: cell {r['speedup_np2']['cell']:.2f}, bare {r['speedup_np2']['bare']:.2f}; "
+              f"walls+servos {r['wall_cost_us_per_mesh_step_np1']:.1f} us per mesh per step (np1)")
+    print(f"load average before {load_before}, after {report['loadavg_after']}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

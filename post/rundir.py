@@ -1,0 +1,745 @@
+"""Post-processing of an srmgen run folder (``srmgen post DIR``).
+
+A finished run folder holds, for each cycle K = 0..N (0 = the prepared
+specimen before loading, K = the end of load cycle K), a particle dump, a
+pair-contact dump, a wall-contact dump and a mesh dump, plus the deck's
+``history.txt`` sampled through the loading. This module turns them into
+
+* ``metrics.json``: per cycle, strains (from the platen positions),
+  porosity (from the dumps, overlaps subtracted, next to the deck's own
+  value), coordination, fabric, force network and the Love-Weber stress
+  against the wall stresses;
+* pictures in ``report/`` (PNG) and ParaView files in ``report/vtk/``,
+  listed with captions in ``report/figures.json`` for :mod:`post.report`.
+
+Each dump is read once. Lengths in m, forces in N, stresses in Pa, time in
+s (the deck's SI units); strains and porosities are dimensionless,
+compression positive.
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from post import plots, vtk  # noqa: E402
+from post.fabric import (contact_normals, coordination_number, displacements, force_weighted_fabric,  # noqa: E402
+                         index_of, mechanical_coordination, normal_force_magnitude, orientation_rose, principal,
+                         satake_fabric, strong_weak_split, vertical_force_share)
+from post.geometry import cap_volume, sphere_volume  # noqa: E402
+from post.macro import (axial_strain, cycle_strains, local_porosity, love_weber_stress, overlap_lenses,  # noqa: E402
+                        section_grid, volumetric_strain)
+from post.readers import contact_table, last_snapshot, read_mesh  # noqa: E402
+from srmgen import runfolder  # noqa: E402
+from srmgen.assess import HISTORY_FILE, read_history  # noqa: E402
+from srmgen.errors import InputError  # noqa: E402
+
+METRICS_FILE = "metrics.json"
+REPORT_DIR = "report"
+VTK_DIR = "vtk"
+FIGURES_FILE = "figures.json"
+RESOLVED_SPEC = "case.resolved.toml"
+SUMMARY_FILE = "summary.json"
+FINISHED = ("complete", "failed")
+DUMP_KINDS = ("particles", "contacts", "wallcontacts", "mesh")
+
+#: The study's measurement spheres: 9 mm radius in a 50 mm-radius specimen.
+STUDY_PROBE_RADIUS_M = 0.009
+PROBE_RADIUS_FRACTION = 0.18
+#: At most this many consecutive-cycle displacement maps (evenly spread, last included).
+STEP_MAPS = 4
+ROSE_BINS = 36
+
+_DUMP_RE = re.compile(r"^(particles|contacts|wallcontacts)_c(\d+)\.txt$")
+_MESH_RE = re.compile(r"^mesh_c(\d+)_(\d+)\.stl$")
+_FOLDER_FIELD = "run folder"
+_FOLDER_ALLOWED = "a folder made by srmgen run whose status is complete or failed"
+
+
+# ------------------------------------------------------------------ the folder
+@dataclass(frozen=True)
+class RunFolder:
+    """The inputs of a finished run folder.
+
+    Attributes
+    ----------
+    path : Path
+    status : dict
+        ``status.json`` (``status``, ``reason``).
+    summary : dict
+        ``summary.json`` written by the runner ({} if absent).
+    spec : dict
+        ``case.resolved.toml``.
+    manifest : dict
+        ``manifest.json`` ({} if absent).
+    history : pandas.DataFrame or None
+        ``history.txt`` (columns of :func:`srmgen.deck.history_columns`).
+    dumps : dict of int to dict of str to Path
+        Per cycle K, the paths of its ``particles``, ``contacts``,
+        ``wallcontacts`` and ``mesh`` dumps; only cycles 0..K with all four
+        files, in order.
+    """
+
+    path: Path
+    status: dict
+    summary: dict
+    spec: dict
+    manifest: dict
+    history: pd.DataFrame | None
+    dumps: dict
+
+    @property
+    def cycles_planned(self) -> int:
+        return int(self.spec.get("cycles", 0))
+
+    @property
+    def specimen_radius_m(self) -> float:
+        return 0.5e-3 * float(self.spec["specimen"]["diameter_mm"])
+
+    @property
+    def frequency_hz(self) -> float:
+        return float(self.spec["loading"]["frequency_hz"])
+
+
+def open_run(run_dir) -> RunFolder:
+    """Read and check a run folder.
+
+    Raises
+    ------
+    srmgen.errors.InputError
+        Not a run folder, not finished (status other than complete or
+        failed), or a complete run lacking a file it must have (named).
+    """
+    path = Path(run_dir)
+    if not path.is_dir():
+        raise InputError(_FOLDER_FIELD, f"{path} is not a directory", _FOLDER_ALLOWED)
+    status = runfolder.status(path)
+    if status.get("status") not in FINISHED:
+        raise InputError(_FOLDER_FIELD, f"{path} is {status.get('status')!r}, not finished", _FOLDER_ALLOWED)
+    spec_path = path / RESOLVED_SPEC
+    if not spec_path.is_file():
+        raise InputError(_FOLDER_FIELD, f"{spec_path} is missing", _FOLDER_ALLOWED)
+    spec = tomllib.loads(spec_path.read_text())
+    complete = status["status"] == "complete"
+    history_path = path / HISTORY_FILE
+    if complete and not history_path.is_file():
+        raise InputError(_FOLDER_FIELD, f"{history_path} is missing from a complete run", _FOLDER_ALLOWED)
+    history = read_history(history_path) if history_path.is_file() else None
+    dumps = _cycle_dumps(path / "dumps", int(spec.get("cycles", 0)) if complete else None)
+    return RunFolder(path, status, _read_optional_json(path / SUMMARY_FILE), spec,
+                     _read_optional_json(path / runfolder.MANIFEST_FILE), history, dumps)
+
+
+def _read_optional_json(path: Path) -> dict:
+    return runfolder.read_json(path) if path.is_file() else {}
+
+
+def _cycle_dumps(folder: Path, cycles_required: int | None) -> dict:
+    """Dump paths per cycle, found by pattern (the cycle tag may be zero-padded).
+
+    With ``cycles_required`` (a complete run) every cycle 0..N must have all
+    four dumps, else InputError names the first missing one; otherwise the
+    leading run of cycles that have them all is returned.
+    """
+    found: dict[int, dict[str, Path]] = {}
+    for file in (folder.iterdir() if folder.is_dir() else ()):
+        dump, mesh = _DUMP_RE.match(file.name), _MESH_RE.match(file.name)
+        if dump:
+            found.setdefault(int(dump.group(2)), {})[dump.group(1)] = file
+        elif mesh:
+            found.setdefault(int(mesh.group(1)), {})["mesh"] = file
+    cycles = {}
+    last = cycles_required if cycles_required is not None else max(found, default=-1)
+    for k in range(last + 1):
+        files = found.get(k, {})
+        missing = [kind for kind in DUMP_KINDS if kind not in files]
+        if missing and cycles_required is not None:
+            name = f"mesh_c{k}_<step>.stl" if missing[0] == "mesh" else f"{missing[0]}_c{k}.txt"
+            raise InputError(_FOLDER_FIELD, f"{folder / name} is missing from a complete run", _FOLDER_ALLOWED)
+        if missing:
+            break
+        cycles[k] = files
+    return cycles
+
+
+# ------------------------------------------------------------------ one cycle
+@dataclass(frozen=True)
+class CycleState:
+    """The dumps of one cycle, read once.
+
+    Attributes
+    ----------
+    cycle : int
+    step : int
+        Timestep of the dumps.
+    particles : pandas.DataFrame
+        ``id type x y z radius vx ... fx ...`` (force includes gravity).
+    contacts : pandas.DataFrame
+        Pair contacts (:func:`post.readers.contact_table`).
+    walls : pandas.DataFrame
+        Particle-wall contacts (``wall=True`` table).
+    z_bottom_m, z_top_m : float
+        Platen planes from the mesh dump.
+    """
+
+    cycle: int
+    step: int
+    particles: pd.DataFrame
+    contacts: pd.DataFrame
+    walls: pd.DataFrame
+    z_bottom_m: float
+    z_top_m: float
+
+
+def read_cycle(cycle: int, files: dict) -> CycleState:
+    """Read the four dumps of a cycle and check they are of one timestep."""
+    particles = last_snapshot(files["particles"])
+    pairs = last_snapshot(files["contacts"])
+    walls = last_snapshot(files["wallcontacts"])
+    mesh_step = int(_MESH_RE.match(files["mesh"].name).group(2))
+    steps = {files["particles"].name: particles.timestep, files["contacts"].name: pairs.timestep,
+             files["wallcontacts"].name: walls.timestep, files["mesh"].name: mesh_step}
+    if len(set(steps.values())) != 1:
+        raise InputError(_FOLDER_FIELD, f"the dumps of cycle {cycle} are of different timesteps: {steps}",
+                         "dumps of one cycle written at the same step")
+    z_bottom, z_top = platen_planes(files["mesh"])
+    return CycleState(cycle, particles.timestep, particles.data, contact_table(pairs),
+                      contact_table(walls, wall=True), z_bottom, z_top)
+
+
+def platen_planes(mesh_path) -> tuple[float, float]:
+    """Heights (m) of the bottom and top platens in a ``dump mesh/stl`` of the cell.
+
+    The platens are the horizontal triangles (the lateral panels are
+    vertical); the lowest is the bottom platen, the highest the top one.
+    """
+    mesh = read_mesh(mesh_path)
+    corners = mesh.points[mesh.triangles]                          # (m, 3, 3)
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    horizontal = np.abs(normal[:, 2]) > 0.999 * np.linalg.norm(normal, axis=1)
+    if not horizontal.any():
+        raise InputError(_FOLDER_FIELD, f"{mesh_path} has no horizontal (platen) triangles",
+                         "the cell's mesh dump with both platens")
+    z = corners[horizontal, :, 2].mean(axis=1)
+    return float(z.min()), float(z.max())
+
+
+def history_at(history: pd.DataFrame, step: int, columns) -> dict:
+    """History columns linearly interpolated in step to ``step`` (clamped at the ends)."""
+    steps = history["step"].to_numpy(dtype=float)
+    return {name: float(np.interp(step, steps, history[name].to_numpy(dtype=float))) for name in columns}
+
+
+def solid_volume(state: CycleState) -> tuple[float, float]:
+    """Solid volume inside the cell and the overlap volume removed from it (m^3).
+
+    Sum of the sphere volumes, minus the lens of every overlapping pair and
+    the cap of each sphere beyond a wall it touches (one cap per particle
+    and wall mesh: a particle on the edge between two triangles of one
+    mesh is listed twice).
+    """
+    ids = state.particles["id"].to_numpy()
+    radius = state.particles["radius"].to_numpy(dtype=float)
+    lenses, _ = overlap_lenses(state.contacts, ids, radius) if len(state.contacts) else (np.zeros(0), None)
+    deepest = state.walls.groupby(["mesh_id", "particle_id"], sort=False)["delta"].max()
+    particle = deepest.index.get_level_values("particle_id").to_numpy()
+    caps = cap_volume(radius[index_of(ids, particle)], np.clip(deepest.to_numpy(), 0.0, None))
+    overlap = float(lenses.sum() + caps.sum())
+    return float(sphere_volume(radius).sum()) - overlap, overlap
+
+
+def network_metrics(state: CycleState) -> dict:
+    """Coordination, fabric and force network of the pair contacts of one cycle."""
+    particles, contacts = state.particles, state.contacts
+    z_mech, rattlers = mechanical_coordination(particles["id"], contacts["id1"], contacts["id2"])
+    out = {"particles": len(particles), "contacts": len(contacts), "wall_contacts": len(state.walls),
+           "coordination_number": coordination_number(len(contacts), len(particles)),
+           "mechanical_coordination_number": z_mech, "rattlers": rattlers}
+    if not len(contacts):
+        return out
+    normals = contact_normals(contacts)
+    force = normal_force_magnitude(contacts)
+    fabric, weighted = satake_fabric(normals), force_weighted_fabric(normals, force)
+    eigen, weighted_eigen = principal(fabric)[0], principal(weighted)[0]
+    split = strong_weak_split(normals, force)
+    out.update({
+        "fabric": fabric, "fabric_eigenvalues": eigen, "fabric_anisotropy": float(eigen[0] - eigen[-1]),
+        "force_fabric": weighted, "force_fabric_eigenvalues": weighted_eigen,
+        "vertical_force_share": vertical_force_share(normals, force),
+        "mean_normal_force_n": split["mean_force"],
+        "strong_contact_share": split["strong"]["contact_share"],
+        "strong_force_share": split["strong"]["force_share"],
+    })
+    return out
+
+
+def stress_metrics(state: CycleState, volume_m3: float, wall: dict) -> dict:
+    """Love-Weber stress over the cell (pair + wall contacts) against the wall sensors.
+
+    ``wall`` holds the deck's ``sig_axial_pa`` (top platen force / area) and
+    ``sig_lateral_pa`` (panel forces / panel areas) at the dump step. The
+    lateral Love-Weber stress is the mean of its xx and yy components.
+    """
+    sigma = love_weber_stress(state.contacts, volume_m3, state.walls)
+    axial, lateral = float(sigma[2, 2]), float(0.5 * (sigma[0, 0] + sigma[1, 1]))
+    return {
+        "love_weber_stress_pa": sigma, "love_weber_axial_pa": axial, "love_weber_lateral_pa": lateral,
+        "mean_stress_pa": float(np.trace(sigma) / 3), "deviatoric_stress_pa": axial - lateral,
+        "wall_axial_stress_pa": wall["sig_axial_pa"], "wall_lateral_stress_pa": wall["sig_lateral_pa"],
+        "axial_stress_rel_diff": _relative(axial, wall["sig_axial_pa"]),
+        "lateral_stress_rel_diff": _relative(lateral, wall["sig_lateral_pa"]),
+    }
+
+
+def platen_stress(state: CycleState, area_m2: float) -> float:
+    """Axial stress (Pa) from the wall-contact dump: the top platen's force on the particles over the area.
+
+    The top platen's contacts are those whose contact point lies in its
+    plane (within 1 % of the smallest particle radius; a panel contact
+    point is at least one radius below it).
+    """
+    tolerance = 0.01 * state.particles["radius"].min()
+    on_top = np.abs(state.walls["cpz"].to_numpy() - state.z_top_m) <= tolerance
+    return float(-state.walls["fz"].to_numpy()[on_top].sum() / area_m2)
+
+
+def _relative(value: float, reference: float) -> float:
+    return (value - reference) / reference if reference else math.nan
+
+
+def cell_state(state: CycleState, history: pd.DataFrame) -> tuple[dict, dict]:
+    """The cell at a dump: geometry and porosity, and the deck's wall stresses.
+
+    Returns
+    -------
+    (dict, dict)
+        Height (platens of the mesh dump), cross-section area (the deck's,
+        from the panel positions, interpolated to the dump step), volumes,
+        solid volume and porosity (from the dumps, next to the deck's
+        value); and the deck's ``sig_axial_pa`` and ``sig_lateral_pa`` at
+        the dump step.
+    """
+    at = history_at(history, state.step, ("area_m2", "volume_m3", "porosity", "sig_axial_pa", "sig_lateral_pa"))
+    height = state.z_top_m - state.z_bottom_m
+    volume = height * at["area_m2"]
+    solid, overlap = solid_volume(state)
+    cell = {"z_bottom_m": state.z_bottom_m, "z_top_m": state.z_top_m, "height_m": height,
+            "area_m2": at["area_m2"], "volume_m3": volume,
+            "volume_history_m3": at["volume_m3"], "solid_volume_m3": solid, "overlap_volume_m3": overlap,
+            "porosity": 1.0 - solid / volume, "porosity_history": at["porosity"]}
+    return cell, {"sig_axial_pa": at["sig_axial_pa"], "sig_lateral_pa": at["sig_lateral_pa"]}
+
+
+# ------------------------------------------------------------------ strains
+def load_clock(history: pd.DataFrame, steps) -> np.ndarray:
+    """Load-clock time (s, 0 at the start of cycle 1) of timesteps, from the history's linear step-time relation."""
+    fit = np.polyfit(history["step"].to_numpy(dtype=float), history["time_s"].to_numpy(dtype=float), 1)
+    return np.polyval(fit, np.asarray(steps, dtype=float))
+
+
+def strain_series(history: pd.DataFrame, first: dict, last: dict) -> pd.DataFrame:
+    """Axial strain through the loading, relative to the prepared specimen.
+
+    The history neither starts at the cycle-0 dump nor (sampled every few
+    hundred steps) reaches the end of the last cycle, so two dump states
+    are added: the first, the reference height; the last, if it is past
+    the history, which closes the last cycle. Both lie exactly on cycle
+    boundaries; they are placed half a step outside, before the first and
+    after the last cycle, so that they are never counted as samples of a
+    cycle, whatever the rounding of their times.
+
+    Parameters
+    ----------
+    history : pandas.DataFrame
+        ``step time_s z_top_m z_bottom_m sig_axial_pa``.
+    first, last : dict
+        Dump states: ``step``, ``z_top_m``, ``z_bottom_m`` (mesh) and
+        ``sig_axial_pa`` (:func:`platen_stress`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``step time_s axial_strain sig_axial_pa``, by step.
+    """
+    columns = ["step", "time_s", "z_top_m", "z_bottom_m", "sig_axial_pa"]
+    half_step = 0.5 * float(np.diff(load_clock(history, [0, 1]))[0])
+    ends = [dict(first, time_s=float(load_clock(history, [first["step"]])[0]) - half_step)]
+    if last["step"] > history["step"].iloc[-1]:
+        ends.append(dict(last, time_s=float(load_clock(history, [last["step"]])[0]) + half_step))
+    inside = history[(history["step"] > first["step"]) & (history["step"] != last["step"])]
+    merged = pd.concat([pd.DataFrame(ends)[columns], inside[columns]]).sort_values("step")
+    return pd.DataFrame({"step": merged["step"].to_numpy(), "time_s": merged["time_s"].to_numpy(),
+                         "axial_strain": axial_strain(merged["z_top_m"], merged["z_bottom_m"]),
+                         "sig_axial_pa": merged["sig_axial_pa"].to_numpy()})
+
+
+def load_cycles(series: pd.DataFrame, frequency_hz: float, cycles: int) -> pd.DataFrame:
+    """Plastic (at the stress minimum) and resilient axial strain of the cycles 1..``cycles`` recorded."""
+    if len(series) < 2:
+        return pd.DataFrame(columns=["N", "plastic_strain", "resilient_strain", "stress_min", "stress_max"])
+    table = cycle_strains(series["time_s"], series["axial_strain"], series["sig_axial_pa"], frequency_hz)
+    return table[table["N"] <= cycles]
+
+
+# ------------------------------------------------------------------ all cycles
+@dataclass
+class Analysis:
+    """What one pass over the dumps yields: the metrics and the states kept for pictures."""
+
+    metrics: dict
+    series: pd.DataFrame | None
+    first: CycleState | None
+    last: CycleState | None
+    step_displacements: dict      # cycle K -> displacements from K-1 to K (selected K)
+
+
+def step_map_cycles(last_cycle: int) -> set[int]:
+    """Cycles whose displacement from the previous cycle is drawn (at most STEP_MAPS, last included)."""
+    if last_cycle < 2:
+        return set()
+    return {int(k) for k in np.unique(np.linspace(1, last_cycle, min(last_cycle, STEP_MAPS)).round())}
+
+
+def analyse(run: RunFolder) -> Analysis:
+    """Read every cycle's dumps once; per-cycle metrics plus what the pictures need."""
+    cycles = sorted(run.dumps)
+    rows, states, first, previous, step_maps = [], [], None, None, {}
+    wanted = step_map_cycles(cycles[-1] if cycles else 0)
+    # Strains, volumes and wall stresses need the history (two samples at least for the load clock).
+    usable_history = run.history is not None and len(run.history) >= 2
+    state = None
+    for k in cycles:
+        state = read_cycle(k, run.dumps[k])
+        row = {"cycle": k, "step": state.step, **network_metrics(state)}
+        if usable_history:
+            cell, wall = cell_state(state, run.history)
+            row.update(cell)
+            row.update(stress_metrics(state, cell["volume_m3"], wall))
+            row["platen_axial_stress_pa"] = platen_stress(state, cell["area_m2"])
+            states.append({"step": state.step, "z_top_m": state.z_top_m, "z_bottom_m": state.z_bottom_m,
+                           "sig_axial_pa": row["platen_axial_stress_pa"]})
+        if k in wanted:
+            step_maps[k] = displacements(previous.particles, state.particles)
+        first = state if first is None else first
+        previous = state
+        rows.append(row)
+    series = strain_series(run.history, states[0], states[-1]) if states else None
+    _add_strains(rows, series, run.history, run.frequency_hz)
+    metrics = {"run": _run_facts(run, cycles), "cycles": rows, "final": _final(rows)}
+    return Analysis(metrics, series, first, state, step_maps)
+
+
+def _add_strains(rows: list[dict], series: pd.DataFrame | None, history: pd.DataFrame, frequency_hz: float) -> None:
+    """Axial, plastic, resilient and volumetric strain per cycle row (in place)."""
+    if series is None or not rows or "height_m" not in rows[0]:
+        return
+    top, bottom, volume = (np.array([r[key] for r in rows]) for key in ("z_top_m", "z_bottom_m", "volume_m3"))
+    table = load_cycles(series, frequency_hz, rows[-1]["cycle"]).set_index("N")
+    times = load_clock(history, [r["step"] for r in rows])
+    for row, t, eps_a, eps_v in zip(rows, times, axial_strain(top, bottom), volumetric_strain(volume)):
+        k = row["cycle"]
+        row["time_s"] = float(t)
+        row["axial_strain"] = float(eps_a)
+        row["volumetric_strain"] = float(eps_v)
+        row["plastic_axial_strain"] = 0.0 if k == 0 else _get(table, k, "plastic_strain")
+        row["resilient_axial_strain"] = None if k == 0 else _get(table, k, "resilient_strain")
+        row["axial_stress_min_pa"] = None if k == 0 else _get(table, k, "stress_min")
+        row["axial_stress_max_pa"] = None if k == 0 else _get(table, k, "stress_max")
+
+
+def _get(table: pd.DataFrame, k: int, column: str) -> float | None:
+    return float(table.at[k, column]) if k in table.index else None
+
+
+def _run_facts(run: RunFolder, cycles: list[int]) -> dict:
+    load, specimen = run.spec.get("loading", {}), run.spec.get("specimen", {})
+    radius = run.specimen_radius_m if "diameter_mm" in specimen else None
+    return {
+        "name": run.spec.get("name", run.path.name), "status": run.status.get("status"),
+        "reason": run.status.get("reason") or run.summary.get("failure", ""),
+        "cycles_planned": run.cycles_planned, "cycles_processed": cycles[-1] if cycles else None,
+        "frequency_hz": load.get("frequency_hz"), "sigma3_pa": _kpa_to_pa(load.get("sigma3_kpa")),
+        "sigma1_min_pa": _kpa_to_pa(load.get("sigma1_min_kpa")), "sigma1_max_pa": _kpa_to_pa(load.get("sigma1_kpa")),
+        "specimen_radius_m": radius, "probe_radius_m": probe_radius(radius) if radius else None,
+    }
+
+
+def _kpa_to_pa(value):
+    return None if value is None else 1e3 * float(value)
+
+
+def _final(rows: list[dict]) -> dict:
+    """The last cycle's row, plus the changes of porosity and coordination since cycle 0."""
+    if not rows:
+        return {}
+    final = dict(rows[-1])
+    for key in ("porosity", "coordination_number", "vertical_force_share"):
+        if rows[-1].get(key) is not None and rows[0].get(key) is not None:
+            final[f"{key}_change"] = rows[-1][key] - rows[0][key]
+    return final
+
+
+def probe_radius(specimen_radius_m: float) -> float:
+    """Measurement-sphere radius (m): the study's 9 mm, scaled down for a small specimen.
+
+    The study used 9 mm spheres in a 50 mm-radius specimen (0.18 R); a
+    smaller specimen gets ``min(9 mm, 0.18 R)`` so the section still holds
+    several spheres across.
+    """
+    return min(STUDY_PROBE_RADIUS_M, PROBE_RADIUS_FRACTION * specimen_radius_m)
+
+
+def compute(run_dir) -> dict:
+    """Per-cycle metrics of a finished run folder (see the module docstring and docs/report.md)."""
+    return to_json(analyse(open_run(run_dir)).metrics)
+
+
+def write_metrics(run_dir) -> Path:
+    """Compute the metrics and write ``metrics.json`` atomically; returns its path."""
+    path = Path(run_dir) / METRICS_FILE
+    runfolder.write_json_atomic(path, compute(run_dir))
+    return path
+
+
+def to_json(value):
+    """Plain JSON types: arrays to lists, numpy scalars to Python, NaN/inf to None (strict JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {str(k): to_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [to_json(v) for v in (value.tolist() if isinstance(value, np.ndarray) else value)]
+    if isinstance(value, (np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+# ------------------------------------------------------------------ pictures
+def post_process(run_dir) -> dict:
+    """``srmgen post``: metrics.json, the pictures and the ParaView files of a run folder.
+
+    Returns
+    -------
+    dict
+        ``metrics`` (as written to metrics.json), ``metrics_path``,
+        ``figures`` and ``vtk`` (lists of ``{"file", "title", "caption"}``
+        relative to ``report/``), also written to ``report/figures.json``.
+    """
+    run = open_run(run_dir)
+    analysis = analyse(run)
+    metrics = to_json(analysis.metrics)
+    metrics_path = run.path / METRICS_FILE
+    runfolder.write_json_atomic(metrics_path, metrics)
+    out_dir = run.path / REPORT_DIR
+    out_dir.mkdir(exist_ok=True)
+    figures = pictures(run, analysis, out_dir)
+    files = vtk_files(analysis, out_dir / VTK_DIR)
+    listing = {"figures": figures, "vtk": files}
+    runfolder.write_json_atomic(out_dir / FIGURES_FILE, listing)
+    return {"metrics": metrics, "metrics_path": metrics_path, **listing}
+
+
+def _entry(path: Path, root: Path, title: str, caption: str) -> dict:
+    return {"file": path.relative_to(root).as_posix(), "title": title, "caption": caption}
+
+
+def pictures(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
+    """Every PNG of the report that the run's data allow; list of ``{"file", "title", "caption"}``."""
+    rows, first, last = analysis.metrics["cycles"], analysis.first, analysis.last
+    name = analysis.metrics["run"]["name"]
+    figures = []
+    if analysis.series is not None:
+        figures.append(_entry(stress_history(run.history, analysis.series, rows, out_dir / "stress_history.png",
+                                             f"{name}: wall stresses and axial strain"),
+                              out_dir, "Stress and strain history",
+                              "Axial stress on the top platen and mean lateral stress on the panels (the deck's "
+                              "wall sensors, history.txt) with their targets, and the axial strain from the platen "
+                              "positions; dots mark the plastic strain at each cycle's stress minimum."))
+        if len(rows) > 1:
+            path = strain_per_cycle(rows, out_dir / "plastic_strain.png", name)
+            figures.append(_entry(path, out_dir, "Plastic and resilient strain per cycle",
+                                  "Cumulative plastic axial strain (the axial strain at each cycle's axial-stress "
+                                  "minimum, relative to the prepared specimen, from the platen positions) and "
+                                  "resilient strain (maximum minus minimum axial strain within the cycle) against "
+                                  "the number of load cycles N; negative plastic strain is a net extension."))
+    if first is not None and "height_m" in rows[0]:
+        areas = {r["cycle"]: r["area_m2"] for r in rows}
+        figures += porosity_maps(run, first, last, areas, out_dir)
+    if first is not None and last is not None and last.cycle > first.cycle:
+        figures += displacement_maps(first, last, analysis.step_displacements, out_dir)
+        figures += contact_roses(first, last, out_dir)
+    return figures
+
+
+def porosity_maps(run: RunFolder, first: CycleState, last: CycleState, areas_m2: dict,
+                  out_dir: Path) -> list[dict]:
+    """Local porosity in measurement spheres on the vertical xz section through the axis, first and last cycle.
+
+    The spheres fill the section of the cell's equivalent cylinder (radius
+    from the deck's cross-section area at that cycle), inset by their radius.
+    """
+    radius = probe_radius(run.specimen_radius_m)
+    maps = []
+    for state in (first, last) if last.cycle != first.cycle else (first,):
+        cell_r = math.sqrt(areas_m2[state.cycle] / math.pi)
+        bounds = (-cell_r, cell_r, -cell_r, cell_r, state.z_bottom_m, state.z_top_m)
+        centres, (h, v) = section_grid(bounds, probe_radius=radius, plane="xz", offset=0.0)
+        maps.append((state, h, v, local_porosity(state.particles, centres, radius, state.contacts)))
+    low = min(float(np.nanmin(m[3])) for m in maps)
+    high = max(float(np.nanmax(m[3])) for m in maps)
+    scaled = (f"the study's 9 mm scaled to {PROBE_RADIUS_FRACTION:g} of the {1e3 * run.specimen_radius_m:g} mm "
+              "specimen radius" if radius < STUDY_PROBE_RADIUS_M else "as in the study")
+    out = []
+    for state, h, v, porosity in maps:
+        path = plots.porosity_map(h, v, porosity, out_dir / f"porosity_c{state.cycle}.png", probe_radius_m=radius,
+                                  title=f"Porosity, section y = 0, N = {state.cycle}", vmin=low, vmax=high)
+        out.append(_entry(path, out_dir, f"Porosity map, N = {state.cycle}",
+                          f"Porosity in {len(porosity)} measurement spheres of radius {1e3 * radius:.2g} mm "
+                          f"({scaled}) centred on the vertical xz section through the axis, at the end of cycle "
+                          f"{state.cycle}; mean {np.mean(porosity):.3f}, range {porosity.min():.3f} to "
+                          f"{porosity.max():.3f}. Same colour scale on every map."))
+    return out
+
+
+def _with_radius(moved: pd.DataFrame, particles: pd.DataFrame) -> pd.DataFrame:
+    return moved.merge(particles[["id", "radius"]], on="id")
+
+
+def displacement_maps(first: CycleState, last: CycleState, steps: dict, out_dir: Path) -> list[dict]:
+    """Displacement maps on the xz section: cycle 0 to the last cycle, then selected single cycles."""
+    out = []
+    total = _with_radius(displacements(first.particles, last.particles), last.particles)
+    path = plots.displacement_map(total, out_dir / f"displacement_c{first.cycle}_c{last.cycle}.png", plane="xz",
+                                  offset_m=0.0, title=f"Displacement, N = {first.cycle} to {last.cycle}")
+    out.append(_entry(path, out_dir, f"Displacement, cycles {first.cycle} to {last.cycle}",
+                      _displacement_caption(total, first.cycle, last.cycle)))
+    for k, moved in sorted(steps.items()):
+        moved = _with_radius(moved, last.particles)
+        path = plots.displacement_map(moved, out_dir / f"displacement_c{k - 1}_c{k}.png", plane="xz", offset_m=0.0,
+                                      title=f"Displacement during cycle {k}")
+        out.append(_entry(path, out_dir, f"Displacement during cycle {k}", _displacement_caption(moved, k - 1, k)))
+    return out
+
+
+def _displacement_caption(moved: pd.DataFrame, k0: int, k1: int) -> str:
+    mm = 1e3 * moved["displacement"].to_numpy()
+    return (f"Particles whose centres lie within one mean diameter of the xz section through the axis, coloured by "
+            f"the magnitude of their displacement from the end of cycle {k0} to the end of cycle {k1} (colour "
+            f"scale capped at the 99th percentile); arrows show the in-plane direction. Over all particles: "
+            f"median {np.median(mm):.3g} mm, max {mm.max():.3g} mm.")
+
+
+def contact_roses(first: CycleState, last: CycleState, out_dir: Path) -> list[dict]:
+    """Mean normal contact force per orientation sector in the xz plane, first and last cycle."""
+    out = []
+    for state in (first, last):
+        if not len(state.contacts):
+            continue
+        normals = contact_normals(state.contacts)
+        force = normal_force_magnitude(state.contacts)
+        edges, mean = orientation_rose(normals, "xz", ROSE_BINS, weights=force, statistic="mean")
+        path = plots.contact_rose(edges, mean, out_dir / f"rose_c{state.cycle}.png",
+                                  title=f"Mean normal contact force, N = {state.cycle}")
+        out.append(_entry(path, out_dir, f"Contact-force rose, N = {state.cycle}",
+                          f"Mean normal force of the {len(force)} particle-particle contacts whose normals, "
+                          f"projected on the xz plane, fall in each of {ROSE_BINS} sectors (n and -n both "
+                          f"counted), at the end of cycle {state.cycle}; vertical share of the normal force "
+                          f"{vertical_force_share(normals, force):.3f} (1/3 isotropic)."))
+    return out
+
+
+def strain_per_cycle(rows: list[dict], path: Path, name: str) -> Path:
+    """Plastic and resilient axial strain (%) against the cycle number, two panels.
+
+    Unlike :func:`post.plots.cumulative_strain` the strain axis is not cut
+    at zero, since a specimen may end a cycle taller than it started.
+    """
+    n = np.array([r["cycle"] for r in rows])
+    plastic = np.array([np.nan if r.get("plastic_axial_strain") is None else r["plastic_axial_strain"] for r in rows])
+    resilient = np.array([np.nan if r.get("resilient_axial_strain") is None else r["resilient_axial_strain"]
+                          for r in rows])
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True)
+    top.plot(n, 100 * plastic, "o-", color="tab:blue", ms=4, lw=1.5, label=name)
+    top.axhline(0, color="0.5", lw=0.8)
+    top.set_ylabel("Cumulative plastic strain εp (%)")
+    top.set_title(f"{name}: axial strain per load cycle")
+    top.legend(frameon=False)
+    bottom.plot(n, 100 * resilient, "s-", color="tab:green", ms=4, lw=1.5)
+    bottom.set_ylabel("Resilient strain εr (%)")
+    bottom.set_xlabel("Number of load cycles N")
+    bottom.xaxis.get_major_locator().set_params(integer=True)
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+        ax.set_xlim(left=0)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def stress_history(history: pd.DataFrame, series: pd.DataFrame, rows: list[dict], path: Path, title: str) -> Path:
+    """Two panels against the load clock: wall stresses with targets (kPa), and axial strain (%)."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    t = history["time_s"].to_numpy()
+    top.plot(t, history["sig_axial_pa"] / 1e3, color="tab:blue", lw=1.4, label="axial σ1 (top platen)")
+    top.plot(t, history["sig1_target_pa"] / 1e3, color="tab:blue", lw=1, ls="--", label="axial target")
+    top.plot(t, history["sig_lateral_pa"] / 1e3, color="tab:red", lw=1.4, label="lateral σ3 (panels)")
+    top.plot(t, history["sig3_target_pa"] / 1e3, color="tab:red", lw=1, ls="--", label="lateral target")
+    top.set_ylabel("Stress (kPa)")
+    top.legend(frameon=False, ncol=2, fontsize=8, loc="upper right")
+    top.grid(alpha=0.3)
+    top.set_title(title)
+    bottom.plot(series["time_s"], 100 * series["axial_strain"], color="k", lw=1.2, label="axial strain")
+    plastic = [(r["time_s"], r["plastic_axial_strain"]) for r in rows
+               if r.get("plastic_axial_strain") is not None and r["cycle"] > 0]
+    if plastic:
+        # The plastic strain is read at the cycle's stress minimum; mark it at the cycle's end.
+        when, value = np.array(plastic).T
+        bottom.plot(when, 100 * value, "o", color="tab:orange", ms=5, label="plastic strain (cycle end)")
+    bottom.set_xlabel("Load time t (s, from the start of cycle 1)")
+    bottom.set_ylabel("Axial strain εa (%)")
+    bottom.grid(alpha=0.3)
+    bottom.legend(frameon=False, fontsize=8, loc="upper left")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:
+    """Particles (with displacement since cycle 0) and contact lines of the first and last cycle as VTU."""
+    first, last = analysis.first, analysis.last
+    if first is None:
+        return []
+    out_dir.mkdir(parents=True, exist_ok=True)
+    root = out_dir.parent
+    files = []
+    for state in (first, last) if last.cycle != first.cycle else (first,):
+        moved = displacements(first.particles, state.particles)
+        path = vtk.write_particles(state.particles, out_dir / f"particles_c{state.cycle}.vtu", displacement=moved)
+        files.append(_entry(path, root, f"Particles, N = {state.cycle}",
+                            f"{len(state.particles)} particles at the end of cycle {state.cycle}: radius, type, "
+                            "velocity, force, displacement since cycle 0 (Point Gaussian, scale by radius)."))
+        path = vtk.write_contacts(state.contacts, out_dir / f"contacts_c{state.cycle}.vtu")
+        files.append(_entry(path, root, f"Contacts, N = {state.cycle}",
+                            f"{len(state.contacts)} particle-particle contacts as lines between centres, cell "
+                            "data force = normal force magnitude (N)."))
+    return files
+
+
+def read_figures(run_dir) -> dict | None:
+    """``report/figures.json`` of a post-processed folder, or None."""
+    path = Path(run_dir) / REPORT_DIR / FIGURES_FILE
+    return json.loads(path.read_text()) if path.is_file() else None

@@ -95,9 +95,13 @@ def screen_facts(text: str) -> dict:
     }
 
 
-def rock_content_from_dump(path: Path, stone_types: set[int]) -> float | None:
-    """Mass percent of stone-type particles in a particle dump (equal density assumed per type)."""
-    if not path.is_file():
+def rock_content_from_dump(path: Path, atom_types: list[dict]) -> float | None:
+    """Mass percent of stone in a particle dump (one grain density).
+
+    ``atom_types`` are the manifest's entries: each type's phase and the
+    solid volume per sphere volume (below 1 for clumps of overlapping spheres).
+    """
+    if not path.is_file() or not atom_types:
         return None
     with path.open() as handle:
         for line in handle:
@@ -107,9 +111,12 @@ def rock_content_from_dump(path: Path, stone_types: set[int]) -> float | None:
         else:
             return None
     table = pd.read_csv(path, sep=r"\s+", skiprows=9, names=names, usecols=["type", "radius"])
-    mass = table["radius"].to_numpy() ** 3
-    stone = np.isin(table["type"].to_numpy(), list(stone_types))
-    return float(100.0 * mass[stone].sum() / mass.sum())
+    types = np.array([t["atom_type"] for t in atom_types])
+    factor = np.array([t["volume_factor"] for t in atom_types])
+    stone = np.array([t["phase"] == "stone" for t in atom_types])
+    index = np.searchsorted(types, table["type"].to_numpy())
+    volume = table["radius"].to_numpy() ** 3 * factor[index]
+    return float(100.0 * volume[stone[index]].sum() / volume.sum())
 
 
 def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[str], nan_lines: list[str],
@@ -138,8 +145,9 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
         "sigma3_error_max": None,
         "axial_amplitude_error_max": None,
     }
-    stone_types = {i + 1 for i, c in enumerate(manifest.get("design", {}).get("classes", [])) if c["phase"] == "stone"}
-    summary["achieved_rock_content"] = rock_content_from_dump(folder / "dumps" / "particles_c0.txt", stone_types)
+    summary["achieved_rock_content"] = rock_content_from_dump(folder / "dumps" / "particles_c0.txt",
+                                                               sorted(manifest.get("atom_types", []),
+                                                                      key=lambda t: t["atom_type"]))
     if (folder / HISTORY_FILE).is_file():
         history = read_history(folder / HISTORY_FILE)
         summary.update(loading_errors(history, load["sigma3_kpa"] * 1e3, load["sigma1_min_kpa"] * 1e3,

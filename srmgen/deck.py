@@ -41,13 +41,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-import jinja2
 import numpy as np
 
 from . import walls
+from .templating import environment, fmt  # noqa: F401  (fmt: the deck's number format)
 from .timestep import TimestepChoice, choose_timestep, sphere_mass
 
-TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates" / "triaxial"
 DECK_NAME = "in.triaxial"
 
 #: Hook name -> where its fragments go.
@@ -314,16 +313,6 @@ def register_kind(kind: str, spec: ParticleKind) -> None:
 
 
 # --------------------------------------------------------------- numbers
-def fmt(x: float) -> str:
-    """Stable number format for the deck: 10 significant digits, no -0."""
-    if isinstance(x, bool):
-        raise TypeError("bool is not a number here")
-    if isinstance(x, int):
-        return str(x)
-    s = f"{x:.10g}"
-    return "0" if s in ("-0", "0") else s
-
-
 def solid_volume_m3(inputs: DeckInputs) -> float:
     return sum(pc.count * PARTICLE_KINDS[pc.kind].particle_volume_m3(pc) for pc in inputs.particle_classes)
 
@@ -493,19 +482,6 @@ def history_columns(n_panels: int) -> list[tuple[str, str]]:
     return cols
 
 
-def _env() -> jinja2.Environment:
-    env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
-        undefined=jinja2.StrictUndefined,
-        keep_trailing_newline=True,
-        trim_blocks=True,
-        lstrip_blocks=True,
-        autoescape=False,
-    )
-    env.filters["g"] = fmt
-    return env
-
-
 def _class_context(pc: ParticleClass, index: int, seeds: Callable[[], int],
                    cumulative: int) -> dict:
     nf = pc.number_fraction_list()
@@ -562,7 +538,7 @@ def _contact_context(inputs: DeckInputs) -> dict:
 def render_bare(inputs: DeckInputs, restart: str, steps: int) -> str:
     """Benchmark reference deck: the particles of ``restart`` with the same
     contact model and nothing else (templates/triaxial/bare.j2)."""
-    return _env().get_template("bare.j2").render(inp=inputs, P=plan(inputs), restart=restart,
+    return environment().get_template("bare.j2").render(inp=inputs, P=plan(inputs), restart=restart,
                                                  steps=steps, **_contact_context(inputs))
 
 
@@ -597,7 +573,7 @@ def render(inputs: DeckInputs) -> tuple[str, Plan]:
         "hist": history_columns(g.n_panels),
         "dump_cycle_condition": " || ".join(f"${{c}} == {c}" for c in sorted(set(inputs.dump_cycles))),
     }
-    text = _env().get_template("in.triaxial.j2").render(**ctx)
+    text = environment().get_template("in.triaxial.j2").render(**ctx)
     return text, p
 
 
@@ -681,7 +657,7 @@ def render_contact_check(inputs: DeckInputs, probes: Sequence[ContactProbe], ste
     dt_probe = min(ts.dt_s, choose_timestep(min(masses), max(q.kn_n_per_m for q in pairs),
                                             max(q.kt_n_per_m for q in pairs),
                                             safety=inputs.timestep_safety).dt_s)
-    text = _env().get_template("contact_check.j2").render(
+    text = environment().get_template("contact_check.j2").render(
         **_contact_context(inputs), absolute_damping=inputs.absolute_damping, box=box,
         skin=0.25 * min(min(p.radius_i_m, p.radius_j_m) for p in probes), dt=dt_probe,
         floor_type=floor_type, probes=rows, steps=steps,

@@ -58,6 +58,10 @@ def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Pa
         "particles": case.design.particles,
         "coarse_graining": case.design.coarse_graining,
         "timestep": asdict(case.timestep),
+        # solid volume per sphere volume of each atom type (clump spheres overlap)
+        "atom_types": [{"atom_type": pc.atom_type, "phase": pc.phase, "kind": pc.kind,
+                        "volume_factor": float(pc.params.get("overlap_factor", 1.0))}
+                       for pc in case.inputs.particle_classes],
         "design": {"classes": [asdict(c) for c in case.design.classes],
                    "rock_content_percent": case.design.rock_content_percent,
                    "solid_volume_m3": case.design.solid_volume_m3,

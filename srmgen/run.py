@@ -108,7 +108,10 @@ def run(target: str | Path, np: int = 2, runs_root: Path = RUNS_ROOT, show_progr
 
 
 RESTART_RE = re.compile(r"cycle_(\d+)\.restart$")
+# The axial command the deck had learned at a cycle boundary: after cycle k
+# from its cycle line, after preparation (tag 0) from the stiffness probe.
 COMMAND_RE = re.compile(r"^SRMGEN cycle (\d+)/\d+ .* cmd_p (\S+) cmd_q (\S+)", re.MULTILINE)
+PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)", re.MULTILINE)
 
 
 def resume(folder: str | Path, np: int | None = None, show_progress: bool = True,
@@ -133,8 +136,11 @@ def resume(folder: str | Path, np: int | None = None, show_progress: bool = True
     np = np or manifest.get("mpi_ranks") or 2
     variables = {"resume": tag}
     screens = screen_files(folder)
-    commands = {int(c): (p, q) for text in (s.read_text(errors="replace") for s in screens)
-                for c, p, q in COMMAND_RE.findall(text)}
+    texts = [path.read_text(errors="replace") for path in screens]
+    commands = {int(c): (p, q) for text in texts for c, p, q in COMMAND_RE.findall(text)}
+    probes = [match for text in texts for match in PROBE_RE.findall(text)]
+    if probes:
+        commands.setdefault(0, probes[0])
     if cycle in commands:
         variables["cmd_p"], variables["cmd_q"] = commands[cycle]
     screen = f"screen.resume{len(screens)}.txt"

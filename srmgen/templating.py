@@ -12,27 +12,31 @@ from pathlib import Path
 import jinja2
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
+# The cell's templates name each other without their folder; all others by path from templates/.
+SEARCH_PATH = (TEMPLATE_DIR / "triaxial", TEMPLATE_DIR)
 
 
 def fmt(value) -> str:
-    """Stable text for a number in a deck: 10 significant digits, no locale."""
+    """Stable text for a number in a deck: 10 significant digits, no ``-0``, no locale."""
     if isinstance(value, bool):
-        return "yes" if value else "no"
+        raise TypeError("bool is not a number here")
     if isinstance(value, int):
         return str(value)
-    return f"{float(value):.10g}"
+    text = f"{float(value):.10g}"
+    return "0" if text == "-0" else text
 
 
 @lru_cache(maxsize=1)
 def environment() -> jinja2.Environment:
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
+        loader=jinja2.FileSystemLoader([str(p) for p in SEARCH_PATH]),
         undefined=jinja2.StrictUndefined,
         keep_trailing_newline=True,
         trim_blocks=True,
         lstrip_blocks=True,
     )
     env.filters["fmt"] = fmt
+    env.filters["g"] = fmt
     return env
 
 

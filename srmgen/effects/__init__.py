@@ -32,7 +32,7 @@ from typing import Callable
 from ..errors import InputError, require_range
 from ..templating import TEMPLATE_DIR, environment
 
-BUILT_IN = ("rolling_resistance", "cohesion", "rate_damping")
+BUILT_IN = ("rolling_resistance", "cohesion", "rate_damping", "real_shape")
 ENTRY_POINT_GROUP = "srmgen.effects"
 
 
@@ -135,9 +135,9 @@ def pair_matrix(inputs, value_for_pair: Callable[[int, int], float]) -> list[flo
 
 
 def phase_of(inputs, atom_type: int) -> str:
-    if atom_type == inputs.wall_atom_type:
+    if atom_type in (inputs.wall_atom_type, inputs.panel_atom_type):
         return "wall"
-    return next(pc.phase for pc in inputs.particle_classes if pc.atom_type == atom_type)
+    return next(pc.phase for pc in inputs.particle_classes if atom_type in pc.atom_types)
 
 
 __all__ = ["Parameter", "Effect", "available", "apply_all", "fragment", "with_fragments", "pair_matrix",

@@ -1,0 +1,91 @@
+"""The effects library: built-ins change the deck as documented; an outside effect is picked up."""
+import copy
+import os
+import subprocess
+import sys
+
+import pytest
+
+from srmgen import deck, effects, resolve, spec
+from srmgen.errors import InputError
+
+from test_spec import BASE, DECKS
+
+
+def resolved(effect_names, parameters=None):
+    data = copy.deepcopy(BASE)
+    data["effects"] = effect_names
+    if parameters:
+        data["effect_parameters"] = parameters
+    return resolve.resolve(spec.parse_spec(data, DECKS))
+
+
+def matrix_line(text, name):
+    line = next(l for l in text.splitlines() if f"property/global {name} peratomtypepair" in l)
+    values = [float(v) for v in line.split("peratomtypepair")[1].split()[1:]]
+    return values
+
+
+def test_every_built_in_effect_documents_itself():
+    library = effects.available()
+    assert {"rolling_resistance", "cohesion", "rate_damping", "real_shape"} <= set(library)
+    for effect in library.values():
+        assert len(effect.summary) > 200 and effect.parameters
+        for p in effect.parameters:
+            assert p.lo <= p.default <= p.hi and p.unit and p.doc
+
+
+def test_rolling_resistance_enters_pair_and_wall_models():
+    case = resolved(["rolling_resistance"], {"rolling_resistance": {"coefficient": 0.2}})
+    text, _ = deck.render(case.inputs)
+    pair_style = next(l for l in text.splitlines() if l.startswith("pair_style"))
+    wall = next(l for l in text.splitlines() if "wall/gran" in l and l.startswith("fix"))
+    assert "rolling_friction epsd2" in pair_style and "rolling_friction epsd2" in wall
+    values = matrix_line(text, "coefficientRollingFriction")
+    assert len(values) == case.inputs.n_types ** 2 and set(values) == {0.2}
+
+
+def test_cohesion_acts_between_soil_grains_only():
+    case = resolved(["cohesion"], {"cohesion": {"energy_density_j_m3": 5e5}})
+    text, _ = deck.render(case.inputs)
+    values = matrix_line(text, "cohesionEnergyDensity")
+    n = case.inputs.n_types
+    for i in range(1, n + 1):
+        for j in range(1, n + 1):
+            both_soil = effects.phase_of(case.inputs, i) == effects.phase_of(case.inputs, j) == "soil"
+            assert values[(i - 1) * n + (j - 1)] == (5e5 if both_soil else 0.0)
+    assert "cohesion sjkr" in next(l for l in text.splitlines() if l.startswith("pair_style"))
+
+
+def test_rate_damping_scales_the_dashpots():
+    base, damped = resolved([]), resolved(["rate_damping"], {"rate_damping": {"factor": 1.5}})
+    for pair, law in base.inputs.contact.items():
+        assert damped.inputs.contact[pair].gamman == pytest.approx(1.5 * law.gamman)
+        assert damped.inputs.contact[pair].kn_n_per_m == law.kn_n_per_m
+
+
+@pytest.mark.parametrize("names, parameters, field", [
+    (["rolling_resistance"], {"rolling_resistance": {"coefficient": 2.0}}, "effect_parameters.rolling_resistance.coefficient"),
+    (["cohesion"], {"cohesion": {"strength": 1.0}}, "effect_parameters.cohesion.strength"),
+    (["gravity_waves"], None, "effects"),
+    ([], {"cohesion": {}}, "effect_parameters.cohesion"),
+])
+def test_bad_effect_input(names, parameters, field):
+    with pytest.raises(InputError) as info:
+        resolved(names, parameters)
+    assert info.value.field == field
+
+
+def test_an_effect_defined_outside_the_package_is_picked_up(repo, tmp_path):
+    folder = repo / "docs" / "examples" / "effects"
+    code = ("import copy, sys; sys.path.insert(0, 'tests');"
+            "from test_effects import resolved, matrix_line; from srmgen import deck;"
+            "base = resolved([]); stiff = resolved(['stiffer_stones'], {'stiffer_stones': {'factor': 3.0}});"
+            "print(matrix_line(deck.render(base.inputs)[0], 'kn')[0], matrix_line(deck.render(stiff.inputs)[0], 'kn')[0])")
+    env = {**os.environ, "SRMGEN_EFFECT_PATH": str(folder)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=repo, check=True)
+    base_kn, stiff_kn = map(float, out.stdout.split())
+    # atom type 1 is the stone class: its stone-stone kn is tripled, nothing else needed
+    assert stiff_kn == pytest.approx(3.0 * base_kn)
+    without = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=repo)
+    assert without.returncode != 0 and "unknown effect 'stiffer_stones'" in without.stderr

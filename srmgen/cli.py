@@ -214,13 +214,17 @@ def cmd_report(args) -> int:
     return 0
 
 
+def _check_spheres(multisphere, n: int) -> None:
+    try:
+        multisphere.check_budget(n)
+    except ValueError as exc:
+        raise InputError("--spheres", str(exc), "1..1000") from None
+
+
 def cmd_shapes_show(args) -> int:
     from . import multisphere, shapes
 
-    try:
-        multisphere.check_budget(args.spheres)
-    except ValueError as exc:
-        raise InputError("--spheres", str(exc), "1..1000") from None
+    _check_spheres(multisphere, args.spheres)
     meshes = shapes.load_templates()
     fills = None if args.no_fill else [multisphere.fill(m, args.spheres) for m in meshes]
     print(shapes.render_templates(args.out, meshes=meshes, fills=fills))
@@ -232,10 +236,7 @@ def cmd_shapes_import(args) -> int:
 
     from . import multisphere, shapes
 
-    try:
-        multisphere.check_budget(args.spheres)
-    except ValueError as exc:
-        raise InputError("--spheres", str(exc), "1..1000") from None
+    _check_spheres(multisphere, args.spheres)
     out = Path(args.out)
     written = []
     for scan in args.scans:
@@ -255,6 +256,39 @@ def cmd_shapes_import(args) -> int:
     _emit({"templates": written}, args.json, [
         f"{w['scan']}: {w['template']}  volume error {100 * w['volume_error']:+.2f} %  moment errors "
         + " ".join(f"{100 * e:+.1f} %" for e in w["moment_error"]) for w in written])
+    return 0
+
+
+def cmd_effects(args) -> int:
+    from . import effects
+
+    library = effects.available()
+    data = {name: {"summary": e.summary, "source": e.source,
+                   "parameters": [asdict(p) for p in e.parameters]} for name, e in library.items()}
+    lines = []
+    for name, e in library.items():
+        lines.append(f"{name}  ({e.source})")
+        lines.extend(f"    {line}" for line in e.summary.splitlines())
+        lines.extend(f"    - {p.name} = {p.default:g} {p.unit} in [{p.lo:g}, {p.hi:g}]: {p.doc}" for p in e.parameters)
+    _emit(data, args.json, lines)
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from post.compare import compare, main_text
+
+    series_map = {}
+    for item in args.map or []:
+        series, sep, run_dir = item.partition("=")
+        if not sep or not series or not run_dir:
+            raise InputError("--map", f"{item!r} is not SERIES=RUN_DIR", "SERIES=RUN_DIR, repeatable")
+        series_map[series] = run_dir
+    result = compare(args.measurements, args.run_dirs, tolerance=args.tolerance, out_dir=args.out,
+                     series_map=series_map or None)
+    if args.json:
+        print(json.dumps(result.to_json(), indent=2, default=str))
+    else:
+        print(main_text(result))
     return 0
 
 
@@ -356,6 +390,20 @@ def build_parser() -> Parser:
     p.add_argument("--disjoint", action="store_true", help="non-overlapping spheres (for multisphere/break)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_shapes_import)
+
+    p = sub.add_parser("effects", help="the candidate physical effects a case can switch on")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_effects)
+
+    p = sub.add_parser("compare", help="measured data against run folders: errors, where the model fails, plots")
+    p.add_argument("measurements", metavar="MEAS.csv")
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("--tolerance", type=float, default=0.10, help="relative error allowed (default 0.10)")
+    p.add_argument("--out", default="compare", help="folder for the plots (default: compare/)")
+    p.add_argument("--map", action="append", metavar="SERIES=RUN_DIR",
+                   help="pair a measured series with a run folder explicitly (repeatable)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("demo", help="the default case end to end")
     p.add_argument("--out", default=None, help="run folder (default: runs/demo-<time>)")

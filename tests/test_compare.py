@@ -1,0 +1,190 @@
+"""post.compare on a real smoke run folder: matching, error values, verdicts, trends, plots, bad input.
+
+The measured CSVs are written here; the simulated side is always the real
+run of the ``smoke_run`` fixture (and one real failed run), and every
+expected number is computed in the test from that run's own metrics.
+"""
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from post import compare as cmp
+from post.rundir import compute
+from srmgen.errors import InputError
+from srmgen.generate import generate
+from srmgen.run import run
+
+COLUMNS = ["series_id", "quantity", "cycle", "value", "unit", "frequency_hz", "sigma3_kpa", "sigma1_min_kpa",
+           "sigma1_max_kpa", "rock_content_percent", "n0"]
+#: The loading and material of decks/smoke.toml as its resolved case states them.
+SMOKE = {"frequency_hz": 10.0, "sigma3_kpa": 200.0, "sigma1_min_kpa": 200.0, "sigma1_max_kpa": 320.0,
+         "rock_content_percent": 30.0, "n0": 0.40}
+
+
+@pytest.fixture(scope="module")
+def sim(smoke_run) -> pd.DataFrame:
+    """The run's per-cycle quantities straight from post.rundir (cycle-indexed)."""
+    rows = compute(smoke_run)["cycles"]
+    table = pd.DataFrame([{k: r.get(k) for k in ("cycle", *cmp.QUANTITIES)} for r in rows]).astype(float)
+    assert list(table["cycle"]) == [0, 1, 2]
+    return table.set_index("cycle")
+
+
+@pytest.fixture(scope="module")
+def failed_run(tmp_path_factory, repo):
+    """A real failed run: LIGGGHTS cannot open a wall mesh (a few seconds)."""
+    folder = generate(repo / "decks" / "smoke.toml", out=tmp_path_factory.mktemp("failed") / "broken")
+    (folder / "meshes" / "top.stl").unlink()
+    run(folder, np=2, show_progress=False, timeout_s=300)
+    return folder
+
+
+def write_csv(path, points, **conditions):
+    """Measured points [(series, quantity, cycle, value)] as a CSV in fractions, with the smoke's conditions."""
+    rows = [{"series_id": s, "quantity": q, "cycle": n, "value": v, "unit": "fraction",
+             **{**SMOKE, **conditions.get(s, {})}} for s, q, n, v in points]
+    pd.DataFrame(rows, columns=COLUMNS).to_csv(path, index=False)
+    return path
+
+
+def at(sim, quantity, cycle):
+    return float(np.interp(cycle, sim.index, sim[quantity]))
+
+
+def row(comparison, series, quantity, phase):
+    table = comparison.table
+    hit = table[(table.series_id == series) & (table.quantity == quantity) & (table.phase == phase)]
+    assert len(hit) == 1
+    return hit.iloc[0]
+
+
+# ------------------------------------------------------------------ error values
+def test_error_values_are_those_computed_from_the_runs_metrics(tmp_path, smoke_run, sim):
+    cycles = np.array([1.0, 1.5, 2.0])
+    measured = np.array([1.0e-3, 5.0e-4, -1.0e-3])
+    csv = write_csv(tmp_path / "m.csv", [("S", "plastic_axial_strain", n, v) for n, v in zip(cycles, measured)]
+                    + [("S", "plastic_axial_strain", 40.0, 2.0e-3)])        # beyond the 2 simulated cycles
+    result = cmp.compare(csv, [smoke_run])
+    simulated = np.array([at(sim, "plastic_axial_strain", n) for n in cycles])
+    residual = simulated - measured
+    rel = np.abs(residual) / np.abs(measured)     # the floor (1 % of 2e-3) is below every |measured| here
+
+    everything = row(result, "S", "plastic_axial_strain", "all")
+    assert everything.n_measured == 4 and everything.n_usable == 3 and everything.n_points == 3
+    assert everything.rmse == pytest.approx(np.sqrt(np.mean(residual ** 2)), rel=1e-12)
+    assert everything.max_rel_error == pytest.approx(rel.max(), rel=1e-12)
+    assert everything.last_rel_error == pytest.approx(rel[-1], rel=1e-12)
+    assert everything.mean_residual == pytest.approx(residual.mean(), rel=1e-12)
+    # common range 1..2 -> the early phase ends at its middle, 1.5 (< 10 cycles)
+    assert everything.split_cycle == pytest.approx(1.5)
+    early, late = row(result, "S", "plastic_axial_strain", "early"), row(result, "S", "plastic_axial_strain", "late")
+    assert early.n_points == 2 and late.n_points == 1
+    assert early.rmse == pytest.approx(np.sqrt(np.mean(residual[:2] ** 2)), rel=1e-12)
+    assert early.last_rel_error == pytest.approx(rel[1], rel=1e-12)
+    assert late.max_rel_error == pytest.approx(rel[2], rel=1e-12)
+    assert everything.passed == (rel[-1] <= 0.10 and rel[2] <= 0.10)
+
+
+def test_a_series_equal_to_the_simulation_passes_with_no_error(tmp_path, smoke_run, sim):
+    points = [("S", q, n, sim.at[n, q]) for q in cmp.QUANTITIES for n in (1.0, 2.0)]
+    result = cmp.compare(write_csv(tmp_path / "m.csv", points), [smoke_run], out_dir=tmp_path / "out")
+    assert set(result.table.quantity) == set(cmp.QUANTITIES)
+    assert all(r.passed for r in result.results)
+    assert result.table["max_rel_error"].max() < 1e-12
+    assert "passes for all 1 series" in result.statement
+    record = [s for s in result.to_json()["series"] if s["phase"] == "all"][0]
+    assert {"rmse", "max_rel_error", "last_rel_error", "passed"} <= set(record) and record["passed"] is True
+    assert len(result.plots) == 4 and all(p.read_bytes()[:4] == b"\x89PNG" for p in result.plots)
+    assert "pass" in cmp.main_text(result) and "FAIL" not in cmp.main_text(result)
+
+
+def test_a_series_half_again_the_simulation_fails_with_one_third_relative_error(tmp_path, smoke_run, sim):
+    # relative error = |sim - meas| / |meas| = 0.5 sim / 1.5 sim = 1/3 (relative to the measurement, not 0.5)
+    points = [("S", "resilient_axial_strain", n, 1.5 * at(sim, "resilient_axial_strain", n)) for n in (1, 1.5, 2)]
+    csv = write_csv(tmp_path / "m.csv", points)
+    strict = cmp.compare(csv, [smoke_run])
+    everything = row(strict, "S", "resilient_axial_strain", "all")
+    assert everything.max_rel_error == pytest.approx(1 / 3, rel=1e-9)
+    assert everything.last_rel_error == pytest.approx(1 / 3, rel=1e-9)
+    assert everything.mean_rel_residual == pytest.approx(-1 / 3, rel=1e-9)
+    assert not everything.passed
+    assert "resilient axial strain fails" in strict.statement and "under-predicted in 1 of 1 series" in strict.statement
+    assert "median relative residual -33 %" in strict.statement
+    assert row(cmp.compare(csv, [smoke_run], tolerance=0.34), "S", "resilient_axial_strain", "all").passed
+
+
+# ------------------------------------------------------------------ matching
+def test_match_by_conditions_reports_the_unmatched_and_the_map_overrides(tmp_path, smoke_run):
+    points = [(s, "porosity", 1.0, 0.4) for s in ("same", "silent", "other")]
+    csv = write_csv(tmp_path / "m.csv", points, silent={"rock_content_percent": None, "n0": None},
+                    other={"frequency_hz": 5.0})
+    table = cmp.measurements.load(csv)
+    matching = cmp.match(table, [smoke_run])
+    assert [p.series_id for p in matching] == ["same", "silent"]     # missing conditions do not block
+    assert "frequency_hz 5 vs 10" in matching.unmatched_series["other"]
+    assert matching.unmatched_runs == {}
+    forced = cmp.match(table, [smoke_run], series_map={"other": smoke_run})
+    other = [p for p in forced if p.series_id == "other"][0]
+    assert other.how == "series_map" and other.differences == {"frequency_hz": (5.0, 10.0)}
+    nobody = cmp.match(write_csv(tmp_path / "n.csv", points, same={"frequency_hz": 5.0},
+                                 silent={"frequency_hz": 5.0}, other={"frequency_hz": 5.0}), [smoke_run])
+    assert list(nobody) == [] and smoke_run.name in nobody.unmatched_runs
+    with pytest.raises(InputError) as bad:
+        cmp.match(table, [smoke_run], series_map={"VCI99": smoke_run})
+    assert bad.value.field == "series_map"
+
+
+def test_a_residual_growing_with_rock_content_is_found(tmp_path, smoke_run, sim):
+    # meas = sim / (1 + b x) makes the relative residual (sim - meas) / meas exactly b x
+    b, rock = 0.004, (10.0, 30.0, 50.0, 70.0)
+    points = [(f"R{x:g}", "porosity", n, sim.at[n, "porosity"] / (1 + b * x)) for x in rock for n in (1.0, 2.0)]
+    conditions = {f"R{x:g}": {"rock_content_percent": x} for x in rock}
+    csv = write_csv(tmp_path / "m.csv", points, **conditions)
+    # by conditions only R30 is the smoke run's test ...
+    by_conditions = cmp.compare(csv, [smoke_run])
+    assert [p.series_id for p in by_conditions.matching] == ["R30"] and by_conditions.trends == []
+    mapped = cmp.compare(csv, [smoke_run], series_map={s: smoke_run for s in conditions})   # ... the map pairs all
+    assert [(t["quantity"], t["condition"]) for t in mapped.trends] == [("porosity", "rock_content_percent")]
+    trend = mapped.trends[0]
+    assert trend["slope"] == pytest.approx(b, rel=1e-9) and trend["correlation"] == pytest.approx(1.0, abs=1e-12)
+    assert trend["n_series"] == 4
+    assert "clearly grows with rock_content_percent" in mapped.statement
+    assert "fails" in mapped.statement and "R10" in mapped.statement   # R10 (4 %) passes, R30..R70 fail
+    assert row(mapped, "R10", "porosity", "all").passed and not row(mapped, "R70", "porosity", "all").passed
+
+
+# ------------------------------------------------------------------ bad input
+def test_bad_input_names_the_field(tmp_path, smoke_run, failed_run):
+    csv = write_csv(tmp_path / "m.csv", [("S", "porosity", 1.0, 0.4)])
+    cases = [
+        (lambda: cmp.compare(tmp_path / "absent.csv", [smoke_run]), "measurements", "does not exist"),
+        (lambda: cmp.compare(csv, [tmp_path]), "run folder", "status.json"),
+        (lambda: cmp.compare(csv, [tmp_path / "nowhere"]), "run folder", "not a directory"),
+        (lambda: cmp.compare(csv, [failed_run]), "run folder", "'failed'"),
+        (lambda: cmp.compare(csv, []), "run_dirs", "no run folder"),
+        (lambda: cmp.compare(csv, [smoke_run], tolerance=0), "tolerance", "out of range"),
+        (lambda: cmp.compare(write_csv(tmp_path / "late.csv", [("S", "porosity", 100.0, 0.4)]), [smoke_run]),
+         "measurements.cycle", "no paired series"),
+    ]
+    for call, field, words in cases:
+        with pytest.raises(InputError) as caught:
+            call()
+        assert caught.value.field == field and words in caught.value.problem, (field, str(caught.value))
+    pairing = cmp.match(write_csv(tmp_path / "late.csv", [("S", "porosity", 100.0, 0.4)]), [smoke_run])[0]
+    with pytest.raises(InputError) as caught:
+        cmp.errors(pairing, "porosity")
+    assert caught.value.field == "measurements.cycle" and "0 .. 2" in caught.value.problem
+    with pytest.raises(InputError) as caught:
+        cmp.errors(pairing, "volumetric_strain")
+    assert caught.value.field == "quantity"
+
+
+def test_a_series_beyond_the_simulation_is_skipped_not_dropped(tmp_path, smoke_run, sim):
+    points = [("S", "porosity", 1.0, sim.at[1.0, "porosity"]), ("S", "volumetric_strain", 50.0, 0.01)]
+    result = cmp.compare(write_csv(tmp_path / "m.csv", points), [smoke_run])
+    assert set(result.table.quantity) == {"porosity"}
+    assert list(result.skipped) == [f"S/{smoke_run.name}/volumetric_strain"]
+    assert "Skipped" in result.statement and result.to_json()["skipped"]
+    assert math.isnan(row(result, "S", "porosity", "late").rmse)

@@ -1,0 +1,43 @@
+"""Stones as multisphere clumps in the triaxial cell, on two ranks (the real_shape effect)."""
+import json
+import tomllib
+
+import numpy as np
+import tomli_w
+
+from post.readers import last_snapshot
+from srmgen.run import run
+
+
+def test_stone_bearing_smoke_case_runs_rigid_and_on_target(repo, tmp_path):
+    case = tomllib.loads((repo / "decks" / "smoke.toml").read_text())
+    case.update(name="smoke_shape", cycles=1, effects=["real_shape"])
+    case["material"]["gradation"] = str(repo / "decks" / "gradation_jinan.toml")
+    path = tmp_path / "smoke_shape.toml"
+    path.write_text(tomli_w.dumps(case))
+    folder = run(path, np=2, runs_root=tmp_path / "runs", show_progress=False, timeout_s=1500)
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["status"] == "complete", summary["failure"]      # includes: no atom lost
+    assert abs(summary["achieved_porosity"] - case["material"]["n0"]) <= 0.02
+    assert abs(summary["achieved_rock_content"] - case["material"]["rock_content_percent"]) <= 2.0
+    manifest = json.loads((folder / "manifest.json").read_text())
+    stone_types = [t["atom_type"] for t in manifest["atom_types"] if t["kind"] == "multisphere"]
+    assert stone_types, "no clump class in the deck"
+    # every clump rigid: its 20 spheres (inserted with consecutive ids) keep their distances
+    before, after = (last_snapshot(folder / "dumps" / f"particles_c{k}.txt").data for k in (0, 1))
+    spheres = before[before["type"].isin(stone_types)].sort_values("id")
+    moved = after.set_index("id").loc[spheres["id"]]
+    body = (spheres["id"].to_numpy() - spheres["id"].min()) // 20
+    assert np.bincount(body).min() == np.bincount(body).max() == 20
+    xyz0 = spheres[["x", "y", "z"]].to_numpy().reshape(-1, 20, 3)
+    xyz1 = moved[["x", "y", "z"]].to_numpy().reshape(-1, 20, 3)
+    d0 = np.linalg.norm(xyz0[:, :, None] - xyz0[:, None], axis=-1)
+    d1 = np.linalg.norm(xyz1[:, :, None] - xyz1[:, None], axis=-1)
+    # dump custom prints 6 significant digits: the largest rounding a distance can carry
+    largest = np.abs(np.concatenate([xyz0, xyz1])).max()
+    resolution_m = 2 * np.sqrt(3) * 0.5 * 10.0 ** (np.floor(np.log10(largest)) - 5)
+    assert np.abs(d1 - d0).max() <= resolution_m
+    # a deformable body would change by its contact overlaps (percents of a radius), far above that
+    assert resolution_m < 0.01 * spheres["radius"].min()
+    # and the bodies did move: the check is not on a frozen packing
+    assert np.abs(xyz1 - xyz0).max() > 1e-6

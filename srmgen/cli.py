@@ -13,6 +13,7 @@ from dataclasses import asdict
 
 from . import contact, gradation, porosity, roller
 from .errors import InputError
+from .liggghts import LiggghtsNotFound
 
 EXIT_BAD_INPUT = 2
 
@@ -416,6 +417,9 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return args.func(args)
     except InputError as exc:
+        print(f"srmgen: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except LiggghtsNotFound as exc:
         print(f"srmgen: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
 

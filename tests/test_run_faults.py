@@ -98,3 +98,13 @@ def test_liggghts_killed_mid_cycle_is_failed_then_resumed_to_the_same_cycle_coun
     history = (folder / "history.txt").read_text().splitlines()
     steps = [float(line.split()[0]) for line in history[1:] if not line.startswith("#")]
     assert steps == sorted(steps) and len(set(steps)) == len(steps)   # no rows twice after the rewind
+
+
+def test_a_missing_liggghts_binary_is_named_and_leaves_the_folder_runnable(tmp_path, repo):
+    env = {**os.environ, "SRMGEN_LIGGGHTS": str(tmp_path / "no-liggghts")}
+    folder = generate(repo / "decks" / "smoke.toml", out=tmp_path / "nobinary")
+    result = subprocess.run([sys.executable, "-m", "srmgen.cli", "run", str(folder), "--quiet"],
+                            capture_output=True, text=True, env=env)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "LIGGGHTS binary not found" in result.stderr and "apt-get install" in result.stderr
+    assert runfolder.status(folder)["status"] == "generated"      # nothing started, nothing lost

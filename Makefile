@@ -6,5 +6,6 @@ demo:
 	./scripts/demo.sh
 test:
 	./scripts/test.sh
+# Each benchmark prints its own figures; they take minutes each on two cores.
 bench: setup
-	./.venv/bin/python benchmarks/run_all.py
+	for b in benchmarks/bench_*.py; do ./.venv/bin/python "$$b" || exit 1; done

@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from . import runfolder
+
 HISTORY_FILE = "history.txt"
 TOLERANCE = 0.05                 # sigma3 and axial amplitude must stay within 5 %
 CARRY_FRACTION = 0.9             # a cycle whose axial peak stays below 90 % of target was not carried
@@ -187,6 +189,5 @@ def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted)
 
 
 def _read_manifest(folder: Path) -> dict:
-    import json
-    path = folder / "manifest.json"
-    return json.loads(path.read_text()) if path.is_file() else {}
+    path = folder / runfolder.MANIFEST_FILE
+    return runfolder.read_json(path) if path.is_file() else {}

@@ -169,7 +169,7 @@ def _rewind_history(folder: Path, cycle: int, keep_as: str) -> None:
 def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_progress: bool,
              timeout_s: float | None, start_cycle: int = 0) -> Path:
     manifest = runfolder.read_json(folder / runfolder.MANIFEST_FILE)
-    cycles = int(manifest.get("cycles") or _cycles_from_spec(folder))
+    cycles = int(manifest["cycles"])
     log_name = LOG_FILE if screen_name == SCREEN_FILE else screen_name.replace("screen.", "log.").replace(".txt", ".liggghts")
     args = liggghts.command(deck.DECK_NAME, np=np, log_file=log_name, variables=variables)
     manifest.update({"mpi_ranks": np, "liggghts_command": args, "started": manifest.get("started",
@@ -214,13 +214,6 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
     runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)
     runfolder.set_status(folder, summary["status"], reason=summary.get("failure", ""))
     return folder
-
-
-def _cycles_from_spec(folder: Path) -> int:
-    import tomllib
-
-    from .generate import RESOLVED_SPEC
-    return int(tomllib.loads((folder / RESOLVED_SPEC).read_text())["cycles"])
 
 
 def _stop(proc: subprocess.Popen) -> None:

@@ -203,6 +203,7 @@ class DeckInputs:
     effects: tuple[Effect, ...] = ()
     gravity_m_s2: float = 9.81
     absolute_damping: bool = False
+    pair_normal_model: str = "hooke/stiffness"   # grain-grain contacts; walls stay hooke/stiffness
     history_points_per_cycle: int = 50
     porosity_tolerance: float = 0.02
     prep_friction_scales: tuple[float, ...] = (1.0, 0.7, 0.5, 0.35, 0.25, 0.18, 0.12, 0.08, 0.05, 0.02, 0.0)
@@ -531,7 +532,7 @@ def _contact_context(inputs: DeckInputs) -> dict:
     return {
         "n_types": n, "kn": table("kn_n_per_m"), "kt": table("kt_n_per_m"), "gamman": table("gamman"),
         "gammat": table("gammat"), "friction": table("friction"), "hooks": hooks,
-        "pair_model_extra": " ".join(hooks["pair_model"]),
+        "pair_model_extra": " ".join(hooks["pair_model"]), "pair_normal_model": inputs.pair_normal_model,
     }
 
 

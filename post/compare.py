@@ -139,6 +139,32 @@ def run_conditions(path: Path) -> dict:
     return {k: v if isinstance(v, str) or v is None else float(v) for k, v in values.items()}
 
 
+def synthetic_measurements(run_dir, series_id: str, noise_rel: float = 0.0, seed: int = 0,
+                           quantities=QUANTITIES) -> pd.DataFrame:
+    """A run's per-cycle quantities as a measurement table (tidy schema), with noise.
+
+    For twin experiments: a model run stands in for a laboratory test. Each
+    value gets Gaussian noise of ``noise_rel`` times its magnitude, which is
+    also written as its ``uncertainty``. The run's conditions fill the
+    condition columns, so the table matches runs of the same case.
+    """
+    require_range("noise_rel", noise_rel, 0.0, 1.0)
+    sim = simulation(run_dir)
+    rng = np.random.default_rng(seed)
+    rows = []
+    for q in quantities:
+        known = sim.cycles[["cycle", q]].dropna()
+        known = known[known["cycle"] > 0]          # the schema's cycles start at N > 0
+        sd = noise_rel * known[q].abs().to_numpy()
+        values = known[q].to_numpy() + rng.normal(0.0, 1.0, len(known)) * sd
+        rows.append(pd.DataFrame({"series_id": series_id, "quantity": q, "cycle": known["cycle"].to_numpy(),
+                                  "value": values, "unit": "fraction", "uncertainty": sd}))
+    table = pd.concat(rows, ignore_index=True)
+    for name in measurements.CONDITIONS:
+        table[name] = sim.conditions.get(name)
+    return table
+
+
 # ------------------------------------------------------------------ matching
 @dataclass(frozen=True)
 class Pairing:

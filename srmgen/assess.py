@@ -21,6 +21,7 @@ from . import runfolder
 
 HISTORY_FILE = "history.txt"
 TOLERANCE = 0.05                 # sigma3 and axial amplitude must stay within 5 %
+PANEL_TOLERANCE = 0.15           # and each lateral panel alone within 15 %
 CARRY_FRACTION = 0.9             # a cycle whose axial peak stays below 90 % of target was not carried
 
 LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.MULTILINE)
@@ -49,18 +50,21 @@ def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float
     """Largest relative errors of the confining and axial loading over the cycles.
 
     ``sigma3_error_max``: max over samples of the loading phase (cycle >= 1)
-    and over panels of |sigma_panel - sigma3| / sigma3.
+    of |sigma_lateral - sigma3| / sigma3, sigma_lateral the specimen's lateral
+    stress (all panels' force over their area: what a membrane applies).
+    ``panel_stress_error_max``: the same per panel; a stone knocking on one
+    panel moves it far more than the mean.
     ``axial_amplitude_error_max``: max over cycles of
     |(max - min)/2 of the measured axial stress - target amplitude| / target amplitude.
     ``peak_stress_ratio``: the largest sigma1/sigma3 the specimen carried.
     """
     loading = history[history["cycle"] >= 1]
     if loading.empty:
-        return {"sigma3_error_max": None, "axial_amplitude_error_max": None, "peak_stress_ratio": None,
-                "cycles_carried": 0}
+        return {"sigma3_error_max": None, "panel_stress_error_max": None, "axial_amplitude_error_max": None,
+                "peak_stress_ratio": None, "cycles_carried": 0}
     panels = [c for c in loading.columns if re.fullmatch(r"sig_p\d+_pa", c)] or ["sig_lateral_pa"]
-    lateral = loading[panels].to_numpy()
-    sigma3_error = float(np.max(np.abs(lateral - sigma3_pa)) / sigma3_pa)
+    sigma3_error = float(np.max(np.abs(loading["sig_lateral_pa"].to_numpy() - sigma3_pa)) / sigma3_pa)
+    panel_error = float(np.max(np.abs(loading[panels].to_numpy() - sigma3_pa)) / sigma3_pa)
     amplitude = 0.5 * (sigma1_max_pa - sigma1_min_pa)
     per_cycle = loading.groupby("cycle")["sig_axial_pa"].agg(["min", "max"])
     measured = 0.5 * (per_cycle["max"] - per_cycle["min"])
@@ -69,6 +73,7 @@ def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float
     ratio = loading["sig_axial_pa"] / loading["sig_lateral_pa"].where(loading["sig_lateral_pa"] > 0)
     return {
         "sigma3_error_max": sigma3_error,
+        "panel_stress_error_max": panel_error,
         "axial_amplitude_error_max": amplitude_error,
         "peak_stress_ratio": float(np.nanmax(ratio.to_numpy())),
         "target_stress_ratio": sigma1_max_pa / sigma3_pa,
@@ -145,6 +150,7 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
         "returncode": returncode,
         "errors": errors,
         "sigma3_error_max": None,
+        "panel_stress_error_max": None,
         "axial_amplitude_error_max": None,
     }
     summary["achieved_rock_content"] = rock_content_from_dump(folder / "dumps" / "particles_c0.txt",
@@ -180,11 +186,12 @@ def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted)
     if first_bad is not None:
         return (f"specimen failed: the axial stress could not follow its target from cycle {first_bad}; peak "
                 f"sigma1/sigma3 reached {summary['peak_stress_ratio']:.2f} of {summary['target_stress_ratio']:.2f}")
-    for key in ("sigma3_error_max", "axial_amplitude_error_max"):
+    for key, limit in (("sigma3_error_max", TOLERANCE), ("axial_amplitude_error_max", TOLERANCE),
+                       ("panel_stress_error_max", PANEL_TOLERANCE)):
         value = summary.get(key)
-        if value is None or not math.isfinite(value) or value > TOLERANCE:
+        if value is None or not math.isfinite(value) or value > limit:
             shown = "missing" if value is None else f"{100 * value:.1f} %"
-            return f"servo did not hold its target: {key} = {shown} (limit {100 * TOLERANCE:g} %)"
+            return f"servo did not hold its target: {key} = {shown} (limit {100 * limit:g} %)"
     return ""
 
 

@@ -153,6 +153,34 @@ def cmd_run(args) -> int:
     return 0 if summary["status"] == "complete" else 1
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import describe, sweep
+
+    try:
+        result = sweep(args.campaign, executor=args.executor, workers=args.workers, np=args.np,
+                       scheduler=args.scheduler, out=args.out, show_progress=not args.json)
+    except KeyboardInterrupt:
+        # only the dask executor lets Ctrl-C through (its workers die of it); the cases stopped themselves
+        print("srmgen: error: sweep interrupted; each running case stopped and marked its run failed",
+              file=sys.stderr)
+        return 130
+    if args.json:
+        print(json.dumps({"campaign_dir": str(result.folder), "table_csv": str(result.table_csv),
+                          "table_json": str(result.table_json), "plot": str(result.plot), "cases": result.rows()},
+                         indent=2, default=str))
+    else:
+        done = sum(case.status == "complete" for case in result.cases)
+        print(f"{result.folder}: {done}/{len(result.cases)} cases complete")
+        for case in result.cases:
+            if case.plastic_axial_strain is not None:
+                detail = f"  plastic strain {100 * case.plastic_axial_strain:.4g} %"
+            else:
+                detail = f" ({case.failure})" if case.failure else ""
+            print(f"  {case.name} ({describe(case.values)}): {case.status}{detail}")
+        print(f"  table {result.table_csv}, plot {result.plot}")
+    return 0 if result.ok else 1
+
+
 def cmd_diff(args) -> int:
     from .diff import diff
 
@@ -293,6 +321,63 @@ def cmd_compare(args) -> int:
     return 0
 
 
+def _names(values) -> list[str] | None:
+    """Names given as repeated words or comma lists: ``--effects a b`` or ``--effects a,b``."""
+    return [n for v in values for n in v.split(",") if n] if values else None
+
+
+def _run_options(p) -> None:
+    p.add_argument("--work-dir", default=None, help="where the runs go and are reused from "
+                                                   "(default: runs/diagnose-<case>)")
+    p.add_argument("--replicates", type=int, default=3, help="baseline seeds for the noise floor (default 3)")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks per run (default 1)")
+    p.add_argument("--workers", type=int, default=None, help="runs at a time (default: cores / np)")
+    p.add_argument("--series", nargs="+", default=None, help="measured series to use (default: those matching)")
+    p.add_argument("--quantities", nargs="+", default=None, help="measured quantities to use (default: all)")
+    p.add_argument("--json", action="store_true")
+
+
+def cmd_diagnose(args) -> int:
+    from .diagnose import diagnose
+
+    try:
+        result = diagnose(args.measurements, args.case, effects=_names(args.effects), replicates=args.replicates,
+                          work_dir=args.work_dir, np=args.np, workers=args.workers, series=_names(args.series),
+                          quantities=_names(args.quantities))
+    except RuntimeError as exc:
+        print(f"srmgen: diagnosis failed: {exc}", file=sys.stderr)
+        return 1
+    data = result.to_json()
+    lines = [f"{'effect':22s} {'explained':>9s} {'x default':>9s} {'dchi2':>8s} {'S/N':>6s}  confidence"]
+    lines += [f"{c['effect']:22s} {100 * c['explained_fraction']:8.0f}% {c['scale']:9.2g} {c['delta_chi2']:8.1f} "
+              f"{c['signal_to_noise']:6.1f}  {100 * c['confidence']:.0f} %" + ("" if c["resolvable"] else
+                                                                             "  (not resolvable)")
+              for c in data["ranking"]]
+    lines += ["", f"verdict: {data['verdict']}", data["statement"]]
+    _emit(data, args.json, lines)
+    return 0
+
+
+def cmd_calibrate(args) -> int:
+    from .calibrate import calibrate
+
+    try:
+        result = calibrate(args.measurements, args.case, args.effect, parameter=args.parameter,
+                           work_dir=args.work_dir, np=args.np, workers=args.workers, replicates=args.replicates,
+                           max_runs=args.max_runs, out=args.out, series=_names(args.series),
+                           quantities=_names(args.quantities))
+    except RuntimeError as exc:
+        print(f"srmgen: calibration failed: {exc}", file=sys.stderr)
+        return 1
+    data = result.to_json()
+    lines = [f"{args.effect}.{data['parameter']} = {data['value']:.4g}",
+             f"misfit (RMS of residual / noise): baseline {data['baseline_error_rms']:.3g} -> "
+             f"{data['error_rms']:.3g} ({100 * data['error_reduction']:.0f} % less)",
+             f"calibrated case: {data['case_file']}", f"ledger: {data['ledger']}", f"plot: {data['plot']}"]
+    _emit(data, args.json, lines)
+    return 0
+
+
 def cmd_demo(args) -> int:
     from . import demo
     return demo.main(args)
@@ -355,6 +440,16 @@ def build_parser() -> Parser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_run)
 
+    p = sub.add_parser("sweep", help="run every case of a campaign (base case x grid of overrides) and tabulate")
+    p.add_argument("campaign", metavar="CAMPAIGN.toml")
+    p.add_argument("--executor", choices=["local", "dask"], default="local")
+    p.add_argument("--workers", type=int, default=None, help="cases at a time (default: cpu count // np)")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks per case (default 1)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (with --executor dask)")
+    p.add_argument("--out", help="campaign folder to create (default: campaigns/<name>-<time>)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_sweep)
+
     p = sub.add_parser("diff", help="inputs and metrics of two run folders side by side")
     p.add_argument("a")
     p.add_argument("b")
@@ -405,6 +500,23 @@ def build_parser() -> Parser:
                    help="pair a measured series with a run folder explicitly (repeatable)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("diagnose", help="which candidate effect explains the misfit to measurements")
+    p.add_argument("measurements", metavar="MEAS.csv")
+    p.add_argument("case", metavar="CASE.toml")
+    p.add_argument("--effects", nargs="+", default=None, help="candidate effects (default: all the case lacks)")
+    _run_options(p)
+    p.set_defaults(func=cmd_diagnose)
+
+    p = sub.add_parser("calibrate", help="fit an effect's parameter to measurements; ledger and plot")
+    p.add_argument("measurements", metavar="MEAS.csv")
+    p.add_argument("case", metavar="CASE.toml")
+    p.add_argument("--effect", required=True, help="the effect to add and fit")
+    p.add_argument("--parameter", default=None, help="its parameter to fit (default: its first)")
+    p.add_argument("--max-runs", type=int, default=6, help="runs of the effect at most (default 6)")
+    p.add_argument("--out", default=None, help="calibrated case file (default: <work dir>/<case>-calibrated.toml)")
+    _run_options(p)
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("demo", help="the default case end to end")
     p.add_argument("--out", default=None, help="run folder (default: runs/demo-<time>)")

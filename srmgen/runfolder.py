@@ -23,10 +23,27 @@ MANIFEST_FILE = "manifest.json"
 STATUSES = ("generated", "running", "complete", "failed")
 
 
+class Unwritable(InputError):
+    """A write into an output folder failed (read-only directory, full disk): one line naming the path."""
+
+    def __init__(self, field: str, path: Path, exc: OSError):
+        self.strerror = exc.strerror or str(exc)
+        super().__init__(field, f"cannot write {path}: {self.strerror}", "a writable directory with free space")
+
+
 def write_json_atomic(path: Path, data) -> None:
-    """Write JSON so that readers see the old file or the new one, never a mix."""
+    """Write JSON so that readers see the old file or the new one, never a mix.
+
+    Raises
+    ------
+    Unwritable
+        The folder cannot be written (read-only, full); the old file is kept.
+    """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    except OSError as exc:
+        raise Unwritable("run folder", path, exc) from None
     try:
         with os.fdopen(fd, "w") as handle:
             json.dump(data, handle, indent=2, sort_keys=True)
@@ -34,8 +51,10 @@ def write_json_atomic(path: Path, data) -> None:
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise Unwritable("run folder", path, exc) from None
         raise
 
 
@@ -105,6 +124,10 @@ class Staging:
     def __exit__(self, exc_type, exc, tb):
         if exc_type is not None:
             shutil.rmtree(self.path, ignore_errors=True)
+        # A full or read-only disk met while writing is the destination's fault, not a bug;
+        # it is named by the destination, not by the hidden staging name.
+        if isinstance(exc, (OSError, Unwritable)):
+            raise Unwritable("--out", self.destination, exc) from None
         return False
 
     def commit(self) -> Path:

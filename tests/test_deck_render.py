@@ -88,7 +88,8 @@ def test_effect_hooks_are_rendered_in_place(inputs):
     assert "tangential history rolling_friction cdt" in pair_line
     assert "tangential history rolling_friction cdt" in wall_line
     assert text.index("fix m_fric") < text.index("fix m_roll") < text.index("pair_style")
-    assert text.index("label after_prep_output") < text.index("# loading hook here") < text.index("label loading")
+    # after the loading label, where a resumed run enters too
+    assert text.index("label after_prep_output") < text.index("label loading") < text.index("# loading hook here")
     with pytest.raises(ValueError, match="unknown hook"):
         Effect("nowhere", "x")
 

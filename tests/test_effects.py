@@ -20,8 +20,10 @@ def resolved(effect_names, parameters=None):
     return resolve.resolve(spec.parse_spec(data, DECKS))
 
 
-def matrix_line(text, name):
-    line = next(l for l in text.splitlines() if f"property/global {name} peratomtypepair" in l)
+def matrix_line(text, name, phase="loading"):
+    """A per-type-pair property as set for the loading (or, phase="prep", for the preparation)."""
+    lines = [l for l in text.splitlines() if f"property/global {name} peratomtypepair" in l]
+    line = lines[-1] if phase == "loading" else lines[0]
     values = [float(v) for v in line.split("peratomtypepair")[1].split()[1:]]
     return values
 
@@ -43,6 +45,9 @@ def test_rolling_resistance_enters_pair_and_wall_models():
     assert "rolling_friction epsd2" in pair_style and "rolling_friction epsd2" in wall
     values = matrix_line(text, "coefficientRollingFriction")
     assert len(values) == case.inputs.n_types ** 2 and set(values) == {0.2}
+    # the specimen is prepared without it, and the loading value comes after the loading label
+    assert set(matrix_line(text, "coefficientRollingFriction", "prep")) == {0.0}
+    assert text.index("coefficientRollingFriction", text.index("label loading")) > 0
 
 
 def test_cohesion_acts_between_soil_grains_only():
@@ -57,11 +62,18 @@ def test_cohesion_acts_between_soil_grains_only():
     assert "cohesion sjkr" in next(l for l in text.splitlines() if l.startswith("pair_style"))
 
 
-def test_rate_damping_scales_the_dashpots():
+def test_rate_damping_scales_the_dashpots_from_the_loading_on():
     base, damped = resolved([]), resolved(["rate_damping"], {"rate_damping": {"factor": 1.5}})
-    for pair, law in base.inputs.contact.items():
-        assert damped.inputs.contact[pair].gamman == pytest.approx(1.5 * law.gamman)
-        assert damped.inputs.contact[pair].kn_n_per_m == law.kn_n_per_m
+    text, _ = deck.render(damped.inputs)
+    loading = text[text.index("label loading"):]
+    n = base.inputs.n_types
+    gamman = [float(v) for v in next(l for l in loading.splitlines() if l.startswith("fix m_gn")).split()[7:]]
+    for i in range(1, n + 1):
+        for j in range(1, n + 1):
+            assert gamman[(i - 1) * n + j - 1] == pytest.approx(1.5 * base.inputs.contact_pair(i, j).gamman)
+    # preparation keeps the baseline dashpots, and the step keeps its margin under the stronger ones
+    assert damped.inputs.contact == base.inputs.contact
+    assert deck.plan(damped.inputs).timestep.dt_s < deck.plan(base.inputs).timestep.dt_s
 
 
 @pytest.mark.parametrize("names, parameters, field", [

@@ -44,6 +44,12 @@ class Parameter:
     hi: float
     unit: str
     doc: str
+    log: bool = False          # calibration searches log(value): the value spans decades
+
+    def search_bounds(self) -> tuple[float, float]:
+        """Bounds a calibration searches in; a log parameter bounded by 0 starts at default / 100."""
+        lo = self.lo if not (self.log and self.lo <= 0) else self.default / 100.0
+        return lo, self.hi
 
 
 @dataclass(frozen=True)

@@ -9,10 +9,12 @@ model (sjkr) adds an attractive normal force k_c * A between touching grains,
 with A the contact area and k_c the cohesion energy density (J/m^3). Here it acts
 between soil grains only (stone-stone, stone-soil and wall contacts stay dry), so
 it stiffens and strengthens the matrix that fills the stone skeleton. With the
-study's soft contacts values below about 1e5 J/m^3 are invisible.
+study's soft contacts values below about 1e5 J/m^3 are invisible. The
+cohesion acts from the start of loading (the specimen is prepared dry), so
+runs with and without it load the same packing.
 """
 PARAMETERS = (
-    Parameter("energy_density_j_m3", 3e5, 0.0, 1e8, "J/m^3", "cohesion energy density of soil-soil contacts"),
+    Parameter("energy_density_j_m3", 3e5, 0.0, 1e8, "J/m^3", "cohesion energy density of soil-soil contacts", log=True),
 )
 
 
@@ -25,5 +27,6 @@ def apply(inputs, params):
     return with_fragments(
         inputs,
         fragment(NAME, "pair_model"),
-        fragment(NAME, "materials", n_types=inputs.n_types, values=pair_matrix(inputs, value)),
+        fragment(NAME, "materials", n_types=inputs.n_types, values=pair_matrix(inputs, lambda i, j: 0.0)),
+        fragment(NAME, "before_loading", n_types=inputs.n_types, values=pair_matrix(inputs, value)),
     )

@@ -18,16 +18,21 @@ small overlaps: the resilient strain falls (stiffer unloading), the plastic
 strain of the first cycles grows. Only grain-grain contacts change; walls stay
 elastic. k1 matches the baseline hooke/stiffness kn of each type's mean grain
 (hooke/hysteresis derives k1 from a Young's modulus, and sets kt = k1).
+The model is in place from the start (LIGGGHTS cannot switch contact models
+on a packing), but the specimen is prepared nearly elastic (plasticity depth
+0.5) and the chosen depth acts from the start of loading.
 """
 PARAMETERS = (
     Parameter("plasticity_depth", 0.05, 0.002, 0.5, "-",
-              "phiF: overlap, per effective diameter, at which unloading reaches stiffness_ratio * k1"),
+              "phiF: overlap, per effective diameter, at which unloading reaches stiffness_ratio * k1", log=True),
     Parameter("stiffness_ratio", 2.0, 1.05, 5.0, "-", "k2max / k1: the stiffest unloading branch"),
 )
 POISSON = 0.3
 #: hooke/hysteresis scales k1 with (m v^2)^0.2; any value works once the moduli are matched to it.
 CHARACTERISTIC_VELOCITY_M_S = 1.0
 MIN_RESTITUTION = 0.0501
+#: phiF while the specimen is prepared: k2 stays within about 1 % of k1 at the prepared overlaps
+PREP_DEPTH = 0.5
 
 
 def _mean_grain(pc) -> tuple[float, float]:
@@ -81,10 +86,11 @@ def apply(inputs, params):
     changed = replace(inputs, pair_normal_model="hooke/hysteresis",
                       # unloading runs at up to stiffness_ratio * k1: shorten the step to match
                       timestep_safety=inputs.timestep_safety / math.sqrt(ratio))
+    common = dict(n_types=n, youngs=youngs, poisson=[POISSON] * n,
+                  restitution=pair_matrix(inputs, lambda i, j: restitution(inputs, i, j, grains)),
+                  velocity=CHARACTERISTIC_VELOCITY_M_S, ratio=[ratio] * n * n, adhesion=[0.0] * n * n)
     return with_fragments(
         changed,
-        fragment(NAME, "materials", n_types=n, youngs=youngs, poisson=[POISSON] * n,
-                 restitution=pair_matrix(inputs, lambda i, j: restitution(inputs, i, j, grains)),
-                 velocity=CHARACTERISTIC_VELOCITY_M_S, ratio=[ratio] * n * n, adhesion=[0.0] * n * n,
-                 depth=[depth] * n * n),
+        fragment(NAME, "materials", **common, depth=[PREP_DEPTH] * n * n),
+        fragment(NAME, "before_loading", **common, depth=[depth] * n * n),
     )

@@ -10,7 +10,9 @@ of stiffness k_r = 2.25 kt r^2 mu_r^2 at every contact whose torque is capped at
 mu_r * r * Fn; above the cap the contact rolls plastically. It stands in for the
 interlocking of real particle shapes: it raises the peak stress ratio and cuts
 the accumulated plastic strain, strongly (shakedown after the first cycle at
-mu_r = 0.2 on a 600-sphere cell).
+mu_r = 0.2 on a 600-sphere cell). The torque acts from the start of loading:
+the specimen is prepared without it (mu_r = 0), so runs with and without the
+effect load the same packing.
 """
 PARAMETERS = (
     Parameter("coefficient", 0.1, 0.0, 1.0, "-", "rolling friction coefficient mu_r of every pair"),
@@ -22,5 +24,6 @@ def apply(inputs, params):
     return with_fragments(
         inputs,
         fragment(NAME, "pair_model"),
-        fragment(NAME, "materials", n_types=inputs.n_types, values=pair_matrix(inputs, lambda i, j: mu_r)),
+        fragment(NAME, "materials", n_types=inputs.n_types, values=pair_matrix(inputs, lambda i, j: 0.0)),
+        fragment(NAME, "before_loading", n_types=inputs.n_types, values=pair_matrix(inputs, lambda i, j: mu_r)),
     )

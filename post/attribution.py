@@ -1,0 +1,215 @@
+"""Which candidate effect explains the misfit between a model and measurements.
+
+Everything here is plain arithmetic on vectors of *points*: the measured
+(quantity, cycle) pairs a diagnosis compares at. The model's value at each
+point comes from a run folder (:func:`simulated_at`). With
+
+* ``y_meas`` the measurements, ``y_b`` the baseline model (mean of ``k`` seed
+  replicates), ``y_e`` the model with candidate effect ``e`` switched on;
+* ``sigma`` the noise of one specimen at each point: the seed-to-seed
+  standard deviation of the replicates (pooled per quantity, because a few
+  replicates give poor per-point estimates), combined with the measurement
+  uncertainty;
+
+the residual is ``r = y_meas - y_b`` and the *signature* of ``e`` is
+``s_e = y_e - y_b``. Both are whitened by their noise: ``r`` by
+``sigma * sqrt(1 + 1/k)`` (one measured specimen against a mean of ``k``),
+``s_e`` by the same. Each candidate alone is fitted as ``r ~ a_e s_e`` with
+``a_e >= 0`` (an effect is either present or not; a negative amount is not
+that effect). Its ``delta_chi2 = |r|^2 - |r - a_e s_e|^2`` is the misfit it
+removes, and ``explained_fraction = delta_chi2 / |r|^2``.
+
+Noise floor: with no effect missing, ``|r|^2`` follows chi-square with one
+degree of freedom per point, and a candidate's ``delta_chi2`` (a one-sided
+projection of noise) exceeds ``x`` with probability ``P(chi2_1 > x) / 2``. A
+residual is *above noise* when ``P(chi2_n > |r|^2) < alpha``; a candidate
+*explains* it when its ``delta_chi2`` is significant at ``alpha`` after a
+Bonferroni correction over the candidates and it explains at least half of
+the residual. The confidence of the leading candidate is its Akaike weight
+``exp(delta_chi2 / 2)`` normalised over all candidates. A candidate whose
+signature ``|s_e|`` (whitened) is below 3 cannot be told from noise at the
+scale the runs were made: it is reported as not resolvable.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from .measurements import QUANTITIES
+
+ALPHA = 0.01
+MIN_EXPLAINED = 0.5
+RESOLVABLE_SNR = 3.0
+
+
+@dataclass(frozen=True)
+class Points:
+    """The measured points, in one order shared by every vector below.
+
+    Attributes
+    ----------
+    quantity, series : ndarray of str, shape (n,)
+    cycle, value, uncertainty : ndarray of float, shape (n,)
+        Load cycle N, measured value and its standard deviation (fractions;
+        0 where not given).
+    """
+
+    series: np.ndarray
+    quantity: np.ndarray
+    cycle: np.ndarray
+    value: np.ndarray
+    uncertainty: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.value)
+
+    def subset(self, keep: np.ndarray) -> "Points":
+        return Points(*(getattr(self, f)[keep] for f in ("series", "quantity", "cycle", "value", "uncertainty")))
+
+
+def measured_points(table: pd.DataFrame, quantities=None) -> Points:
+    """Points of a loaded measurement table (:func:`post.measurements.load`).
+
+    ``quantities`` restricts them (default: every quantity measured).
+    """
+    rows = table if quantities is None else table[table["quantity"].isin(list(quantities))]
+    rows = rows.sort_values(["series_id", "quantity", "cycle"])
+    unc = rows["uncertainty"] if "uncertainty" in rows else pd.Series(0.0, index=rows.index)
+    return Points(rows["series_id"].to_numpy(str), rows["quantity"].to_numpy(str),
+                  rows["cycle"].to_numpy(float), rows["value"].to_numpy(float),
+                  np.nan_to_num(unc.to_numpy(float), nan=0.0))
+
+
+def simulated_at(points: Points, cycles: pd.DataFrame) -> np.ndarray:
+    """A run's value at every point: linear in N between its cycles, NaN outside them.
+
+    Parameters
+    ----------
+    cycles : pandas.DataFrame
+        ``cycle`` and one column per quantity (as ``post.compare.Simulation.cycles``).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    out = np.full(len(points), np.nan)
+    for q in np.unique(points.quantity):
+        mask = points.quantity == q
+        known = cycles[["cycle", q]].dropna() if q in cycles else cycles.iloc[:0]
+        if known.empty:
+            continue
+        x, y = known["cycle"].to_numpy(float), known[q].to_numpy(float)
+        n = points.cycle[mask]
+        inside = (n >= x.min()) & (n <= x.max())
+        out[np.flatnonzero(mask)[inside]] = np.interp(n[inside], x, y)
+    return out
+
+
+def specimen_noise(points: Points, replicates: np.ndarray) -> np.ndarray:
+    """Noise of one specimen at each point (shape (n,)).
+
+    The seed-to-seed variance of the replicates (shape (k, n), k >= 2) is
+    pooled over the points of each quantity; the measurement uncertainty
+    adds in quadrature. Points where every replicate agrees exactly (e.g.
+    plastic strain at N = 0) get the uncertainty alone.
+    """
+    variance = np.nanvar(replicates, axis=0, ddof=1)
+    pooled = np.zeros(len(points))
+    for q in np.unique(points.quantity):
+        mask = points.quantity == q
+        pooled[mask] = np.nanmean(variance[mask])
+    return np.sqrt(pooled + points.uncertainty ** 2)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    effect: str
+    scale: float               # a_e: the amount of the signature in the residual (1 = as run)
+    explained_fraction: float
+    delta_chi2: float
+    signal_to_noise: float     # |s_e| whitened: how far the effect moves the model, in noise units
+    resolvable: bool
+    significant: bool
+    confidence: float = 0.0
+
+    def to_json(self) -> dict:
+        return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class Attribution:
+    ranking: tuple[Candidate, ...]
+    chi2: float                # |r|^2 of the baseline
+    n_points: int
+    p_value: float             # P(chi2_n > chi2): the baseline's misfit being noise
+    above_noise: bool
+    alpha: float
+
+    @property
+    def missing_effect(self) -> str | None:
+        """The leading candidate when it explains the residual, else None."""
+        if not (self.above_noise and self.ranking):
+            return None
+        best = self.ranking[0]
+        return best.effect if best.significant and best.explained_fraction >= MIN_EXPLAINED else None
+
+
+def attribute(residual: np.ndarray, signatures: dict[str, np.ndarray], sigma: np.ndarray, replicates: int,
+              alpha: float = ALPHA) -> Attribution:
+    """Rank candidate effects by how much of the residual each explains alone.
+
+    Parameters
+    ----------
+    residual : ndarray, shape (n,)
+        ``y_meas - y_b``.
+    signatures : dict of str to ndarray, shape (n,)
+        ``y_e - y_b`` per candidate.
+    sigma : ndarray, shape (n,)
+        Noise of one specimen (:func:`specimen_noise`), > 0.
+    replicates : int
+        ``k``, the number of baseline replicates averaged in ``y_b``.
+    """
+    scale = sigma * np.sqrt(1.0 + 1.0 / replicates)
+    r = residual / scale
+    chi2 = float(r @ r)
+    n = len(r)
+    p_value = float(stats.chi2.sf(chi2, n))
+    threshold = stats.chi2.isf(2 * alpha / max(len(signatures), 1), 1)
+    rows = []
+    for name, signature in signatures.items():
+        s = signature / scale
+        norm2 = float(s @ s)
+        a = max(0.0, float(r @ s) / norm2) if norm2 > 0 else 0.0
+        left = r - a * s
+        delta = chi2 - float(left @ left)
+        rows.append(Candidate(name, a, delta / chi2 if chi2 > 0 else 0.0, delta, float(np.sqrt(norm2)),
+                              bool(np.sqrt(norm2) >= RESOLVABLE_SNR), bool(delta > threshold)))
+    rows.sort(key=lambda c: c.delta_chi2, reverse=True)
+    if rows:
+        deltas = np.array([c.delta_chi2 for c in rows])
+        weights = np.exp((deltas - deltas.max()) / 2)
+        weights /= weights.sum()
+        rows = [Candidate(**{**c.__dict__, "confidence": float(w)}) for c, w in zip(rows, weights)]
+    return Attribution(tuple(rows), chi2, n, p_value, p_value < alpha, alpha)
+
+
+def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray) -> dict:
+    """How far a model is from the measurements, overall and per series and quantity.
+
+    Returns ``{"rms": sqrt(mean((sim - meas)^2 / sigma^2)), "per_series": {series: {quantity:
+    rmse}}}`` (RMSE in the quantity's own unit, fractions).
+    """
+    z = (simulated - points.value) / sigma
+    per = {}
+    for s in np.unique(points.series):
+        for q in np.unique(points.quantity[points.series == s]):
+            mask = (points.series == s) & (points.quantity == q)
+            per.setdefault(str(s), {})[str(q)] = float(np.sqrt(np.mean((simulated[mask] - points.value[mask]) ** 2)))
+    return {"rms": float(np.sqrt(np.mean(z ** 2))), "per_series": per}
+
+
+__all__ = ["Points", "measured_points", "simulated_at", "specimen_noise", "Candidate", "Attribution",
+           "attribute", "misfit", "QUANTITIES"]

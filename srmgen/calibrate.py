@@ -1,0 +1,250 @@
+"""Fit one parameter of an effect to measurements; keep a ledger of model revisions.
+
+The search is iterative and surrogate-based, in the manner of
+GrainLearning's resampling reduced to one dimension:
+
+1. run the case with the effect at its default and halfway (in the search
+   variable: the value, or its log) from the default to each bound;
+2. interpolate every measured point's model value between the samples
+   (piecewise linear in the search variable) and take the value whose
+   interpolated misfit is least; at an end of the sampled range, step
+   halfway towards that bound instead of extrapolating;
+3. run there and repeat until the new value is within ``rtol`` of a sample
+   or ``max_runs`` runs are spent.
+
+Every run uses the case's seed (common random numbers: the misfit then
+varies smoothly with the parameter instead of jumping from specimen to
+specimen); the noise that weights the misfit is the baseline replicates'
+(:func:`srmgen.diagnose.gather`). The best sample becomes the calibrated
+case. The ledger (CSV) gets one row per model revision: the baseline, the
+effect at its default, the calibrated effect.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import tomli_w  # noqa: E402
+
+from post import attribution, compare, measurements  # noqa: E402
+
+from . import diagnose, effects as effect_library, runfolder  # noqa: E402
+from .ensemble import Variant, case_data, run_all  # noqa: E402
+from .errors import InputError  # noqa: E402
+from .spec import load_spec  # noqa: E402
+
+LEDGER_FILE = "ledger.csv"
+PLOT_FILE = "error_by_revision.png"
+DEFAULT_MAX_RUNS = 6
+GRID = 400
+
+
+@dataclass(frozen=True)
+class Sample:
+    value: float
+    label: str
+    run_dir: Path
+    ok: bool
+    error_rms: float            # sqrt(mean(((sim - meas) / sigma)^2)); inf for a failed run
+
+
+@dataclass(frozen=True)
+class Calibration:
+    effect: str
+    parameter: str
+    value: float
+    samples: tuple[Sample, ...]
+    baseline_error_rms: float
+    case_file: Path
+    ledger: Path
+    plot: Path
+
+    @property
+    def best(self) -> Sample:
+        return min(self.samples, key=lambda s: s.error_rms)
+
+    def to_json(self) -> dict:
+        return {"effect": self.effect, "parameter": self.parameter, "value": self.value,
+                "baseline_error_rms": self.baseline_error_rms, "error_rms": self.best.error_rms,
+                "error_reduction": 1.0 - self.best.error_rms / self.baseline_error_rms,
+                "case_file": str(self.case_file), "ledger": str(self.ledger), "plot": str(self.plot),
+                "samples": [{"value": s.value, "error_rms": s.error_rms if math.isfinite(s.error_rms) else None,
+                             "run_dir": str(s.run_dir), "ok": s.ok} for s in self.samples]}
+
+
+def _forward(value: float, log: bool) -> float:
+    return math.log(value) if log else value
+
+
+def _inverse(t: float, log: bool) -> float:
+    return math.exp(t) if log else t
+
+
+def initial_values(default: float, lo: float, hi: float, log: bool) -> list[float]:
+    """The default and the midpoints (in the search variable) towards each bound."""
+    t0, tl, th = (_forward(v, log) for v in (default, lo, hi))
+    return [default, _inverse(0.5 * (t0 + tl), log), _inverse(0.5 * (t0 + th), log)]
+
+
+def next_value(values, predictions, measured, sigma, lo: float, hi: float, log: bool) -> float:
+    """Where the interpolated misfit is least (see the module docstring).
+
+    Parameters
+    ----------
+    values : array (m,)
+        Parameter values run so far (successful runs).
+    predictions : array (m, n)
+        Their model values at the n measured points.
+    measured, sigma : array (n,)
+    """
+    order = np.argsort(values)
+    t = np.array([_forward(v, log) for v in np.asarray(values)[order]])
+    y = np.asarray(predictions)[order]
+    grid = np.linspace(t[0], t[-1], GRID)
+    curves = np.array([np.interp(grid, t, y[:, i]) for i in range(y.shape[1])])
+    misfit = (((curves - measured[:, None]) / sigma[:, None]) ** 2).sum(axis=0)
+    k = int(np.argmin(misfit))
+    if k == 0 and t[0] > _forward(lo, log) + 1e-12:
+        return _inverse(0.5 * (t[0] + _forward(lo, log)), log)
+    if k == GRID - 1 and t[-1] < _forward(hi, log) - 1e-12:
+        return _inverse(0.5 * (t[-1] + _forward(hi, log)), log)
+    return _inverse(grid[k], log)
+
+
+def _variant(spec, effect: str, parameter: str, value: float, tag: str) -> Variant:
+    return Variant(f"{effect}-{parameter}-{tag}", spec.seed, (effect,), {effect: {parameter: value}})
+
+
+def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, work_dir=None, np: int = 1,
+              workers: int | None = None, replicates: int = diagnose.DEFAULT_REPLICATES,
+              max_runs: int = DEFAULT_MAX_RUNS, rtol: float = 0.05, out=None, series=None,
+              quantities=None) -> Calibration:
+    """Fit ``parameter`` of ``effect`` (default: its first) and write the calibrated case.
+
+    The baseline replicates and the default-parameter run are the ones
+    :func:`srmgen.diagnose.diagnose` makes, so after a diagnosis in the same
+    ``work_dir`` they are reused.
+    """
+    spec = load_spec(case_path)
+    library = effect_library.available()
+    if effect not in library:
+        raise InputError("--effect", f"unknown effect {effect!r}", ", ".join(sorted(library)))
+    if effect in spec.effects:
+        raise InputError("--effect", f"{effect} is already in the case", "an effect the case does not use")
+    params = {p.name: p for p in library[effect].parameters}
+    if not params:
+        raise InputError("--effect", f"{effect} has no parameter to fit", "an effect with parameters")
+    parameter = parameter or next(iter(params))
+    if parameter not in params:
+        raise InputError("--parameter", f"{effect} has no parameter {parameter!r}", ", ".join(params))
+    if max_runs < 3:
+        raise InputError("--max-runs", f"{max_runs}", ">= 3")
+    p = params[parameter]
+    lo, hi = p.search_bounds()
+    work = Path(work_dir or diagnose.work_dir_for(spec))
+    out = Path(out) if out else work / f"{spec.name}-calibrated.toml"
+    if out.exists():
+        raise InputError("--out", f"{out} exists; a calibrated case is never overwritten", "a new file name")
+    table = measurements.load(meas_csv)
+
+    base = diagnose.baseline_variants(spec, replicates)
+    default = diagnose.candidate_variant(spec, effect)
+    first = [_variant(spec, effect, parameter, v, f"{k}") for k, v in enumerate(initial_values(p.default, lo, hi,
+                                                                                                p.log)[1:], 1)]
+    runs = run_all(spec, base + [default] + first, work, np=np, workers=workers)
+    if not runs[base[0].label].ok:
+        raise RuntimeError(f"the baseline run failed: {runs[base[0].label].reason}")
+    chosen = diagnose.select_series(table, runs[base[0].label].run_dir, series)
+    evidence = diagnose.gather(chosen, runs, [v.label for v in base], quantities)
+    points, sigma = evidence.points, evidence.sigma
+
+    def sample(value: float, label: str, outcome) -> Sample:
+        if not outcome.ok:
+            return Sample(value, label, outcome.run_dir, False, math.inf)
+        y = attribution.simulated_at(points, compare.simulation(outcome.run_dir).cycles)
+        return Sample(value, label, outcome.run_dir, True, attribution.misfit(points, y, sigma)["rms"])
+
+    samples = [sample(p.default, default.label, runs[default.label])]
+    samples += [sample(v.effect_parameters[effect][parameter], v.label, runs[v.label]) for v in first]
+    spent = len(samples)
+    while spent < max_runs:
+        good = [s for s in samples if s.ok]
+        if len(good) < 2:
+            break
+        predictions = [attribution.simulated_at(points, compare.simulation(s.run_dir).cycles)
+                       for s in good]
+        value = next_value([s.value for s in good], predictions, points.value, sigma, lo, hi, p.log)
+        if any(abs(value - s.value) <= rtol * max(abs(s.value), 1e-300) for s in samples):
+            break
+        variant = _variant(spec, effect, parameter, value, f"{spent}")
+        outcome = run_all(spec, [variant], work, np=np, workers=1)[variant.label]
+        samples.append(sample(value, variant.label, outcome))
+        spent += 1
+
+    ok = [s for s in samples if s.ok]
+    if not ok:
+        raise RuntimeError(f"every calibration run of {effect} failed; see {work}")
+    best = min(ok, key=lambda s: s.error_rms)
+    baseline_y = attribution.simulated_at(points, compare.simulation(runs[base[0].label].run_dir).cycles)
+    baseline_rms = attribution.misfit(points, baseline_y, sigma)["rms"]
+
+    calibrated = case_data(spec, Variant("calibrated", spec.seed, (effect,), {effect: {parameter: best.value}}))
+    calibrated["name"] = f"{spec.name}-calibrated"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(tomli_w.dumps(calibrated))
+
+    revisions = [("baseline", list(spec.effects), dict(spec.effect_parameters), runs[base[0].label].run_dir),
+                 (f"+{effect} (default)", [*spec.effects, effect], {effect: {parameter: p.default}},
+                  runs[default.label].run_dir),
+                 (f"+{effect} calibrated", [*spec.effects, effect], {effect: {parameter: best.value}}, best.run_dir)]
+    ledger = work / LEDGER_FILE
+    append_ledger(ledger, revisions, points, sigma, case_path)
+    plot = plot_ledger(ledger, work / PLOT_FILE)
+    return Calibration(effect, parameter, best.value, tuple(samples), baseline_rms, out, ledger, plot)
+
+
+def append_ledger(path: Path, revisions, points, sigma, case_path) -> pd.DataFrame:
+    """Add one row per revision (label, effects, parameters, run, error overall and per series)."""
+    old = pd.read_csv(path) if path.is_file() else pd.DataFrame()
+    start = int(old["revision"].max()) + 1 if not old.empty else 0
+    rows = []
+    for k, (label, names, params, run_dir) in enumerate(revisions):
+        ok = runfolder.status(run_dir).get("status") == "complete"
+        y = attribution.simulated_at(points, compare.simulation(run_dir).cycles) if ok else None
+        fit = attribution.misfit(points, y, sigma) if ok else {"rms": math.nan, "per_series": {}}
+        row = {"revision": start + k, "label": label, "case": str(case_path), "effects": " ".join(names),
+               "parameters": json.dumps(params, sort_keys=True), "run_dir": str(run_dir), "error_rms": fit["rms"]}
+        for series, per in fit["per_series"].items():
+            row.update({f"rmse:{series}:{q}": v for q, v in per.items()})
+        rows.append(row)
+    table = pd.concat([old, pd.DataFrame(rows)], ignore_index=True)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    table.to_csv(path, index=False)
+    return table
+
+
+def plot_ledger(ledger: Path, out: Path) -> Path:
+    """Misfit (noise units) against model revision: the error falling as effects are added."""
+    table = pd.read_csv(ledger)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(table["revision"], table["error_rms"], "o-", color="tab:blue")
+    for _, row in table.iterrows():
+        ax.annotate(row["label"], (row["revision"], row["error_rms"]), textcoords="offset points",
+                    xytext=(4, 6), fontsize=8)
+    ax.axhline(1.0, color="grey", lw=0.8, ls="--", label="noise floor (1 = one specimen's scatter)")
+    ax.set_xlabel("model revision")
+    ax.set_ylabel("misfit, RMS of residual / noise")
+    ax.set_yscale("log")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

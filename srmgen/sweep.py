@@ -1,0 +1,552 @@
+"""Campaigns: one base case, a grid of overrides, every grid point run in its own run folder.
+
+A campaign file names a base case and a grid of dotted case keys, each
+with a list of values; their cartesian product (times the optional seeds)
+gives the cases::
+
+    name = "smoke_frequency"          # default: the file's stem
+    base = "../smoke.toml"            # relative to the campaign file
+    seeds = [1, 2]                    # optional: every grid point once per seed
+    [grid]
+    "loading.frequency_hz" = [5, 10]
+    "material.rock_content_percent" = [30, 50]
+
+Every derived case is checked by :func:`srmgen.spec.parse_spec` and
+resolved before anything is written, so a bad key or value is one
+:class:`~srmgen.errors.InputError` naming it. The campaign folder holds
+``campaign.toml`` (as given), ``cases/*.toml`` (the derived cases),
+``runs/*`` (one run folder per case), and, once every case has ended,
+``results.csv``, ``results.json`` and ``plastic_strain.png``. It is never
+overwritten.
+
+Each case runs in a child interpreter (``python -m srmgen.sweep``), because
+the runner traps SIGINT/SIGTERM to stop LIGGGHTS cleanly and Python lets
+only an interpreter's main thread do that, while both executors (a thread
+pool here, Dask's worker threads) call :func:`run_case` on other threads.
+"""
+from __future__ import annotations
+
+import copy
+import csv
+import itertools
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import tomllib
+from collections.abc import Callable, Iterator
+from concurrent import futures
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import tomli_w
+
+from . import runfolder
+from .errors import InputError
+from .generate import generate
+from .liggghts import LiggghtsNotFound
+from .resolve import resolve
+from .run import SUMMARY_FILE, run
+from .spec import parse_spec
+
+CAMPAIGNS_ROOT = Path("campaigns")
+CAMPAIGN_FILE = "campaign.toml"
+CASES_DIR = "cases"
+RUNS_DIR = "runs"
+TABLE_CSV = "results.csv"
+TABLE_JSON = "results.json"
+PLOT_FILE = "plastic_strain.png"
+METRICS_FILE = "metrics.json"
+EXECUTORS = ("local", "dask")
+CAMPAIGN_KEYS = {"name", "base", "seeds", "grid"}
+GRID_ALLOWED = "a table of dotted case keys, each with a non-empty list of values"
+RESULT_COLUMNS = ("status", "failure", "achieved_porosity", "achieved_rock_content_percent", "plastic_axial_strain",
+                  "resilient_axial_strain", "wall_time_s", "run_dir")
+
+
+# ------------------------------------------------------------------ the campaign
+@dataclass(frozen=True)
+class CasePoint:
+    """One derived case: its grid values and its full case spec.
+
+    Attributes
+    ----------
+    name : str
+        Case name (``<campaign>-<index>``), also the file and run-folder name.
+    values : dict
+        Dotted key to value for every grid key (and ``seed`` with seeds).
+    data : dict
+        The derived case spec as written to ``cases/<name>.toml``.
+    """
+
+    name: str
+    values: dict
+    data: dict
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A checked campaign: every point has passed the case parser and resolver."""
+
+    name: str
+    source: Path
+    base_path: Path
+    keys: tuple[str, ...]
+    points: tuple[CasePoint, ...]
+
+
+def load_campaign(path: str | Path) -> Campaign:
+    """Read a campaign file and check every case it derives.
+
+    Raises
+    ------
+    InputError
+        A bad campaign field, or a derived case the case parser refuses
+        (the error names the dotted key, with the case it came from).
+    """
+    path = Path(path)
+    data = _read_toml(path, "campaign")
+    unknown = sorted(set(data) - CAMPAIGN_KEYS)
+    if unknown:
+        raise InputError(unknown[0], "unknown campaign key", ", ".join(sorted(CAMPAIGN_KEYS)))
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not name or not all(c.isalnum() or c in "-_." for c in name):
+        raise InputError("name", f"{name!r} is not a plain name", "letters, digits, '-', '_', '.'")
+    base_path = _base_path(data.get("base"), path.parent)
+    base = _read_toml(base_path, "base")
+    grid = _grid(data.get("grid"))
+    seeds = _seeds(data.get("seeds"), grid)
+    keys = tuple(grid) + (("seed",) if seeds else ())
+    values = [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]
+    if seeds:
+        values = [{**v, "seed": seed} for v in values for seed in seeds]
+    width = max(2, len(str(len(values))))
+    points = tuple(derive_case(base, base_path.parent, f"{name}-{i:0{width}d}", v)
+                   for i, v in enumerate(values, start=1))
+    return Campaign(name, path, base_path, keys, points)
+
+
+def _read_toml(path: Path, field_name: str) -> dict:
+    if not path.is_file():
+        raise InputError(field_name, f"{str(path)!r} does not exist", "an existing .toml file")
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(field_name, f"{path} is not valid TOML: {exc}", "TOML") from None
+
+
+def _base_path(value, campaign_dir: Path) -> Path:
+    if not isinstance(value, str) or not value:
+        raise InputError("base", f"{value!r} is not a file name" if value is not None else "missing",
+                         "the base case file, relative to the campaign file")
+    path = campaign_dir / value
+    if not path.is_file():
+        raise InputError("base", f"{value!r} not found next to the campaign file ({path})",
+                         "an existing case .toml, relative to the campaign file")
+    return path
+
+
+def _grid(grid) -> dict[str, list]:
+    if not isinstance(grid, dict) or not grid:
+        raise InputError("grid", "missing or empty" if not grid else f"{grid!r} is not a table", GRID_ALLOWED)
+    for key, values in grid.items():
+        if key == "name":
+            raise InputError("grid.name", "case names are given by the campaign", "any case key but name")
+        if not isinstance(values, list) or not values:
+            raise InputError(f"grid.{key}", f"{values!r} is not a non-empty list", GRID_ALLOWED)
+    return grid
+
+
+def _seeds(seeds, grid: dict) -> tuple:
+    if seeds is None:
+        return ()
+    if "seed" in grid:
+        raise InputError("seeds", "cannot be combined with a grid key 'seed'", "one of seeds, grid.seed")
+    if not isinstance(seeds, list) or not seeds:
+        raise InputError("seeds", f"{seeds!r} is not a non-empty list", "a list of integer seeds")
+    return tuple(seeds)
+
+
+def derive_case(base: dict, base_dir: Path, name: str, values: dict) -> CasePoint:
+    """The base case with ``values`` set at their dotted keys, checked like any case file.
+
+    A relative gradation path that resolves next to the base case is made
+    absolute, so the derived file reads the same curve from its own folder.
+    """
+    data = copy.deepcopy(base)
+    data["name"] = name
+    for key, value in values.items():
+        _set_dotted(data, key, value)
+    material = data.get("material")
+    if isinstance(material, dict) and isinstance(material.get("gradation"), str):
+        beside_base = base_dir / material["gradation"]
+        if beside_base.is_file():
+            material["gradation"] = str(beside_base.resolve())
+    try:
+        resolve(parse_spec(data, base_dir=base_dir))
+    except InputError as exc:
+        raise InputError(exc.field, f"{exc.problem} (campaign case {name}: {describe(values)})",
+                         exc.allowed) from None
+    return CasePoint(name, values, data)
+
+
+def _set_dotted(data: dict, key: str, value) -> None:
+    *tables, leaf = key.split(".")
+    node = data
+    for depth, part in enumerate(tables, start=1):
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise InputError(f"grid.{key}", f"{'.'.join(tables[:depth])} is not a table in the base case",
+                             "a dotted key into the case spec")
+    node[leaf] = value
+
+
+def describe(values: dict) -> str:
+    """``key=value, ...`` of a case's grid values."""
+    return ", ".join(f"{k}={json.dumps(v, default=str)}" for k, v in values.items())
+
+
+# ------------------------------------------------------------------ one case
+@dataclass(frozen=True)
+class CaseJob:
+    """What a worker needs to run one case (plain data, so it pickles to a Dask worker)."""
+
+    name: str
+    values: dict
+    case_path: Path
+    run_dir: Path
+    np: int
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """One row of the results table, plus the case's plastic strain per cycle for the plot.
+
+    ``achieved_porosity`` and the strains are fractions; ``wall_time_s`` is
+    the runner's LIGGGHTS wall time. Strains are given for complete runs only.
+    """
+
+    name: str
+    values: dict
+    status: str
+    failure: str
+    run_dir: Path
+    achieved_porosity: float | None = None
+    achieved_rock_content_percent: float | None = None
+    plastic_axial_strain: float | None = None
+    resilient_axial_strain: float | None = None
+    wall_time_s: float | None = None
+    plastic_strain_by_cycle: tuple[tuple[int, float], ...] = ()
+
+    def row(self, campaign_dir: Path) -> dict:
+        """Table row: case name, grid values, results; ``run_dir`` relative to the campaign folder."""
+        row = {"case": self.name, **self.values}
+        row.update({column: getattr(self, column) for column in RESULT_COLUMNS})
+        row["run_dir"] = os.path.relpath(self.run_dir, campaign_dir)
+        return row
+
+
+def run_case(job: CaseJob) -> CaseResult:
+    """Generate and run one case in a child interpreter, then read its results.
+
+    A case that fails (bad deck, LIGGGHTS error, a load not carried) is a
+    ``failed`` result, never an exception.
+    """
+    args = [sys.executable, "-m", "srmgen.sweep", str(job.case_path), str(job.run_dir), str(job.np)]
+    proc = subprocess.run(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, errors="replace")
+    lines = [line.removeprefix("srmgen: error: ") for line in proc.stderr.splitlines() if line.strip()]
+    return collect(job, lines[-1] if lines else f"the case process exited with status {proc.returncode}")
+
+
+def collect(job: CaseJob, reason_if_missing: str) -> CaseResult:
+    """A case's row from its run folder: ``summary.json``, and ``metrics.json`` (computed if absent)."""
+    summary_path = job.run_dir / SUMMARY_FILE
+    if not summary_path.is_file():
+        return CaseResult(job.name, job.values, "failed", reason_if_missing, job.run_dir)
+    summary = runfolder.read_json(summary_path)
+    curve = plastic_curve(job.run_dir) if summary["status"] == "complete" else ()
+    last = curve[-1] if curve else None
+    return CaseResult(
+        job.name, job.values, summary["status"], summary.get("failure", ""), job.run_dir,
+        achieved_porosity=summary.get("achieved_porosity"),
+        achieved_rock_content_percent=summary.get("achieved_rock_content"),
+        plastic_axial_strain=None if last is None else last[1],
+        resilient_axial_strain=None if last is None else last[2],
+        wall_time_s=summary.get("wall_time_s"),
+        plastic_strain_by_cycle=tuple((cycle, plastic) for cycle, plastic, _ in curve),
+    )
+
+
+def plastic_curve(run_dir: Path) -> list[tuple[int, float, float | None]]:
+    """(cycle, plastic, resilient axial strain) per cycle from metrics.json (written by post.rundir if absent)."""
+    # imported here, as matplotlib below: the case processes import this module and need neither
+    from post.rundir import write_metrics
+
+    path = run_dir / METRICS_FILE
+    metrics = runfolder.read_json(path if path.is_file() else write_metrics(run_dir))
+    return [(row["cycle"], row["plastic_axial_strain"], row.get("resilient_axial_strain"))
+            for row in metrics["cycles"] if row.get("plastic_axial_strain") is not None]
+
+
+def _run_one(case_path: Path, run_dir: Path, np: int) -> int:
+    """The child interpreter's work: generate and run on its main thread (the runner traps signals)."""
+    try:
+        run(generate(case_path, out=run_dir), np=np, show_progress=False)
+    except (InputError, LiggghtsNotFound) as exc:
+        print(f"srmgen: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+# ------------------------------------------------------------------ executors
+RunCases = Callable[[list[CaseJob], Callable[[CaseResult, int, int], None]], list[CaseResult]]
+
+
+def _gather(pending: dict, as_completed: Callable, report: Callable[[CaseResult, int, int], None]) -> list[CaseResult]:
+    """Wait for every case, in finishing order; results in submission order."""
+    done = {}
+    for future in as_completed(list(pending)):
+        job = pending[future]
+        if future.cancelled():
+            result = CaseResult(job.name, job.values, "failed", "not run: the sweep was interrupted", job.run_dir)
+        else:
+            try:
+                result = future.result()
+            except Exception as exc:   # a lost worker or a crash reading one case must not lose the others
+                result = CaseResult(job.name, job.values, "failed", f"{type(exc).__name__}: {exc}", job.run_dir)
+        done[job.name] = result
+        report(result, len(done), len(pending))
+    return [done[job.name] for job in pending.values()]
+
+
+@contextmanager
+def _interrupt_cancels(queued: list) -> Iterator[None]:
+    """Ctrl-C stops the cases, not the sweep, so the table of what ran is still written.
+
+    The case processes share the terminal's process group: Ctrl-C reaches
+    each running one, which stops its LIGGGHTS and marks its run failed.
+    The sweep cancels the ``queued`` futures not yet started and keeps
+    collecting. A library caller on another thread cannot trap signals and
+    keeps Python's default.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def cancel(signum, frame):
+        for future in queued:
+            future.cancel()   # a running case refuses: it has the SIGINT itself
+        print("srmgen sweep: interrupted; the running cases stop, the queued ones are cancelled",
+              file=sys.stderr, flush=True)
+
+    previous = signal.signal(signal.SIGINT, cancel)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
+def local_executor(workers: int) -> Iterator[RunCases]:
+    """Cases on this machine, ``workers`` at a time (threads that wait on the case processes)."""
+    queued = []
+    with futures.ThreadPoolExecutor(max_workers=workers) as pool, _interrupt_cancels(queued):
+        def run_cases(jobs, report):
+            pending = {pool.submit(run_case, job): job for job in jobs}
+            queued.extend(pending)
+            return _gather(pending, futures.as_completed, report)
+
+        yield run_cases
+
+
+@contextmanager
+def dask_executor(workers: int, scheduler: str | None) -> Iterator[RunCases]:
+    """Cases on a Dask cluster: the one at ``scheduler``, or a LocalCluster of ``workers`` processes."""
+    from distributed import Client, LocalCluster, as_completed
+
+    with ExitStack() as stack:
+        if scheduler:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout="20s"))
+            except OSError as exc:
+                raise InputError("--scheduler", f"cannot connect to {scheduler}: {exc}",
+                                 "the address of a running Dask scheduler, e.g. tcp://host:8786") from None
+        else:
+            # one thread per worker: a case's parallelism is its MPI ranks, not Dask threads
+            cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                       dashboard_address=None))
+            client = stack.enter_context(Client(cluster))
+        yield lambda jobs, report: _gather({client.submit(run_case, job, pure=False): job for job in jobs},
+                                           as_completed, report)
+
+
+# ------------------------------------------------------------------ the sweep
+@dataclass(frozen=True)
+class SweepResult:
+    """A finished sweep: its folder, one result per case (campaign order) and the files written."""
+
+    folder: Path
+    cases: tuple[CaseResult, ...]
+    table_csv: Path
+    table_json: Path
+    plot: Path
+
+    @property
+    def ok(self) -> bool:
+        return all(case.status == "complete" for case in self.cases)
+
+    def rows(self) -> list[dict]:
+        return [case.row(self.folder) for case in self.cases]
+
+
+def sweep(campaign_path: str | Path, executor: str = "local", workers: int | None = None, np: int = 1,
+          scheduler: str | None = None, out: str | Path | None = None, show_progress: bool = True) -> SweepResult:
+    """Run every case of a campaign and gather the results table and comparison plot.
+
+    Parameters
+    ----------
+    campaign_path : path
+        The campaign TOML file.
+    executor : {"local", "dask"}
+    workers : int, optional
+        Cases at a time (local) or LocalCluster workers (dask without a
+        scheduler); default ``max(1, cpu_count // np)``.
+    np : int
+        MPI ranks per case.
+    scheduler : str, optional
+        Address of a running Dask scheduler (dask only).
+    out : path, optional
+        Campaign folder to create (default ``campaigns/<name>-<time>``).
+
+    Raises
+    ------
+    InputError
+        Bad options or campaign, before any folder is made.
+    """
+    workers = _check_options(executor, workers, np, scheduler)
+    campaign = load_campaign(campaign_path)
+    destination = Path(out) if out else runfolder.default_run_dir(CAMPAIGNS_ROOT, campaign.name)
+    if executor == "dask":
+        context = dask_executor(workers, scheduler)
+    else:
+        context = local_executor(workers)
+    # Connecting to the executor first: an unreachable scheduler leaves no folder behind.
+    with context as run_cases:
+        folder = write_campaign(campaign, destination).resolve()
+        jobs = [CaseJob(p.name, p.values, folder / CASES_DIR / f"{p.name}.toml", folder / RUNS_DIR / p.name, np)
+                for p in campaign.points]
+        results = run_cases(jobs, _progress if show_progress else lambda *_: None)
+    return write_results(folder, campaign, results)
+
+
+
+def _check_options(executor: str, workers: int | None, np: int, scheduler: str | None) -> int:
+    if executor not in EXECUTORS:
+        raise InputError("--executor", f"unknown executor {executor!r}", ", ".join(EXECUTORS))
+    if np < 1:
+        raise InputError("--np", f"{np} ranks", ">= 1")
+    if scheduler and executor != "dask":
+        raise InputError("--scheduler", "needs --executor dask", "--executor dask --scheduler ADDRESS")
+    if scheduler and workers is not None:
+        raise InputError("--workers", "cannot be combined with --scheduler (the cluster has its own workers)",
+                         "--workers without --scheduler")
+    if workers is not None and workers < 1:
+        raise InputError("--workers", f"{workers} workers", ">= 1")
+    return workers or max(1, (os.cpu_count() or 1) // np)
+
+
+def _progress(result: CaseResult, done: int, total: int) -> None:
+    wall = "" if result.wall_time_s is None else f" ({result.wall_time_s:.0f} s)"
+    reason = f": {result.failure}" if result.failure else ""
+    print(f"[{done}/{total}] {result.name}: {result.status}{wall}{reason}", file=sys.stderr, flush=True)
+
+
+def write_campaign(campaign: Campaign, destination: Path) -> Path:
+    """The campaign folder with ``campaign.toml`` and ``cases/``, made whole or not at all."""
+    with runfolder.Staging(destination) as staging:
+        (staging.path / CAMPAIGN_FILE).write_text(campaign.source.read_text())
+        cases = staging.path / CASES_DIR
+        cases.mkdir()
+        for point in campaign.points:
+            (cases / f"{point.name}.toml").write_text(tomli_w.dumps(point.data))
+        (staging.path / RUNS_DIR).mkdir()
+        return staging.commit()
+
+
+# ------------------------------------------------------------------ outputs
+def write_results(folder: Path, campaign: Campaign, results: list[CaseResult]) -> SweepResult:
+    """``results.csv``, ``results.json`` and ``plastic_strain.png`` in the campaign folder."""
+    result = SweepResult(folder, tuple(results), folder / TABLE_CSV, folder / TABLE_JSON, folder / PLOT_FILE)
+    rows = result.rows()
+    columns = ["case", *campaign.keys, *RESULT_COLUMNS]
+    _replace_atomic(result.table_csv, lambda tmp: _write_csv(tmp, columns, rows))
+    _replace_atomic(result.plot, lambda tmp: plot_plastic_strain(results, tmp, campaign.name))
+    runfolder.write_json_atomic(result.table_json, {
+        "campaign": campaign.name, "source": str(campaign.source), "base": str(campaign.base_path),
+        "keys": list(campaign.keys), "columns": columns,
+        "cases": [{**row, "plastic_axial_strain_by_cycle": [list(p) for p in case.plastic_strain_by_cycle]}
+                  for row, case in zip(rows, results)],
+    })
+    return result
+
+
+def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
+    with path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns)
+        writer.writeheader()
+        # tables (a whole [loading] override) as JSON; empty cells for absent values
+        writer.writerows({k: json.dumps(v) if isinstance(v, (dict, list)) else ("" if v is None else v)
+                          for k, v in row.items()} for row in rows)
+
+
+def _replace_atomic(path: Path, write: Callable[[Path], object]) -> None:
+    """Write through a temporary file beside ``path`` and rename it into place."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    except OSError as exc:
+        raise runfolder.Unwritable("--out", path, exc) from None
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException as exc:
+        Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise runfolder.Unwritable("--out", path, exc) from None
+        raise
+
+
+def plot_plastic_strain(results: list[CaseResult], path: Path, title: str) -> Path:
+    """Plastic axial strain (%) against the cycle, one line per complete case (negative = net extension)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    plotted = [r for r in results if r.plastic_strain_by_cycle]
+    for result in plotted:
+        cycles, strains = zip(*result.plastic_strain_by_cycle)
+        ax.plot(cycles, [100 * s for s in strains], "o-", ms=4, lw=1.5,
+                label=f"{result.name}: {describe(result.values)}")
+    missing = [r.name for r in results if not r.plastic_strain_by_cycle]
+    ax.axhline(0, color="0.6", lw=0.8)
+    ax.set_xlabel("Number of loading cycles N")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_ylabel("Plastic axial strain εp (%)")
+    ax.set_title(title + (f"\nnot plotted (no strain curve): {', '.join(missing)}" if missing else ""), fontsize=10)
+    ax.grid(alpha=0.3)
+    if plotted:
+        ax.legend(frameon=False, fontsize=8)
+    fig.savefig(path, dpi=150, bbox_inches="tight", format="png")
+    plt.close(fig)
+    return path
+
+
+if __name__ == "__main__":
+    sys.exit(_run_one(Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])))

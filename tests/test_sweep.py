@@ -1,0 +1,173 @@
+"""Campaigns: smoke grids on the local and the Dask executor (real LIGGGHTS), and bad campaigns refused."""
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import tomli_w
+
+from srmgen import runfolder
+from srmgen.errors import InputError
+from srmgen.sweep import load_campaign, sweep
+
+
+def write_campaign(folder, repo, grid, **keys):
+    data = {"name": "t", "base": str(repo / "decks" / "smoke.toml"), **keys, "grid": grid}
+    path = folder / "campaign.toml"
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+def check_table(result, keys):
+    """Both tables hold one complete row per case, equal to what each run folder says."""
+    with result.table_csv.open() as handle:
+        rows = list(csv.DictReader(handle))
+    cases = json.loads(result.table_json.read_text())["cases"]
+    assert [r["case"] for r in rows] == [c["case"] for c in cases] == [c.name for c in result.cases]
+    for row, case in zip(rows, cases):
+        folder = result.folder / row["run_dir"]
+        summary = runfolder.read_json(folder / "summary.json")
+        last = runfolder.read_json(folder / "metrics.json")["cycles"][-1]
+        assert row["status"] == case["status"] == summary["status"] == "complete", row["failure"]
+        expected = {"achieved_porosity": summary["achieved_porosity"],
+                    "achieved_rock_content_percent": summary["achieved_rock_content"],
+                    "wall_time_s": summary["wall_time_s"], "plastic_axial_strain": last["plastic_axial_strain"],
+                    "resilient_axial_strain": last["resilient_axial_strain"]}
+        for column, value in expected.items():
+            assert float(row[column]) == case[column] == value, column
+        for key in keys:
+            assert json.loads(row[key]) == case[key]
+        assert case["plastic_axial_strain_by_cycle"][-1] == [last["cycle"], last["plastic_axial_strain"]]
+    assert result.plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_local_executor_runs_a_frequency_grid(tmp_path, repo):
+    path = write_campaign(tmp_path, repo, {"cycles": [1], "loading.frequency_hz": [15, 20]})
+    result = sweep(path, executor="local", workers=2, np=1, out=tmp_path / "out", show_progress=False)
+    assert result.ok
+    check_table(result, ["cycles", "loading.frequency_hz"])
+    assert [c.values["loading.frequency_hz"] for c in result.cases] == [15, 20]
+    for case in result.cases:
+        spec = (result.folder / "runs" / case.name / "case.resolved.toml").read_text()
+        assert f"frequency_hz = {case.values['loading.frequency_hz']:.1f}" in spec
+
+
+def test_dask_local_cluster_runs_a_seed_grid(tmp_path, repo):
+    path = write_campaign(tmp_path, repo, {"cycles": [1], "loading.frequency_hz": [20]}, seeds=[1, 2])
+    result = sweep(path, executor="dask", workers=2, np=1, out=tmp_path / "out", show_progress=False)
+    assert result.ok
+    check_table(result, ["cycles", "loading.frequency_hz", "seed"])
+    seeds = [runfolder.read_json(result.folder / "runs" / c.name / "manifest.json")["seeds"]["case"]
+             for c in result.cases]
+    assert seeds == [1, 2]
+
+
+def test_a_failed_case_is_tabulated_and_the_sweep_exits_1(tmp_path, repo, monkeypatch):
+    """Through the command line and an already running Dask scheduler; LIGGGHTS made unfindable."""
+    from distributed import LocalCluster
+
+    monkeypatch.setenv("SRMGEN_LIGGGHTS", str(tmp_path / "no-liggghts"))   # inherited by the workers
+    path = write_campaign(tmp_path, repo, {"cycles": [1]})
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        result = subprocess.run([sys.executable, "-m", "srmgen.cli", "sweep", str(path), "--executor", "dask",
+                                 "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "out"), "--json"],
+                                capture_output=True, text=True, cwd=tmp_path)
+    assert result.returncode == 1, result.stderr
+    [case] = json.loads(result.stdout)["cases"]
+    assert case["status"] == "failed" and "LIGGGHTS binary not found" in case["failure"]
+    with (tmp_path / "out" / "results.csv").open() as handle:
+        [row] = list(csv.DictReader(handle))
+    assert row["status"] == "failed" and row["failure"] == case["failure"]
+    assert runfolder.status(tmp_path / "out" / row["run_dir"])["status"] == "generated"
+
+
+def test_ctrl_c_stops_the_running_case_cancels_the_rest_and_still_writes_the_table(tmp_path, repo):
+    path = write_campaign(tmp_path, repo, {"cycles": [1], "loading.frequency_hz": [10, 15, 20]})
+    out = tmp_path / "out"
+    # its own session, as a terminal's foreground job: the group's SIGINT reaches the sweep and its cases
+    proc = subprocess.Popen([sys.executable, "-m", "srmgen.cli", "sweep", str(path), "--workers", "1", "--out",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    screen = out / "runs" / "t-01" / "screen.txt"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (screen.is_file() and "SRMGEN inserted" in screen.read_text()):
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 1, stderr
+    with (out / "results.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(r["status"], r["failure"].split(" (")[0]) for r in rows] == [
+        ("failed", "interrupted"), ("failed", "not run: the sweep was interrupted"),
+        ("failed", "not run: the sweep was interrupted")]
+    assert runfolder.status(out / "runs" / "t-01")["status"] == "failed"
+    assert not (out / "runs" / "t-02").exists()
+    assert subprocess.run(["pgrep", "-f", str(out)], capture_output=True).stdout == b""
+
+
+BAD = [
+    ({"grid": {"loading.frequency": [5]}}, "loading.frequency"),
+    ({"grid": {"material.rock_content_percent": [30, 150]}}, "material.rock_content_percent"),
+    ({"grid": {"loading.frequency_hz": [10], "cycles.every": [1]}}, "grid.cycles.every"),
+    ({"grid": {}}, "grid"),
+    ({"grid": {"cycles": []}}, "grid.cycles"),
+    ({"grid": {"cycles": [1]}, "seeds": [0]}, "seed"),
+    ({"grid": {"cycles": [1]}, "base": "no_such_case.toml"}, "base"),
+    ({"grid": {"cycles": [1]}, "colour": "red"}, "colour"),
+]
+
+
+@pytest.mark.parametrize("keys, field", BAD)
+def test_bad_campaign_is_refused_before_anything_is_made(tmp_path, repo, keys, field):
+    path = write_campaign(tmp_path, repo, **{"grid": {}, **keys})
+    with pytest.raises(InputError) as caught:
+        sweep(path, out=tmp_path / "out", show_progress=False)
+    assert caught.value.field == field
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["campaign.toml"]
+
+
+def test_bad_campaign_on_the_command_line_is_one_line_and_exit_2(tmp_path, repo):
+    path = write_campaign(tmp_path, repo, {"material.rock_content_percent": [150]})
+    result = subprocess.run([sys.executable, "-m", "srmgen.cli", "sweep", str(path)], capture_output=True,
+                            text=True, cwd=tmp_path)
+    assert result.returncode == 2 and result.stdout == ""
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("srmgen: error: material.rock_content_percent: 150")
+    assert "campaign case t-01" in lines[0]
+    assert not (tmp_path / "campaigns").exists()
+
+
+def test_a_campaign_folder_is_never_overwritten(tmp_path, repo):
+    path = write_campaign(tmp_path, repo, {"cycles": [1]})
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "earlier.txt").write_text("kept")
+    with pytest.raises(InputError, match="never overwritten"):
+        sweep(path, out=out, show_progress=False)
+    assert [p.name for p in out.iterdir()] == ["earlier.txt"] and (out / "earlier.txt").read_text() == "kept"
+
+
+@pytest.mark.parametrize("options, field", [({"scheduler": "tcp://127.0.0.1:1"}, "--scheduler"),
+                                            ({"executor": "slurm"}, "--executor"),
+                                            ({"np": 0}, "--np"),
+                                            ({"executor": "dask", "scheduler": "tcp://127.0.0.1:1", "workers": 2},
+                                             "--workers")])
+def test_bad_executor_options(tmp_path, repo, options, field):
+    path = write_campaign(tmp_path, repo, {"cycles": [1]})
+    with pytest.raises(InputError) as caught:
+        sweep(path, out=tmp_path / "out", show_progress=False, **options)
+    assert caught.value.field == field
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_shipped_campaign_derives_self_contained_cases(repo):
+    campaign = load_campaign(repo / "decks" / "campaigns" / "smoke_frequency.toml")
+    assert 2 <= len(campaign.points) <= 3
+    for point in campaign.points:
+        gradation = point.data["material"]["gradation"]
+        assert gradation == str((repo / "decks" / "gradation_jinan.toml").resolve())
+        assert point.data["loading"]["frequency_hz"] == point.values["loading.frequency_hz"]

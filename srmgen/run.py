@@ -199,6 +199,10 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
                 interrupted = str(exc)
                 _stop(proc)
                 returncode = proc.returncode
+            except OSError as exc:
+                # the folder filled up or went read-only under the run: nothing more can be recorded
+                _stop(proc)
+                raise runfolder.Unwritable("run folder", folder / screen_name, exc) from None
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)

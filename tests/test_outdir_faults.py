@@ -144,8 +144,6 @@ def test_run_a_generated_folder_that_became_unwritable(request, repo, fault, cau
     assert runfolder.status(folder)["status"] == "generated"      # never started, still runnable
 
 
-@pytest.mark.xfail(strict=True, reason="srmgen/run.py streams screen.txt outside any OSError handling: a disk that "
-                                       "fills during the run ends in a traceback, status 'running', LIGGGHTS unstopped")
 def test_a_disk_that_fills_while_liggghts_runs(tmp_path, repo):
     with tmpfs(tmp_path / "small", "300k") as root:
         folder = generate(repo / "decks" / "smoke.toml", out=root / "case")

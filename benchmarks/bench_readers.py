@@ -6,17 +6,28 @@ snapshot with increasing timesteps until the file passes the target size,
 then parses the whole file with each reader in a fresh subprocess so peak RSS
 belongs to one reader only:
 
-* ``post.readers.iter_snapshots`` (vectorised, one snapshot in memory);
+* ``post.readers.iter_snapshots`` (a compiled row parser over one reused
+  buffer, one snapshot in memory);
 * a line-by-line reader in the style of pizza.py's ``dump`` tool (split
   every line, convert the words with ``float`` in Python, copy row by row);
 * a leaner line-by-line reader (one list comprehension per snapshot).
 
-Usage: ``.venv/bin/python benchmarks/bench_readers.py [--size-mb 200] [--workdir DIR]``
+The fast reader's row parser is compiled by numba on its first use and
+cached on disk; like the imports, loading it is done before the clock starts
+(each fresh process pays it once, about half a second: it is printed, and so
+is the speed with it included).
+
+``--ram-quarter`` also writes a dump larger than a quarter of this machine's
+RAM and checks that the fast reader streams it: its RSS growth must stay at a
+few snapshots, as on the small files.
+
+Usage: ``.venv/bin/python benchmarks/bench_readers.py [--size-mb 200] [--workdir DIR] [--ram-quarter]``
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import subprocess
 import sys
@@ -60,6 +71,15 @@ def replicate(snapshot_file: Path, target: Path, size_mb: float) -> tuple[int, i
             out.write(b"ITEM: TIMESTEP\n%d\n" % (1000 * count) + rest)
             count += 1
     return count, len(raw)
+
+
+def make_warmup(snapshot_file: Path, target: Path, rows: int = 10) -> Path:
+    """The first ``rows`` atoms of the snapshot as a dump of their own (to load the compiled parser)."""
+    lines = snapshot_file.read_bytes().split(b"\n")
+    assert lines[2].startswith(b"ITEM: NUMBER OF") and lines[8].startswith(b"ITEM: ATOMS")
+    lines[3] = b"%d" % rows
+    target.write_bytes(b"\n".join(lines[:9 + rows]) + b"\n")
+    return target
 
 
 def read_fast(path: Path) -> int:
@@ -117,18 +137,54 @@ def read_comprehension(path: Path) -> int:
 READERS = {"fast": read_fast, "pizza": read_pizza_style, "comprehension": read_comprehension}
 
 
-def measure(which: str, path: Path) -> dict:
+def measure(which: str, path: Path, warmup: Path | None = None) -> dict:
     import numpy  # noqa: F401  (import cost not timed)
     import pandas  # noqa: F401
 
     import post.readers  # noqa: F401
 
+    warmup_seconds = 0.0
+    if which == "fast" and warmup is not None:
+        # Loads numba and the cached machine code of the row parser, as importing does for the others.
+        start = time.perf_counter()
+        read_fast(warmup)
+        warmup_seconds = time.perf_counter() - start
     baseline_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     start = time.perf_counter()
     rows = READERS[which](path)
     seconds = time.perf_counter() - start
-    return {"rows": rows, "seconds": seconds, "baseline_rss_mb": baseline_kb / 1024,
+    return {"rows": rows, "seconds": seconds, "warmup_seconds": warmup_seconds,
+            "baseline_rss_mb": baseline_kb / 1024,
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def run_measure(which: str, path: Path, warmup: Path) -> dict:
+    """``measure`` in a fresh interpreter, so that peak RSS belongs to one reader and one file."""
+    command = [sys.executable, __file__, "--measure", which, "--file", str(path), "--warmup", str(warmup)]
+    return json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)
+
+
+def rss_growth(label: str, run: dict, file_mb: float, snapshot_mb: float) -> float:
+    growth = run["peak_rss_mb"] - run["baseline_rss_mb"]
+    print(f"fast reader RSS growth on the {label} file ({file_mb:.0f} MB): {growth:.0f} MB "
+          f"= {growth / snapshot_mb:.1f} snapshots' text")
+    return growth
+
+
+def ram_quarter_check(snapshot: Path, warmup: Path, workdir: Path, snapshot_mb: float, small_growth: float) -> None:
+    """Stream a dump larger than a quarter of RAM; RSS must grow no more than on the small files."""
+    ram_mb = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 1e6
+    huge = workdir / "ram_quarter.dump"
+    try:
+        replicate(snapshot, huge, ram_mb / 4 * 1.05)
+        mb = huge.stat().st_size / 1e6
+        run = run_measure("fast", huge, warmup)
+        print(f"fast reader on a dump over a quarter of RAM ({mb:.0f} MB of {ram_mb:.0f} MB): "
+              f"{run['rows']} rows in {run['seconds']:.1f} s = {mb / run['seconds']:.0f} MB/s")
+        growth = rss_growth("RAM-quarter", run, mb, snapshot_mb)
+        assert growth <= small_growth + 4 * snapshot_mb + 16, "RSS grows with the file: it is not streamed"
+    finally:
+        huge.unlink(missing_ok=True)
 
 
 def main() -> None:
@@ -136,11 +192,14 @@ def main() -> None:
     parser.add_argument("--size-mb", type=float, default=200.0)
     parser.add_argument("--workdir", type=Path, default=None)
     parser.add_argument("--repeat", type=int, default=3, help="runs per reader; the fastest is reported")
+    parser.add_argument("--ram-quarter", action="store_true",
+                        help="also stream a dump larger than a quarter of RAM and check memory stays bounded")
     parser.add_argument("--measure", choices=sorted(READERS), help=argparse.SUPPRESS)
     parser.add_argument("--file", type=Path, help=argparse.SUPPRESS)
+    parser.add_argument("--warmup", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.measure:
-        print(json.dumps(measure(args.measure, args.file)))
+        print(json.dumps(measure(args.measure, args.file, args.warmup)))
         return
     workdir = args.workdir or Path(tempfile.mkdtemp(prefix="bench_readers_"))
     workdir.mkdir(parents=True, exist_ok=True)
@@ -150,30 +209,33 @@ def main() -> None:
     size_mb = big.stat().st_size / 1e6
     print(f"dump: {big} {size_mb:.1f} MB, {copies} snapshots of {snapshot_bytes / 1e6:.2f} MB "
           f"(one real LIGGGHTS snapshot replicated)")
+    warmup = make_warmup(snapshot, workdir / "warmup.dump")
     results = {}
     for which in READERS:
         # Best of three fresh processes: the machine is shared, so the fastest run is the least disturbed.
-        runs = [json.loads(subprocess.run([sys.executable, __file__, "--measure", which, "--file", str(big)],
-                                          check=True, capture_output=True, text=True).stdout)
-                for _ in range(args.repeat)]
+        runs = [run_measure(which, big, warmup) for _ in range(args.repeat)]
         results[which] = r = min(runs, key=lambda run: run["seconds"])
         print(f"{which:>13}: {r['rows']} rows in {r['seconds']:.2f} s = {size_mb / r['seconds']:.1f} MB/s, "
               f"peak RSS {r['peak_rss_mb']:.0f} MB (after imports {r['baseline_rss_mb']:.0f} MB, "
               f"growth {r['peak_rss_mb'] - r['baseline_rss_mb']:.0f} MB)")
     assert len({r["rows"] for r in results.values()}) == 1
     fast = results["fast"]["seconds"]
+    warm = results["fast"]["warmup_seconds"]
     print(f"speed-up vs pizza.py style: {results['pizza']['seconds'] / fast:.1f}x (target >= 10x), "
           f"vs list comprehension: {results['comprehension']['seconds'] / fast:.1f}x; "
           f"fast reader {size_mb / fast:.0f} MB/s (target >= 100 MB/s)")
+    print(f"one-off load of the compiled row parser in a fresh process: {warm:.2f} s; counting it, "
+          f"{size_mb / (fast + warm):.0f} MB/s = {results['pizza']['seconds'] / (fast + warm):.1f}x pizza.py style")
     # Memory must not grow with the file: compare with a file a quarter the size.
     quarter = workdir / "quarter.dump"
     replicate(snapshot, quarter, args.size_mb / 4)
-    small = json.loads(subprocess.run([sys.executable, __file__, "--measure", "fast", "--file", str(quarter)],
-                                      check=True, capture_output=True, text=True).stdout)
-    for label, r, mb in (("full", results["fast"], size_mb), ("quarter", small, quarter.stat().st_size / 1e6)):
-        growth = r["peak_rss_mb"] - r["baseline_rss_mb"]
-        print(f"fast reader RSS growth on the {label} file ({mb:.0f} MB): {growth:.0f} MB "
-              f"= {growth / (snapshot_bytes / 1e6):.1f} snapshots' text")
+    small = run_measure("fast", quarter, warmup)
+    snapshot_mb = snapshot_bytes / 1e6
+    rss_growth("full", results["fast"], size_mb, snapshot_mb)
+    small_growth = rss_growth("quarter", small, quarter.stat().st_size / 1e6, snapshot_mb)
+    if args.ram_quarter:
+        ram_quarter_check(snapshot, warmup, workdir, snapshot_mb, small_growth)
+
 
 if __name__ == "__main__":
     main()

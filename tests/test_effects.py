@@ -68,9 +68,11 @@ def test_rate_damping_scales_the_dashpots_from_the_loading_on():
     loading = text[text.index("label loading"):]
     n = base.inputs.n_types
     gamman = [float(v) for v in next(l for l in loading.splitlines() if l.startswith("fix m_gn")).split()[7:]]
+    walls = (base.inputs.wall_atom_type, base.inputs.panel_atom_type)
     for i in range(1, n + 1):
         for j in range(1, n + 1):
-            assert gamman[(i - 1) * n + j - 1] == pytest.approx(1.5 * base.inputs.contact_pair(i, j).gamman)
+            factor = 1.0 if i in walls or j in walls else 1.5
+            assert gamman[(i - 1) * n + j - 1] == pytest.approx(factor * base.inputs.contact_pair(i, j).gamman)
     # preparation keeps the baseline dashpots, and the step keeps its margin under the stronger ones
     assert damped.inputs.contact == base.inputs.contact
     assert deck.plan(damped.inputs).timestep.dt_s < deck.plan(base.inputs).timestep.dt_s

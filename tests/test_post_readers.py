@@ -105,3 +105,41 @@ def test_periodic_porosity_counts_images(periodic_run):
     metrics = snapshot_metrics(periodic_run / "particles.dump", periodic_run / "contacts.dump", box=box)
     assert metrics["porosity"] == pytest.approx(expected, abs=1e-7)
     assert metrics["coordination_number"] == pytest.approx(2 * 612 / 216)
+
+
+def test_full_precision_dump_reads_the_doubles_float_reads(tmp_path):
+    """A dump_modify format with 17 significant digits: every value is the double float() gives."""
+    run_deck("post_lattice.in.j2", tmp_path, boundary="p p f", box=[0, 0.06, 0, 0.06, 0, 0.07], lattice="sc",
+             spacing=SPACING, fill=[-0.0001, 0.0599, -0.0001, 0.0599, 0.005, 0.065], diameter=0.01001,
+             skin=0.001, every=1, steps=2, particle_format="%d %d" + " %.17g" * 4 + " %d" * 3 + " %.17e" * 6)
+    path = tmp_path / "particles.dump"
+    snaps = list(iter_snapshots(path))
+    assert [s.timestep for s in snaps] == [0, 1, 2]
+    text = path.read_bytes().split(b"ITEM: ATOMS")[-1].split(b"\n")
+    names = text[0].split()
+    rows = [line.split() for line in text[1:] if line.strip()]
+    assert len(rows) == 216 and any(len(w) > 20 for w in rows[0])
+    last = snaps[-1].data
+    for k, name in enumerate(n.decode() for n in names):
+        if last[name].dtype.kind == "i":
+            assert last[name].tolist() == [int(r[k]) for r in rows]
+        else:
+            assert last[name].tolist() == [float(r[k]) for r in rows], name
+
+
+def test_row_count_disagreeing_with_the_header(periodic_run, tmp_path):
+    """A snapshot with a row too many is an error; one with a row too few reads as cut off."""
+    raw = (periodic_run / "particles.dump").read_bytes()
+    second = raw.find(b"ITEM: TIMESTEP", 1)
+    first_row_end = raw.find(b"\n", raw.find(b"ITEM: ATOMS")) + 1
+    row = raw[first_row_end:raw.find(b"\n", first_row_end) + 1]
+    extra, missing = tmp_path / "extra.dump", tmp_path / "missing.dump"
+    extra.write_bytes(raw[:second] + row + raw[second:])
+    last_row = raw.rfind(b"\n", 0, second - 1) + 1
+    missing.write_bytes(raw[:last_row] + raw[second:])
+    with pytest.raises(ValueError, match="more rows"):
+        list(iter_snapshots(extra))
+    with pytest.raises(EOFError, match="has 215 rows"):
+        list(iter_snapshots(missing))
+    # The last snapshot of both files is intact.
+    assert last_snapshot(extra).timestep == last_snapshot(missing).timestep == STEPS

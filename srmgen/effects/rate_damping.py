@@ -2,7 +2,7 @@
 from dataclasses import replace
 
 from ..deck import timestep_choice
-from . import Parameter, fragment, pair_matrix, with_fragments
+from . import Parameter, fragment, pair_matrix, phase_of, with_fragments
 
 NAME = "rate_damping"
 SUMMARY = """
@@ -10,8 +10,10 @@ Viscous contact damping dissipates energy in proportion to the relative
 velocity, so its effect grows with the loading rate: at higher frequency the
 grains have less time to rearrange and the accumulated strain falls, which is
 what the study's 1, 5 and 10 Hz tests show. The effect scales the normal and
-tangential damping coefficients of every contact (a damping ratio of 0.3 of
-critical by default) by a factor from the start of loading: the specimen is
+tangential damping coefficients of every grain-grain contact (a damping ratio
+of 0.3 of critical by default) by a factor from the start of loading. Wall
+contacts keep theirs: a stiff dashpot on a moving servo wall pulls grains
+along as it retreats and the lateral servo loses sigma3. The specimen is
 prepared with the baseline damping, so runs with and without the effect load
 the same packing.
 """
@@ -21,13 +23,16 @@ PARAMETERS = (
 
 
 def apply(inputs, params):
-    k = params["factor"]
-    loading = replace(inputs, contact={pair: replace(law, gamman=law.gamman * k, gammat=law.gammat * k)
-                                       for pair, law in inputs.contact.items()})
+    def factor(i, j):
+        return params["factor"] if "wall" not in (phase_of(inputs, i), phase_of(inputs, j)) else 1.0
+
+    loading = replace(inputs, contact={(i, j): replace(law, gamman=law.gamman * factor(i, j),
+                                                       gammat=law.gammat * factor(i, j))
+                                       for (i, j), law in inputs.contact.items()})
     # stronger dashpots shorten the critical step: keep the baseline's margin during loading
     safety = inputs.timestep_safety * timestep_choice(loading).dt_crit_s / timestep_choice(inputs).dt_crit_s
     inputs = replace(inputs, timestep_safety=min(inputs.timestep_safety, safety))
     return with_fragments(inputs, fragment(
         NAME, "before_loading", n_types=inputs.n_types, absolute_damping=inputs.absolute_damping,
-        gamman=pair_matrix(inputs, lambda i, j: k * inputs.contact_pair(i, j).gamman),
-        gammat=pair_matrix(inputs, lambda i, j: k * inputs.contact_pair(i, j).gammat)))
+        gamman=pair_matrix(loading, lambda i, j: loading.contact_pair(i, j).gamman),
+        gammat=pair_matrix(loading, lambda i, j: loading.contact_pair(i, j).gammat)))

@@ -14,21 +14,29 @@ point comes from a run folder (:func:`simulated_at`). With
 the residual is ``r = y_meas - y_b`` and the *signature* of ``e`` is
 ``s_e = y_e - y_b``. Both are whitened by their noise: ``r`` by
 ``sigma * sqrt(1 + 1/k)`` (one measured specimen against a mean of ``k``),
-``s_e`` by the same. Each candidate alone is fitted as ``r ~ a_e s_e`` with
-``a_e >= 0`` (an effect is either present or not; a negative amount is not
-that effect). Its ``delta_chi2 = |r|^2 - |r - a_e s_e|^2`` is the misfit it
-removes, and ``explained_fraction = delta_chi2 / |r|^2``.
+``s_e`` by the same.
 
-Noise floor: with no effect missing, ``|r|^2`` follows chi-square with one
-degree of freedom per point, and a candidate's ``delta_chi2`` (a one-sided
-projection of noise) exceeds ``x`` with probability ``P(chi2_1 > x) / 2``. A
-residual is *above noise* when ``P(chi2_n > |r|^2) < alpha``; a candidate
-*explains* it when its ``delta_chi2`` is significant at ``alpha`` after a
-Bonferroni correction over the candidates and it explains at least half of
-the residual. The confidence of the leading candidate is its Akaike weight
-``exp(delta_chi2 / 2)`` normalised over all candidates. A candidate whose
-signature ``|s_e|`` (whitened) is below 3 cannot be told from noise at the
-scale the runs were made: it is reported as not resolvable.
+The noise floor is itself estimated from ``k`` replicates, so a whitened
+point of a specimen the replicates did not include follows Student's t with
+``nu = k - 1`` degrees of freedom, not a normal law: rare specimen events (a
+sudden collapse of a small packing) are far likelier than a normal law says,
+and the misfit is the t deviance ``D(r) = (nu + 1) sum log(1 + r^2 / nu)``
+(twice the negative log likelihood; a point 30 noise units off weighs about
+as much as a few points 5 units off, instead of 36 times as much).
+
+Each candidate alone is fitted as ``r ~ a_e s_e`` with ``a_e >= 0`` (an
+effect is either present or not; a negative amount is not that effect). Its
+``delta = D(r) - D(r - a_e s_e)`` is the misfit it removes and
+``explained_fraction = delta / D(r)``. A residual is *above noise* when
+``D(r)`` exceeds what ``n`` t-distributed points give with probability
+``alpha`` (Monte Carlo, fixed seed); a candidate *explains* it when its
+``delta`` (a likelihood-ratio statistic, about chi-square with one degree of
+freedom) is significant at ``alpha`` after a Bonferroni correction over the
+candidates and it explains at least half of the residual. The confidence of
+the leading candidate is its Akaike weight ``exp(delta / 2)`` normalised over
+all candidates. A candidate whose signature ``|s_e|`` (whitened) is below 3
+cannot be told from noise at the scale the runs were made: it is reported as
+not resolvable.
 """
 from __future__ import annotations
 
@@ -36,13 +44,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import stats
+from scipy import optimize, stats
 
 from .measurements import QUANTITIES
 
 ALPHA = 0.01
 MIN_EXPLAINED = 0.5
 RESOLVABLE_SNR = 3.0
+NULL_SAMPLES = 20000
 
 
 @dataclass(frozen=True)
@@ -129,11 +138,12 @@ class Candidate:
     effect: str
     scale: float               # a_e: the amount of the signature in the residual (1 = as run)
     explained_fraction: float
-    delta_chi2: float
+    delta_deviance: float      # misfit (t deviance) the effect removes
     signal_to_noise: float     # |s_e| whitened: how far the effect moves the model, in noise units
     resolvable: bool
     significant: bool
     confidence: float = 0.0
+    sample: int = 0            # which of the candidate's runs (parameter values) explains most
 
     def to_json(self) -> dict:
         return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in self.__dict__.items()}
@@ -142,9 +152,11 @@ class Candidate:
 @dataclass(frozen=True)
 class Attribution:
     ranking: tuple[Candidate, ...]
-    chi2: float                # |r|^2 of the baseline
+    deviance: float            # D(r) of the baseline
+    chi2: float                # |r|^2 of the baseline (the normal-law misfit, for reference)
     n_points: int
-    p_value: float             # P(chi2_n > chi2): the baseline's misfit being noise
+    dof: float                 # nu of the t law
+    p_value: float             # P(D_null > D(r)): the baseline's misfit being specimen noise
     above_noise: bool
     alpha: float
 
@@ -157,6 +169,35 @@ class Attribution:
         return best.effect if best.significant and best.explained_fraction >= MIN_EXPLAINED else None
 
 
+def deviance(z: np.ndarray, dof: float) -> float:
+    """Student-t deviance ``(nu + 1) sum log(1 + z^2 / nu)`` of whitened residuals ``z``."""
+    return float((dof + 1.0) * np.sum(np.log1p(np.asarray(z) ** 2 / dof)))
+
+
+def null_deviances(n: int, dof: float, samples: int = NULL_SAMPLES, seed: int = 0) -> np.ndarray:
+    """Deviances of ``n`` t-distributed points: the misfit of pure specimen noise."""
+    t = np.random.default_rng(seed).standard_t(dof, size=(samples, n))
+    return (dof + 1.0) * np.log1p(t ** 2 / dof).sum(axis=1)
+
+
+def best_scale(r: np.ndarray, s: np.ndarray, dof: float) -> float:
+    """The a >= 0 that minimises D(r - a s); 0 when s points away from r."""
+    norm2 = float(s @ s)
+    if norm2 == 0 or r @ s <= 0:
+        return 0.0
+    upper = 4.0 * max(float(np.abs(r).max()) / np.sqrt(norm2 / len(s)), float(r @ s) / norm2)
+    # the t deviance has several minima in a (each fitting another group of points):
+    # the global one from a grid, then polished
+    grid = np.linspace(0.0, upper, 401)
+    values = (dof + 1.0) * np.log1p((r[None, :] - grid[:, None] * s[None, :]) ** 2 / dof).sum(axis=1)
+    k = int(np.argmin(values))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    found = optimize.minimize_scalar(lambda a: deviance(r - a * s, dof), bounds=(lo, hi), method="bounded",
+                                     options={"xatol": 1e-9 * upper})
+    best = float(found.x) if found.fun < values[k] else float(grid[k])
+    return best if deviance(r - best * s, dof) < deviance(r, dof) else 0.0
+
+
 def attribute(residual: np.ndarray, signatures: dict[str, np.ndarray], sigma: np.ndarray, replicates: int,
               alpha: float = ALPHA) -> Attribution:
     """Rank candidate effects by how much of the residual each explains alone.
@@ -165,42 +206,49 @@ def attribute(residual: np.ndarray, signatures: dict[str, np.ndarray], sigma: np
     ----------
     residual : ndarray, shape (n,)
         ``y_meas - y_b``.
-    signatures : dict of str to ndarray, shape (n,)
-        ``y_e - y_b`` per candidate.
+    signatures : dict of str to ndarray, shape (n,) or (m, n)
+        ``y_e - y_b`` per candidate; with ``m`` rows, the effect run at ``m``
+        values of its parameter (a signature can change shape with the
+        parameter, not only size): the row that explains most counts, and
+        :attr:`Candidate.sample` says which.
     sigma : ndarray, shape (n,)
         Noise of one specimen (:func:`specimen_noise`), > 0.
     replicates : int
-        ``k``, the number of baseline replicates averaged in ``y_b``.
+        ``k`` (>= 2), the number of baseline replicates averaged in ``y_b``.
     """
+    dof = float(replicates - 1)
     scale = sigma * np.sqrt(1.0 + 1.0 / replicates)
     r = residual / scale
-    chi2 = float(r @ r)
+    d0 = deviance(r, dof)
     n = len(r)
-    p_value = float(stats.chi2.sf(chi2, n))
-    threshold = stats.chi2.isf(2 * alpha / max(len(signatures), 1), 1)
+    p_value = float(np.mean(null_deviances(n, dof) >= d0))
+    tests = sum(np.atleast_2d(s).shape[0] for s in signatures.values())
+    threshold = stats.chi2.isf(2 * alpha / max(tests, 1), 1)
     rows = []
     for name, signature in signatures.items():
-        s = signature / scale
-        norm2 = float(s @ s)
-        a = max(0.0, float(r @ s) / norm2) if norm2 > 0 else 0.0
-        left = r - a * s
-        delta = chi2 - float(left @ left)
-        rows.append(Candidate(name, a, delta / chi2 if chi2 > 0 else 0.0, delta, float(np.sqrt(norm2)),
-                              bool(np.sqrt(norm2) >= RESOLVABLE_SNR), bool(delta > threshold)))
-    rows.sort(key=lambda c: c.delta_chi2, reverse=True)
+        fits = []
+        for sample, row in enumerate(np.atleast_2d(signature)):
+            s = row / scale
+            a = best_scale(r, s, dof)
+            fits.append((d0 - deviance(r - a * s, dof), a, sample, float(np.sqrt(s @ s))))
+        delta, a, sample, _ = max(fits)
+        snr = max(f[3] for f in fits)
+        rows.append(Candidate(name, a, delta / d0 if d0 > 0 else 0.0, delta, snr, bool(snr >= RESOLVABLE_SNR),
+                              bool(delta > threshold), sample=sample))
+    rows.sort(key=lambda c: c.delta_deviance, reverse=True)
     if rows:
-        deltas = np.array([c.delta_chi2 for c in rows])
+        deltas = np.array([c.delta_deviance for c in rows])
         weights = np.exp((deltas - deltas.max()) / 2)
         weights /= weights.sum()
         rows = [Candidate(**{**c.__dict__, "confidence": float(w)}) for c, w in zip(rows, weights)]
-    return Attribution(tuple(rows), chi2, n, p_value, p_value < alpha, alpha)
+    return Attribution(tuple(rows), d0, float(r @ r), n, dof, p_value, p_value < alpha, alpha)
 
 
-def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray) -> dict:
+def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray, dof: float) -> dict:
     """How far a model is from the measurements, overall and per series and quantity.
 
-    Returns ``{"rms": sqrt(mean((sim - meas)^2 / sigma^2)), "per_series": {series: {quantity:
-    rmse}}}`` (RMSE in the quantity's own unit, fractions).
+    Returns ``{"rms": sqrt(mean((sim - meas)^2 / sigma^2)), "deviance": D of those, "per_series":
+    {series: {quantity: rmse}}}`` (RMSE in the quantity's own unit, fractions).
     """
     z = (simulated - points.value) / sigma
     per = {}
@@ -208,8 +256,8 @@ def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray) -> dict:
         for q in np.unique(points.quantity[points.series == s]):
             mask = (points.series == s) & (points.quantity == q)
             per.setdefault(str(s), {})[str(q)] = float(np.sqrt(np.mean((simulated[mask] - points.value[mask]) ** 2)))
-    return {"rms": float(np.sqrt(np.mean(z ** 2))), "per_series": per}
+    return {"rms": float(np.sqrt(np.mean(z ** 2))), "deviance": deviance(z, dof), "per_series": per}
 
 
 __all__ = ["Points", "measured_points", "simulated_at", "specimen_noise", "Candidate", "Attribution",
-           "attribute", "misfit", "QUANTITIES"]
+           "deviance", "null_deviances", "best_scale", "attribute", "misfit", "QUANTITIES"]

@@ -4,7 +4,8 @@ The search is iterative and surrogate-based, in the manner of
 GrainLearning's resampling reduced to one dimension:
 
 1. run the case with the effect at its default and halfway (in the search
-   variable: the value, or its log) from the default to each bound;
+   variable: the value, or its log) from the default to each bound, the
+   runs :func:`srmgen.diagnose.diagnose` makes of a candidate;
 2. interpolate every measured point's model value between the samples
    (piecewise linear in the search variable) and take the value whose
    interpolated misfit is least; at an end of the sampled range, step
@@ -17,7 +18,9 @@ varies smoothly with the parameter instead of jumping from specimen to
 specimen); the noise that weights the misfit is the baseline replicates'
 (:func:`srmgen.diagnose.gather`). The best sample becomes the calibrated
 case. The ledger (CSV) gets one row per model revision: the baseline, the
-effect at its default, the calibrated effect.
+effect at its default, the calibrated effect. The misfit the search
+minimises is the Student-t deviance of :mod:`post.attribution`; the error
+the ledger reports is the RMS residual in noise units.
 """
 from __future__ import annotations
 
@@ -54,6 +57,7 @@ class Sample:
     run_dir: Path
     ok: bool
     error_rms: float            # sqrt(mean(((sim - meas) / sigma)^2)); inf for a failed run
+    deviance: float             # t deviance of the same residuals (what the search minimises)
 
 
 @dataclass(frozen=True)
@@ -69,7 +73,7 @@ class Calibration:
 
     @property
     def best(self) -> Sample:
-        return min(self.samples, key=lambda s: s.error_rms)
+        return min(self.samples, key=lambda s: s.deviance)
 
     def to_json(self) -> dict:
         return {"effect": self.effect, "parameter": self.parameter, "value": self.value,
@@ -77,6 +81,7 @@ class Calibration:
                 "error_reduction": 1.0 - self.best.error_rms / self.baseline_error_rms,
                 "case_file": str(self.case_file), "ledger": str(self.ledger), "plot": str(self.plot),
                 "samples": [{"value": s.value, "error_rms": s.error_rms if math.isfinite(s.error_rms) else None,
+                             "deviance": s.deviance if math.isfinite(s.deviance) else None,
                              "run_dir": str(s.run_dir), "ok": s.ok} for s in self.samples]}
 
 
@@ -88,13 +93,7 @@ def _inverse(t: float, log: bool) -> float:
     return math.exp(t) if log else t
 
 
-def initial_values(default: float, lo: float, hi: float, log: bool) -> list[float]:
-    """The default and the midpoints (in the search variable) towards each bound."""
-    t0, tl, th = (_forward(v, log) for v in (default, lo, hi))
-    return [default, _inverse(0.5 * (t0 + tl), log), _inverse(0.5 * (t0 + th), log)]
-
-
-def next_value(values, predictions, measured, sigma, lo: float, hi: float, log: bool) -> float:
+def next_value(values, predictions, measured, sigma, dof: float, lo: float, hi: float, log: bool) -> float:
     """Where the interpolated misfit is least (see the module docstring).
 
     Parameters
@@ -104,23 +103,22 @@ def next_value(values, predictions, measured, sigma, lo: float, hi: float, log: 
     predictions : array (m, n)
         Their model values at the n measured points.
     measured, sigma : array (n,)
+    dof : float
+        Degrees of freedom of the t deviance the misfit is measured by.
     """
     order = np.argsort(values)
     t = np.array([_forward(v, log) for v in np.asarray(values)[order]])
     y = np.asarray(predictions)[order]
     grid = np.linspace(t[0], t[-1], GRID)
     curves = np.array([np.interp(grid, t, y[:, i]) for i in range(y.shape[1])])
-    misfit = (((curves - measured[:, None]) / sigma[:, None]) ** 2).sum(axis=0)
+    z = (curves - measured[:, None]) / sigma[:, None]
+    misfit = (dof + 1.0) * np.log1p(z ** 2 / dof).sum(axis=0)
     k = int(np.argmin(misfit))
     if k == 0 and t[0] > _forward(lo, log) + 1e-12:
         return _inverse(0.5 * (t[0] + _forward(lo, log)), log)
     if k == GRID - 1 and t[-1] < _forward(hi, log) - 1e-12:
         return _inverse(0.5 * (t[-1] + _forward(hi, log)), log)
     return _inverse(grid[k], log)
-
-
-def _variant(spec, effect: str, parameter: str, value: float, tag: str) -> Variant:
-    return Variant(f"{effect}-{parameter}-{tag}", spec.seed, (effect,), {effect: {parameter: value}})
 
 
 def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, work_dir=None, np: int = 1,
@@ -156,24 +154,23 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
     table = measurements.load(meas_csv)
 
     base = diagnose.baseline_variants(spec, replicates)
-    default = diagnose.candidate_variant(spec, effect)
-    first = [_variant(spec, effect, parameter, v, f"{k}") for k, v in enumerate(initial_values(p.default, lo, hi,
-                                                                                                p.log)[1:], 1)]
-    runs = run_all(spec, base + [default] + first, work, np=np, workers=workers)
+    first = [diagnose.effect_variant(spec, effect, parameter, v) for v in p.design_values()]
+    runs = run_all(spec, base + first, work, np=np, workers=workers)
     if not runs[base[0].label].ok:
         raise RuntimeError(f"the baseline run failed: {runs[base[0].label].reason}")
     chosen = diagnose.select_series(table, runs[base[0].label].run_dir, series)
     evidence = diagnose.gather(chosen, runs, [v.label for v in base], quantities)
-    points, sigma = evidence.points, evidence.sigma
+    # one model specimen against one measured specimen: twice one specimen's variance
+    points, dof, sigma = evidence.points, evidence.baseline.shape[0] - 1.0, evidence.sigma * math.sqrt(2.0)
 
     def sample(value: float, label: str, outcome) -> Sample:
         if not outcome.ok:
-            return Sample(value, label, outcome.run_dir, False, math.inf)
+            return Sample(value, label, outcome.run_dir, False, math.inf, math.inf)
         y = attribution.simulated_at(points, compare.simulation(outcome.run_dir).cycles)
-        return Sample(value, label, outcome.run_dir, True, attribution.misfit(points, y, sigma)["rms"])
+        fit = attribution.misfit(points, y, sigma, dof)
+        return Sample(value, label, outcome.run_dir, True, fit["rms"], fit["deviance"])
 
-    samples = [sample(p.default, default.label, runs[default.label])]
-    samples += [sample(v.effect_parameters[effect][parameter], v.label, runs[v.label]) for v in first]
+    samples = [sample(v.effect_parameters[effect][parameter], v.label, runs[v.label]) for v in first]
     spent = len(samples)
     while spent < max_runs:
         good = [s for s in samples if s.ok]
@@ -181,10 +178,10 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
             break
         predictions = [attribution.simulated_at(points, compare.simulation(s.run_dir).cycles)
                        for s in good]
-        value = next_value([s.value for s in good], predictions, points.value, sigma, lo, hi, p.log)
+        value = next_value([s.value for s in good], predictions, points.value, sigma, dof, lo, hi, p.log)
         if any(abs(value - s.value) <= rtol * max(abs(s.value), 1e-300) for s in samples):
             break
-        variant = _variant(spec, effect, parameter, value, f"{spent}")
+        variant = diagnose.effect_variant(spec, effect, parameter, value)
         outcome = run_all(spec, [variant], work, np=np, workers=1)[variant.label]
         samples.append(sample(value, variant.label, outcome))
         spent += 1
@@ -192,9 +189,9 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
     ok = [s for s in samples if s.ok]
     if not ok:
         raise RuntimeError(f"every calibration run of {effect} failed; see {work}")
-    best = min(ok, key=lambda s: s.error_rms)
+    best = min(ok, key=lambda s: s.deviance)
     baseline_y = attribution.simulated_at(points, compare.simulation(runs[base[0].label].run_dir).cycles)
-    baseline_rms = attribution.misfit(points, baseline_y, sigma)["rms"]
+    baseline_rms = attribution.misfit(points, baseline_y, sigma, dof)["rms"]
 
     calibrated = case_data(spec, Variant("calibrated", spec.seed, (effect,), {effect: {parameter: best.value}}))
     calibrated["name"] = f"{spec.name}-calibrated"
@@ -203,15 +200,15 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
 
     revisions = [("baseline", list(spec.effects), dict(spec.effect_parameters), runs[base[0].label].run_dir),
                  (f"+{effect} (default)", [*spec.effects, effect], {effect: {parameter: p.default}},
-                  runs[default.label].run_dir),
+                  runs[first[0].label].run_dir),
                  (f"+{effect} calibrated", [*spec.effects, effect], {effect: {parameter: best.value}}, best.run_dir)]
     ledger = work / LEDGER_FILE
-    append_ledger(ledger, revisions, points, sigma, case_path)
+    append_ledger(ledger, revisions, points, sigma, dof, case_path)
     plot = plot_ledger(ledger, work / PLOT_FILE)
     return Calibration(effect, parameter, best.value, tuple(samples), baseline_rms, out, ledger, plot)
 
 
-def append_ledger(path: Path, revisions, points, sigma, case_path) -> pd.DataFrame:
+def append_ledger(path: Path, revisions, points, sigma, dof: float, case_path) -> pd.DataFrame:
     """Add one row per revision (label, effects, parameters, run, error overall and per series)."""
     old = pd.read_csv(path) if path.is_file() else pd.DataFrame()
     start = int(old["revision"].max()) + 1 if not old.empty else 0
@@ -219,9 +216,11 @@ def append_ledger(path: Path, revisions, points, sigma, case_path) -> pd.DataFra
     for k, (label, names, params, run_dir) in enumerate(revisions):
         ok = runfolder.status(run_dir).get("status") == "complete"
         y = attribution.simulated_at(points, compare.simulation(run_dir).cycles) if ok else None
-        fit = attribution.misfit(points, y, sigma) if ok else {"rms": math.nan, "per_series": {}}
+        fit = attribution.misfit(points, y, sigma, dof) if ok else {"rms": math.nan, "deviance": math.nan,
+                                                                     "per_series": {}}
         row = {"revision": start + k, "label": label, "case": str(case_path), "effects": " ".join(names),
-               "parameters": json.dumps(params, sort_keys=True), "run_dir": str(run_dir), "error_rms": fit["rms"]}
+               "parameters": json.dumps(params, sort_keys=True), "run_dir": str(run_dir), "error_rms": fit["rms"],
+               "deviance": fit["deviance"]}
         for series, per in fit["per_series"].items():
             row.update({f"rmse:{series}:{q}": v for q, v in per.items()})
         rows.append(row)

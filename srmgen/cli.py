@@ -348,8 +348,8 @@ def cmd_diagnose(args) -> int:
         print(f"srmgen: diagnosis failed: {exc}", file=sys.stderr)
         return 1
     data = result.to_json()
-    lines = [f"{'effect':22s} {'explained':>9s} {'x default':>9s} {'dchi2':>8s} {'S/N':>6s}  confidence"]
-    lines += [f"{c['effect']:22s} {100 * c['explained_fraction']:8.0f}% {c['scale']:9.2g} {c['delta_chi2']:8.1f} "
+    lines = [f"{'effect':22s} {'explained':>9s} {'x default':>9s} {'dD':>8s} {'S/N':>6s}  confidence"]
+    lines += [f"{c['effect']:22s} {100 * c['explained_fraction']:8.0f}% {c['scale']:9.2g} {c['delta_deviance']:8.1f} "
               f"{c['signal_to_noise']:6.1f}  {100 * c['confidence']:.0f} %" + ("" if c["resolvable"] else
                                                                              "  (not resolvable)")
               for c in data["ranking"]]

@@ -40,9 +40,24 @@ def baseline_variants(spec: CaseSpec, replicates: int) -> list[Variant]:
     return [Variant(f"baseline-s{k + 1}", spec.seed + k * SEED_STRIDE) for k in range(replicates)]
 
 
-def candidate_variant(spec: CaseSpec, effect: str, parameters: dict | None = None, label: str | None = None
-                      ) -> Variant:
-    return Variant(label or effect, spec.seed, (effect,), {effect: parameters} if parameters else {})
+def effect_variant(spec: CaseSpec, effect: str, parameter: str, value: float) -> Variant:
+    """The case with ``effect`` on and ``parameter`` at ``value`` (its other parameters at default)."""
+    return Variant(f"{effect}-{parameter}-{value:.6g}", spec.seed, (effect,), {effect: {parameter: value}})
+
+
+def first_parameter(effect: str):
+    """The parameter a diagnosis varies (an effect's first); None for an effect without one."""
+    parameters = effect_library.available()[effect].parameters
+    return parameters[0] if parameters else None
+
+
+def candidate_variants(spec: CaseSpec, effect: str) -> list[Variant]:
+    """An effect at the design values of its first parameter (:meth:`Parameter.design_values`):
+    a signature can change shape along the parameter, so one value is not enough."""
+    p = first_parameter(effect)
+    if p is None:
+        return [Variant(effect, spec.seed, (effect,))]
+    return [effect_variant(spec, effect, p.name, v) for v in p.design_values()]
 
 
 def check_candidates(spec: CaseSpec, names) -> list[str]:
@@ -119,6 +134,12 @@ class Diagnosis:
     evidence: Evidence
     runs: dict
     candidates: tuple[str, ...]
+    sampled: dict                   # effect -> the Variants its signatures come from
+
+    def best_parameters(self, effect: str) -> dict:
+        """The parameter values of the candidate's run that explains most."""
+        row = next(c for c in self.attribution.ranking if c.effect == effect)
+        return dict(self.sampled[effect][row.sample].effect_parameters.get(effect, {}))
 
     @property
     def verdict(self) -> str:
@@ -128,7 +149,7 @@ class Diagnosis:
     def statement(self) -> str:
         a = self.attribution
         noise = ", ".join(f"{q} {s:.3g}" for q, s in self.noise_floor().items())
-        head = (f"Baseline misfit chi2 = {a.chi2:.1f} over {a.n_points} points "
+        head = (f"Baseline misfit: t deviance {a.deviance:.1f} over {a.n_points} points, chi2 {a.chi2:.1f} "
                 f"(p = {a.p_value:.2g} that it is specimen noise; noise of one specimen: {noise}).")
         failed = [f"{label} ({o.reason})" for label, o in self.runs.items() if not o.ok]
         tail = f" Runs that failed and were left out: {', '.join(failed)}." if failed else ""
@@ -144,8 +165,9 @@ class Diagnosis:
             lead = f" (the best, {best.effect}, explains {100 * best.explained_fraction:.0f} %)" if best else ""
             return head + f" The residual is above noise, but no candidate explains it{lead}." + tail
         best = a.ranking[0]
+        at = ", ".join(f"{k} = {v:.3g}" for k, v in self.best_parameters(best.effect).items())
         return (head + f" Missing effect: {best.effect}. Alone it explains {100 * best.explained_fraction:.0f} % "
-                f"of the residual at {best.scale:.2g} times its default strength (confidence "
+                f"of the residual ({best.scale:.2g} times its signature at {at or 'its defaults'}; confidence "
                 f"{100 * best.confidence:.0f} %)." + tail)
 
     def noise_floor(self) -> dict[str, float]:
@@ -155,11 +177,12 @@ class Diagnosis:
     def to_json(self) -> dict:
         a = self.attribution
         return {
-            "ranking": [c.to_json() for c in a.ranking],
+            "ranking": [{**c.to_json(), "parameters": self.best_parameters(c.effect)} for c in a.ranking],
             "verdict": self.verdict,
             "statement": self.statement(),
             "residual_above_noise": a.above_noise,
-            "chi2": a.chi2, "n_points": a.n_points, "p_value": a.p_value, "alpha": a.alpha,
+            "deviance": a.deviance, "chi2": a.chi2, "dof": a.dof, "n_points": a.n_points, "p_value": a.p_value,
+            "alpha": a.alpha,
             "noise_floor": self.noise_floor(),
             "replicates": int(self.evidence.baseline.shape[0]),
             "dropped_points": self.evidence.dropped_points,
@@ -201,7 +224,8 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
     default_candidates = [e for e in effect_library.available() if e not in spec.effects]
     names = check_candidates(spec, effects or default_candidates)
     base = baseline_variants(spec, replicates)
-    variants = base + [candidate_variant(spec, name) for name in names]
+    designs = {name: candidate_variants(spec, name) for name in names}
+    variants = base + [v for vs in designs.values() for v in vs]
     runs = run_all(spec, variants, work_dir or work_dir_for(spec), np=np, workers=workers)
     first = runs[base[0].label]
     if not first.ok:
@@ -209,7 +233,9 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
     table = select_series(table, first.run_dir, series)
     evidence = gather(table, runs, [v.label for v in base], quantities)
     baseline = evidence.baseline.mean(axis=0)
-    signatures = {name: evidence.values[name] - baseline for name in names if name in evidence.values}
+    sampled = {name: [v for v in vs if v.label in evidence.values] for name, vs in designs.items()}
+    sampled = {name: vs for name, vs in sampled.items() if vs}
+    signatures = {name: np.array([evidence.values[v.label] - baseline for v in vs]) for name, vs in sampled.items()}
     result = attribution.attribute(evidence.points.value - baseline, signatures, evidence.sigma,
                                    replicates=evidence.baseline.shape[0])
-    return Diagnosis(result, evidence, runs, tuple(names))
+    return Diagnosis(result, evidence, runs, tuple(names), sampled)

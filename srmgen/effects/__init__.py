@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.util
+import math
 import os
 from dataclasses import dataclass, replace
 from functools import cache
@@ -50,6 +51,14 @@ class Parameter:
         """Bounds a calibration searches in; a log parameter bounded by 0 starts at default / 100."""
         lo = self.lo if not (self.log and self.lo <= 0) else self.default / 100.0
         return lo, self.hi
+
+    def design_values(self) -> tuple[float, float, float]:
+        """Where an effect is first run: its default and halfway (in log for a log parameter)
+        from the default to each search bound."""
+        lo, hi = self.search_bounds()
+        if self.log:
+            return (self.default, math.sqrt(self.default * lo), math.sqrt(self.default * hi))
+        return (self.default, 0.5 * (self.default + lo), 0.5 * (self.default + hi))
 
 
 @dataclass(frozen=True)

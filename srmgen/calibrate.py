@@ -10,8 +10,10 @@ GrainLearning's resampling reduced to one dimension:
    (piecewise linear in the search variable) and take the value whose
    interpolated misfit is least; at an end of the sampled range, step
    halfway towards that bound instead of extrapolating;
-3. run there and repeat until the new value is within ``rtol`` of a sample
-   or ``max_runs`` runs are spent.
+3. run there and repeat until ``max_runs`` runs are spent; when the
+   interpolation points at a value already run (within ``rtol``), take the
+   vertex of the parabola through the best run's misfit and its neighbours'
+   instead (as Brent's method does), and stop when that too was run.
 
 Every run uses the case's seed (common random numbers: the misfit then
 varies smoothly with the parameter instead of jumping from specimen to
@@ -121,6 +123,32 @@ def next_value(values, predictions, measured, sigma, dof: float, lo: float, hi: 
     return _inverse(grid[k], log)
 
 
+def _near(value: float, samples, rtol: float) -> bool:
+    return any(abs(value - s.value) <= rtol * max(abs(s.value), 1e-300) for s in samples)
+
+
+def bracket_step(samples, log: bool) -> float | None:
+    """Next value from the runs' own misfits around the best run (successive parabolic interpolation).
+
+    With a run on each side of the best, the vertex of the parabola through the three
+    (in the search variable), kept inside their bracket; with a run on one side only, the
+    midpoint towards it; None without a neighbour.
+    """
+    ordered = sorted(samples, key=lambda s: s.value)
+    k = min(range(len(ordered)), key=lambda i: ordered[i].deviance)
+    t = [_forward(s.value, log) for s in ordered]
+    if 0 < k < len(ordered) - 1:
+        (x1, x2, x3), (y1, y2, y3) = t[k - 1:k + 2], [s.deviance for s in ordered[k - 1:k + 2]]
+        den = (x2 - x1) * (y2 - y3) - (x2 - x3) * (y2 - y1)
+        if den != 0:
+            vertex = x2 - 0.5 * ((x2 - x1) ** 2 * (y2 - y3) - (x2 - x3) ** 2 * (y2 - y1)) / den
+            return _inverse(min(max(vertex, x1), x3), log)
+    neighbours = [i for i in (k - 1, k + 1) if 0 <= i < len(ordered)]
+    if not neighbours:
+        return None
+    return _inverse(0.5 * (t[k] + t[neighbours[0]]), log)
+
+
 def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, work_dir=None, np: int = 1,
               workers: int | None = None, replicates: int = diagnose.DEFAULT_REPLICATES,
               max_runs: int = DEFAULT_MAX_RUNS, rtol: float = 0.05, out=None, series=None,
@@ -179,8 +207,11 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
         predictions = [attribution.simulated_at(points, compare.simulation(s.run_dir).cycles)
                        for s in good]
         value = next_value([s.value for s in good], predictions, points.value, sigma, dof, lo, hi, p.log)
-        if any(abs(value - s.value) <= rtol * max(abs(s.value), 1e-300) for s in samples):
-            break
+        if _near(value, samples, rtol):
+            # the interpolation points at a value already run: narrow the bracket around the best run instead
+            value = bracket_step(good, p.log)
+            if value is None or _near(value, samples, rtol):
+                break
         variant = diagnose.effect_variant(spec, effect, parameter, value)
         outcome = run_all(spec, [variant], work, np=np, workers=1)[variant.label]
         samples.append(sample(value, variant.label, outcome))

@@ -42,7 +42,9 @@ def baseline_variants(spec: CaseSpec, replicates: int) -> list[Variant]:
 
 def effect_variant(spec: CaseSpec, effect: str, parameter: str, value: float) -> Variant:
     """The case with ``effect`` on and ``parameter`` at ``value`` (its other parameters at default)."""
-    return Variant(f"{effect}-{parameter}-{value:.6g}", spec.seed, (effect,), {effect: {parameter: value}})
+    # a case name takes letters, digits, '-', '_', '.': no '+' of an exponent
+    return Variant(f"{effect}-{parameter}-{value:.6g}".replace("+", ""), spec.seed, (effect,),
+                   {effect: {parameter: value}})
 
 
 def first_parameter(effect: str):
@@ -232,10 +234,14 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
         raise RuntimeError(f"the baseline run failed: {first.reason} ({first.run_dir})")
     table = select_series(table, first.run_dir, series)
     evidence = gather(table, runs, [v.label for v in base], quantities)
-    baseline = evidence.baseline.mean(axis=0)
     sampled = {name: [v for v in vs if v.label in evidence.values] for name, vs in designs.items()}
     sampled = {name: vs for name, vs in sampled.items() if vs}
+    return Diagnosis(attribute(evidence, sampled), evidence, runs, tuple(names), sampled)
+
+
+def attribute(evidence: Evidence, sampled: dict) -> attribution.Attribution:
+    """Residual and signatures (one row per sampled run of each candidate) to the ranking."""
+    baseline = evidence.baseline.mean(axis=0)
     signatures = {name: np.array([evidence.values[v.label] - baseline for v in vs]) for name, vs in sampled.items()}
-    result = attribution.attribute(evidence.points.value - baseline, signatures, evidence.sigma,
-                                   replicates=evidence.baseline.shape[0])
-    return Diagnosis(result, evidence, runs, tuple(names), sampled)
+    return attribution.attribute(evidence.points.value - baseline, signatures, evidence.sigma,
+                                 replicates=evidence.baseline.shape[0])

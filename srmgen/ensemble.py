@@ -8,15 +8,19 @@ carries a hash of the variant's full input, so asking again for a variant
 that already ran (complete or failed) reuses its folder instead of running
 it twice, and a folder is never overwritten.
 
-Runs go to a process pool: each worker is a main thread of its own, where
-:func:`srmgen.run.run` can catch SIGINT/SIGTERM and mark its folder failed.
+Each run is a child interpreter running ``srmgen generate`` and ``srmgen
+run`` (argument lists, no shell), ``workers`` at a time: a child is a main
+thread of its own, where the runner can catch SIGINT/SIGTERM and mark its
+folder failed, and a child that dies takes only its own run with it.
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import os
-from concurrent.futures import ProcessPoolExecutor
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,9 +28,8 @@ import tomli_w
 
 from . import runfolder
 from .errors import InputError
-from .generate import generate
-from .run import run
-from .spec import CaseSpec, to_input_dict
+from .resolve import resolve
+from .spec import CaseSpec, parse_spec, to_input_dict
 
 CASES_DIR = "cases"
 RUNS_DIR = "runs"
@@ -79,15 +82,27 @@ def case_key(data: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def _run_one(case_file: str, run_dir: str, np: int) -> None:
-    run(generate(case_file, out=run_dir), np=np, show_progress=False)
+def _srmgen(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "srmgen.cli", *args], stdout=subprocess.DEVNULL,
+                          stderr=subprocess.PIPE, text=True, errors="replace")
 
 
-def _outcome(variant: Variant, case_file: Path, run_dir: Path) -> Outcome:
+def _run_one(case_file: Path, run_dir: Path, np: int) -> str:
+    """Generate and run one variant in child interpreters; the last error line if any."""
+    steps = (("generate", str(case_file), "--out", str(run_dir)), ("run", str(run_dir), "--np", str(np), "--quiet"))
+    for step in steps:
+        done = _srmgen(*step)
+        if done.returncode != 0 and not run_dir.joinpath(runfolder.STATUS_FILE).is_file():
+            lines = [line for line in done.stderr.splitlines() if line.strip()]
+            return lines[-1] if lines else f"srmgen {step[0]} exited with status {done.returncode}"
+    return ""
+
+
+def _outcome(variant: Variant, case_file: Path, run_dir: Path, error: str = "") -> Outcome:
     state = runfolder.status(run_dir) if (run_dir / runfolder.STATUS_FILE).is_file() else {"status": "missing"}
     status = state.get("status")
     if status not in ("complete", "failed"):
-        return Outcome(variant, case_file, run_dir, "failed", f"run folder is {status!r}")
+        return Outcome(variant, case_file, run_dir, "failed", error or f"run folder is {status!r}")
     return Outcome(variant, case_file, run_dir, status, state.get("reason", ""))
 
 
@@ -127,15 +142,16 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
     planned = []
     for v in variants:
         data = case_data(base, v)
+        resolve(parse_spec(data))      # a bad variant is refused here, before anything runs
         key = case_key(data)
         case_file = work / CASES_DIR / f"{v.label}-{key}.toml"
         if not case_file.exists():
             case_file.write_text(tomli_w.dumps(data))
         planned.append((v, case_file, work / RUNS_DIR / f"{v.label}-{key}"))
-    todo = [(str(c), str(d)) for _, c, d in planned if not d.exists()]
+    todo = [(c, d) for _, c, d in planned if not d.exists()]
+    errors = {}
     if todo:
-        with ProcessPoolExecutor(max_workers=min(len(todo), workers or default_workers(np))) as pool:
-            futures = [pool.submit(_run_one, c, d, np) for c, d in todo]
-            for f in futures:
-                f.result()
-    return {v.label: _outcome(v, c, d) for v, c, d in planned}
+        with ThreadPoolExecutor(max_workers=min(len(todo), workers or default_workers(np))) as pool:
+            for (_, d), error in zip(todo, pool.map(lambda job: _run_one(*job, np), todo)):
+                errors[d] = error
+    return {v.label: _outcome(v, c, d, errors.get(d, "")) for v, c, d in planned}

@@ -6,6 +6,7 @@ import pytest
 
 from post.rundir import compute
 from srmgen.generate import ORIGINAL_SPEC, RESOLVED_SPEC, generate
+from srmgen.run import run
 
 REFERENCE = Path(__file__).resolve().parent.parent / "runs" / "reference"
 FOLDERS = sorted(p for p in REFERENCE.iterdir() if (p / "manifest.json").is_file())
@@ -27,14 +28,27 @@ def test_reference_deck_regenerates_byte_identical(folder, tmp_path):
     assert {k: got[k] for k in deck_files} == {k: expected[k] for k in deck_files}
 
 
-def test_a_rerun_reproduces_the_smoke_reference(smoke_run):
-    reference = REFERENCE / "smoke"
+def assert_reproduces(reference: Path, rerun: Path) -> None:
     ref_manifest = json.loads((reference / "manifest.json").read_text())
-    run_manifest = json.loads((smoke_run / "manifest.json").read_text())
+    run_manifest = json.loads((rerun / "manifest.json").read_text())
     assert run_manifest["input_hashes"]["in.triaxial"] == ref_manifest["input_hashes"]["in.triaxial"]
     expected = json.loads((reference / "metrics.json").read_text())["cycles"][-1]
-    got = compute(smoke_run)["cycles"][-1]
+    got = compute(rerun)["cycles"][-1]
     assert got["cycle"] == expected["cycle"]
     for key, tolerance in TOLERANCES.items():
         assert abs(got[key] - expected[key]) <= tolerance, key
     assert got["resilient_axial_strain"] == pytest.approx(expected["resilient_axial_strain"], rel=0.05)
+
+
+def test_a_rerun_reproduces_the_smoke_reference(smoke_run):
+    assert_reproduces(REFERENCE / "smoke", smoke_run)
+
+
+@pytest.mark.parametrize("folder", [p for p in FOLDERS if p.name != "smoke"], ids=lambda p: p.name)
+def test_a_rerun_reproduces_the_reference(folder, tmp_path):
+    """The other references rerun here, on the ranks they were made with."""
+    ranks = json.loads((folder / "manifest.json").read_text())["mpi_ranks"]
+    again = run(generate(folder / RESOLVED_SPEC, out=tmp_path / "again"), np=ranks, show_progress=False,
+                timeout_s=900)
+    assert json.loads((again / "summary.json").read_text())["status"] == "complete"
+    assert_reproduces(folder, again)

@@ -103,3 +103,11 @@ def test_an_effect_defined_outside_the_package_is_picked_up(repo, tmp_path):
     assert stiff_kn == pytest.approx(3.0 * base_kn)
     without = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=repo)
     assert without.returncode != 0 and "unknown effect 'stiffer_stones'" in without.stderr
+
+
+def test_design_values_are_distinct_and_inside_the_bounds():
+    for effect in effects.available().values():
+        for p in effect.parameters:
+            values = p.design_values()
+            assert len(set(values)) == len(values) >= 2 and values[0] == p.default
+            assert all(p.lo <= v <= p.hi for v in values)

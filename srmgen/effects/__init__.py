@@ -52,13 +52,15 @@ class Parameter:
         lo = self.lo if not (self.log and self.lo <= 0) else self.default / 100.0
         return lo, self.hi
 
-    def design_values(self) -> tuple[float, float, float]:
+    def design_values(self) -> tuple[float, ...]:
         """Where an effect is first run: its default and halfway (in log for a log parameter)
-        from the default to each search bound."""
+        from the default to each search bound (two values when the default is a bound)."""
         lo, hi = self.search_bounds()
         if self.log:
-            return (self.default, math.sqrt(self.default * lo), math.sqrt(self.default * hi))
-        return (self.default, 0.5 * (self.default + lo), 0.5 * (self.default + hi))
+            values = (self.default, math.sqrt(self.default * lo), math.sqrt(self.default * hi))
+        else:
+            values = (self.default, 0.5 * (self.default + lo), 0.5 * (self.default + hi))
+        return tuple(dict.fromkeys(values))
 
 
 @dataclass(frozen=True)

@@ -140,7 +140,7 @@ def cmd_run(args) -> int:
     if args.resume:
         folder = resume(args.target, np=args.np, show_progress=not args.quiet)
     else:
-        folder = run(args.target, np=args.np or 2, show_progress=not args.quiet)
+        folder = run(args.target, np=args.np or 2, show_progress=not args.quiet, out=args.out)
     summary = runfolder.read_json(folder / SUMMARY_FILE)
     if args.json:
         print(json.dumps({"run_dir": str(folder), **summary}, indent=2))
@@ -436,6 +436,7 @@ def build_parser() -> Parser:
     p.add_argument("target", help="case spec (.toml) or run folder")
     p.add_argument("--np", type=int, default=None, help="MPI ranks (default 2; on --resume, as before)")
     p.add_argument("--resume", action="store_true", help="continue a killed or crashed run from its last restart")
+    p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_run)

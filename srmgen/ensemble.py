@@ -8,18 +8,13 @@ carries a hash of the variant's full input, so asking again for a variant
 that already ran (complete or failed) reuses its folder instead of running
 it twice, and a folder is never overwritten.
 
-Each run is a child interpreter running ``srmgen generate`` and ``srmgen
-run`` (argument lists, no shell), ``workers`` at a time: a child is a main
-thread of its own, where the runner can catch SIGINT/SIGTERM and mark its
-folder failed, and a child that dies takes only its own run with it.
+Each run is a child interpreter (:func:`srmgen.run.run_in_child`),
+``workers`` at a time.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-import os
-import subprocess
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +24,7 @@ import tomli_w
 from . import runfolder
 from .errors import InputError
 from .resolve import resolve
+from .run import default_workers, run_in_child
 from .spec import CaseSpec, parse_spec, to_input_dict
 
 CASES_DIR = "cases"
@@ -82,32 +78,12 @@ def case_key(data: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def _srmgen(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "srmgen.cli", *args], stdout=subprocess.DEVNULL,
-                          stderr=subprocess.PIPE, text=True, errors="replace")
-
-
-def _run_one(case_file: Path, run_dir: Path, np: int) -> str:
-    """Generate and run one variant in child interpreters; the last error line if any."""
-    steps = (("generate", str(case_file), "--out", str(run_dir)), ("run", str(run_dir), "--np", str(np), "--quiet"))
-    for step in steps:
-        done = _srmgen(*step)
-        if done.returncode != 0 and not run_dir.joinpath(runfolder.STATUS_FILE).is_file():
-            lines = [line for line in done.stderr.splitlines() if line.strip()]
-            return lines[-1] if lines else f"srmgen {step[0]} exited with status {done.returncode}"
-    return ""
-
-
 def _outcome(variant: Variant, case_file: Path, run_dir: Path, error: str = "") -> Outcome:
     state = runfolder.status(run_dir) if (run_dir / runfolder.STATUS_FILE).is_file() else {"status": "missing"}
     status = state.get("status")
     if status not in ("complete", "failed"):
         return Outcome(variant, case_file, run_dir, "failed", error or f"run folder is {status!r}")
     return Outcome(variant, case_file, run_dir, status, state.get("reason", ""))
-
-
-def default_workers(np: int) -> int:
-    return max(1, (os.cpu_count() or 1) // np)
 
 
 def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers: int | None = None
@@ -152,6 +128,6 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
     errors = {}
     if todo:
         with ThreadPoolExecutor(max_workers=min(len(todo), workers or default_workers(np))) as pool:
-            for (_, d), error in zip(todo, pool.map(lambda job: _run_one(*job, np), todo)):
+            for (_, d), error in zip(todo, pool.map(lambda job: run_in_child(*job, np), todo)):
                 errors[d] = error
     return {v.label: _outcome(v, c, d, errors.get(d, "")) for v, c, d in planned}

@@ -80,11 +80,14 @@ def _raise_interrupted(signum, frame):
     raise Interrupted(signal.Signals(signum).name)
 
 
-def prepare(target: str | Path, runs_root: Path = RUNS_ROOT) -> Path:
-    """A run folder ready to run: generated from a case file, or an existing fresh folder."""
+def prepare(target: str | Path, runs_root: Path = RUNS_ROOT, out: str | Path | None = None) -> Path:
+    """A run folder ready to run: generated from a case file (into ``out`` if given), or an
+    existing fresh folder."""
     target = Path(target)
     if target.is_file():
-        return generate(target, runs_root=runs_root)
+        return generate(target, out=out, runs_root=runs_root)
+    if out is not None:
+        raise InputError("--out", "a run folder is run where it is", "--out only with a case file")
     if not target.is_dir():
         raise InputError("target", f"{str(target)!r} is neither a case file nor a run folder",
                          "a .toml case or a folder made by srmgen generate")
@@ -96,15 +99,38 @@ def prepare(target: str | Path, runs_root: Path = RUNS_ROOT) -> Path:
 
 
 def run(target: str | Path, np: int = 2, runs_root: Path = RUNS_ROOT, show_progress: bool = True,
-        timeout_s: float | None = None) -> Path:
+        timeout_s: float | None = None, out: str | Path | None = None) -> Path:
     """Run a case (or a generated folder) to completion; returns the run folder.
 
     The folder ends ``complete`` or ``failed``; ``summary.json`` says why.
     """
     if np < 1:
         raise InputError("--np", f"{np} ranks", ">= 1")
-    folder = prepare(target, runs_root)
+    folder = prepare(target, runs_root, out)
     return _execute(folder, np, {}, SCREEN_FILE, show_progress, timeout_s)
+
+
+def default_workers(np: int) -> int:
+    """Runs of ``np`` ranks each that fit the machine's cores at once."""
+    return max(1, (os.cpu_count() or 1) // np)
+
+
+def run_in_child(case_file: str | Path, run_dir: str | Path, np: int) -> str:
+    """Generate ``case_file`` into ``run_dir`` and run it in a child interpreter.
+
+    For callers on threads (executor pools): the runner traps SIGINT/SIGTERM to
+    stop LIGGGHTS cleanly, which Python allows only on an interpreter's main
+    thread, and a child that dies takes only its own run with it. Returns the
+    child's last error line when it exited non-zero, else "" (a run that ends
+    ``failed`` says why in its folder).
+    """
+    args = [sys.executable, "-m", "srmgen.cli", "run", str(case_file), "--out", str(run_dir), "--np", str(np),
+            "--quiet"]
+    done = subprocess.run(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, errors="replace")
+    if done.returncode == 0:
+        return ""
+    lines = [line.removeprefix("srmgen: error: ") for line in done.stderr.splitlines() if line.strip()]
+    return lines[-1] if lines else f"srmgen run exited with status {done.returncode}"
 
 
 RESTART_RE = re.compile(r"cycle_(\d+)\.restart$")

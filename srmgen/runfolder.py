@@ -31,8 +31,9 @@ class Unwritable(InputError):
         super().__init__(field, f"cannot write {path}: {self.strerror}", "a writable directory with free space")
 
 
-def write_json_atomic(path: Path, data) -> None:
-    """Write JSON so that readers see the old file or the new one, never a mix.
+def replace_atomic(path: Path, write, field: str = "run folder") -> None:
+    """Write ``path`` through ``write(tmp)`` on a temporary file beside it, then rename it into
+    place: readers see the old file or the new one, never a mix.
 
     Raises
     ------
@@ -41,21 +42,30 @@ def write_json_atomic(path: Path, data) -> None:
     """
     path = Path(path)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
     except OSError as exc:
-        raise Unwritable("run folder", path, exc) from None
+        raise Unwritable(field, path, exc) from None
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(data, handle, indent=2, sort_keys=True)
-            handle.write("\n")
-            handle.flush()
-            os.fsync(handle.fileno())
+        write(Path(tmp))
         os.replace(tmp, path)
     except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
         if isinstance(exc, OSError):
-            raise Unwritable("run folder", path, exc) from None
+            raise Unwritable(field, path, exc) from None
         raise
+
+
+def write_json_atomic(path: Path, data) -> None:
+    """JSON through :func:`replace_atomic`, synced to disk before the rename."""
+    def dump(tmp: Path) -> None:
+        with tmp.open("w") as handle:
+            json.dump(data, handle, indent=2, sort_keys=True)
+            handle.write("\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+
+    replace_atomic(path, dump)
 
 
 def read_json(path: Path) -> dict:

@@ -19,10 +19,11 @@ resolved before anything is written, so a bad key or value is one
 ``results.csv``, ``results.json`` and ``plastic_strain.png``. It is never
 overwritten.
 
-Each case runs in a child interpreter (``python -m srmgen.sweep``), because
-the runner traps SIGINT/SIGTERM to stop LIGGGHTS cleanly and Python lets
-only an interpreter's main thread do that, while both executors (a thread
-pool here, Dask's worker threads) call :func:`run_case` on other threads.
+Each case runs in a child interpreter (:func:`srmgen.run.run_in_child`),
+because the runner traps SIGINT/SIGTERM to stop LIGGGHTS cleanly and Python
+lets only an interpreter's main thread do that, while both executors (a
+thread pool here, Dask's worker threads) call :func:`run_case` on other
+threads.
 """
 from __future__ import annotations
 
@@ -32,9 +33,7 @@ import itertools
 import json
 import os
 import signal
-import subprocess
 import sys
-import tempfile
 import threading
 import tomllib
 from collections.abc import Callable, Iterator
@@ -47,10 +46,8 @@ import tomli_w
 
 from . import runfolder
 from .errors import InputError
-from .generate import generate
-from .liggghts import LiggghtsNotFound
 from .resolve import resolve
-from .run import SUMMARY_FILE, run
+from .run import SUMMARY_FILE, default_workers, run_in_child
 from .spec import parse_spec
 
 CAMPAIGNS_ROOT = Path("campaigns")
@@ -256,10 +253,7 @@ def run_case(job: CaseJob) -> CaseResult:
     A case that fails (bad deck, LIGGGHTS error, a load not carried) is a
     ``failed`` result, never an exception.
     """
-    args = [sys.executable, "-m", "srmgen.sweep", str(job.case_path), str(job.run_dir), str(job.np)]
-    proc = subprocess.run(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, errors="replace")
-    lines = [line.removeprefix("srmgen: error: ") for line in proc.stderr.splitlines() if line.strip()]
-    return collect(job, lines[-1] if lines else f"the case process exited with status {proc.returncode}")
+    return collect(job, run_in_child(job.case_path, job.run_dir, job.np) or "the case left no summary")
 
 
 def collect(job: CaseJob, reason_if_missing: str) -> CaseResult:
@@ -290,16 +284,6 @@ def plastic_curve(run_dir: Path) -> list[tuple[int, float, float | None]]:
     metrics = runfolder.read_json(path if path.is_file() else write_metrics(run_dir))
     return [(row["cycle"], row["plastic_axial_strain"], row.get("resilient_axial_strain"))
             for row in metrics["cycles"] if row.get("plastic_axial_strain") is not None]
-
-
-def _run_one(case_path: Path, run_dir: Path, np: int) -> int:
-    """The child interpreter's work: generate and run on its main thread (the runner traps signals)."""
-    try:
-        run(generate(case_path, out=run_dir), np=np, show_progress=False)
-    except (InputError, LiggghtsNotFound) as exc:
-        print(f"srmgen: error: {exc}", file=sys.stderr)
-        return 2
-    return 0
 
 
 # ------------------------------------------------------------------ executors
@@ -456,7 +440,7 @@ def _check_options(executor: str, workers: int | None, np: int, scheduler: str |
                          "--workers without --scheduler")
     if workers is not None and workers < 1:
         raise InputError("--workers", f"{workers} workers", ">= 1")
-    return workers or max(1, (os.cpu_count() or 1) // np)
+    return workers or default_workers(np)
 
 
 def _progress(result: CaseResult, done: int, total: int) -> None:
@@ -483,8 +467,8 @@ def write_results(folder: Path, campaign: Campaign, results: list[CaseResult]) -
     result = SweepResult(folder, tuple(results), folder / TABLE_CSV, folder / TABLE_JSON, folder / PLOT_FILE)
     rows = result.rows()
     columns = ["case", *campaign.keys, *RESULT_COLUMNS]
-    _replace_atomic(result.table_csv, lambda tmp: _write_csv(tmp, columns, rows))
-    _replace_atomic(result.plot, lambda tmp: plot_plastic_strain(results, tmp, campaign.name))
+    runfolder.replace_atomic(result.table_csv, lambda tmp: _write_csv(tmp, columns, rows), "--out")
+    runfolder.replace_atomic(result.plot, lambda tmp: plot_plastic_strain(results, tmp, campaign.name), "--out")
     runfolder.write_json_atomic(result.table_json, {
         "campaign": campaign.name, "source": str(campaign.source), "base": str(campaign.base_path),
         "keys": list(campaign.keys), "columns": columns,
@@ -501,23 +485,6 @@ def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
         # tables (a whole [loading] override) as JSON; empty cells for absent values
         writer.writerows({k: json.dumps(v) if isinstance(v, (dict, list)) else ("" if v is None else v)
                           for k, v in row.items()} for row in rows)
-
-
-def _replace_atomic(path: Path, write: Callable[[Path], object]) -> None:
-    """Write through a temporary file beside ``path`` and rename it into place."""
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    except OSError as exc:
-        raise runfolder.Unwritable("--out", path, exc) from None
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException as exc:
-        Path(tmp).unlink(missing_ok=True)
-        if isinstance(exc, OSError):
-            raise runfolder.Unwritable("--out", path, exc) from None
-        raise
 
 
 def plot_plastic_strain(results: list[CaseResult], path: Path, title: str) -> Path:
@@ -547,6 +514,3 @@ def plot_plastic_strain(results: list[CaseResult], path: Path, title: str) -> Pa
     plt.close(fig)
     return path
 
-
-if __name__ == "__main__":
-    sys.exit(_run_one(Path(sys.argv[1]), Path(sys.argv[2]), int(sys.argv[3])))

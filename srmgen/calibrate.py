@@ -57,9 +57,13 @@ class Sample:
     value: float
     label: str
     run_dir: Path
-    ok: bool
+    values: np.ndarray | None   # the run at the measured points; None for a failed run
     error_rms: float            # sqrt(mean(((sim - meas) / sigma)^2)); inf for a failed run
     deviance: float             # t deviance of the same residuals (what the search minimises)
+
+    @property
+    def ok(self) -> bool:
+        return self.values is not None
 
 
 @dataclass(frozen=True)
@@ -193,10 +197,12 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
 
     def sample(value: float, label: str, outcome) -> Sample:
         if not outcome.ok:
-            return Sample(value, label, outcome.run_dir, False, math.inf, math.inf)
-        y = attribution.simulated_at(points, compare.simulation(outcome.run_dir).cycles)
+            return Sample(value, label, outcome.run_dir, None, math.inf, math.inf)
+        y = evidence.values.get(label)
+        if y is None:           # a run the search added after the evidence was gathered
+            y = attribution.simulated_at(points, compare.simulation(outcome.run_dir).cycles)
         fit = attribution.misfit(points, y, sigma, dof)
-        return Sample(value, label, outcome.run_dir, True, fit["rms"], fit["deviance"])
+        return Sample(value, label, outcome.run_dir, y, fit["rms"], fit["deviance"])
 
     samples = [sample(v.effect_parameters[effect][parameter], v.label, runs[v.label]) for v in first]
     spent = len(samples)
@@ -204,9 +210,8 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
         good = [s for s in samples if s.ok]
         if len(good) < 2:
             break
-        predictions = [attribution.simulated_at(points, compare.simulation(s.run_dir).cycles)
-                       for s in good]
-        value = next_value([s.value for s in good], predictions, points.value, sigma, dof, lo, hi, p.log)
+        value = next_value([s.value for s in good], [s.values for s in good], points.value, sigma, dof, lo, hi,
+                           p.log)
         if _near(value, samples, rtol):
             # the interpolation points at a value already run: narrow the bracket around the best run instead
             value = bracket_step(good, p.log)
@@ -221,18 +226,21 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
     if not ok:
         raise RuntimeError(f"every calibration run of {effect} failed; see {work}")
     best = min(ok, key=lambda s: s.deviance)
-    baseline_y = attribution.simulated_at(points, compare.simulation(runs[base[0].label].run_dir).cycles)
+    baseline_y = evidence.baseline[0]          # the case's own seed: the first replicate
     baseline_rms = attribution.misfit(points, baseline_y, sigma, dof)["rms"]
 
     calibrated = case_data(spec, Variant("calibrated", spec.seed, (effect,), {effect: {parameter: best.value}}))
     calibrated["name"] = f"{spec.name}-calibrated"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(tomli_w.dumps(calibrated))
+    runfolder.replace_atomic(out, lambda tmp: tmp.write_text(tomli_w.dumps(calibrated)), "--out")
 
-    revisions = [("baseline", list(spec.effects), dict(spec.effect_parameters), runs[base[0].label].run_dir),
+    default = samples[0]                       # design_values() starts with the default
+    revisions = [("baseline", list(spec.effects), dict(spec.effect_parameters), runs[base[0].label].run_dir,
+                  baseline_y),
                  (f"+{effect} (default)", [*spec.effects, effect], {effect: {parameter: p.default}},
-                  runs[first[0].label].run_dir),
-                 (f"+{effect} calibrated", [*spec.effects, effect], {effect: {parameter: best.value}}, best.run_dir)]
+                  default.run_dir, default.values),
+                 (f"+{effect} calibrated", [*spec.effects, effect], {effect: {parameter: best.value}}, best.run_dir,
+                  best.values)]
     ledger = work / LEDGER_FILE
     append_ledger(ledger, revisions, points, sigma, dof, case_path)
     plot = plot_ledger(ledger, work / PLOT_FILE)
@@ -240,15 +248,14 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
 
 
 def append_ledger(path: Path, revisions, points, sigma, dof: float, case_path) -> pd.DataFrame:
-    """Add one row per revision (label, effects, parameters, run, error overall and per series)."""
+    """Add one row per revision (label, effects, parameters, run folder, its values at the
+    points or None for a failed run) with the error overall and per series."""
     old = pd.read_csv(path) if path.is_file() else pd.DataFrame()
     start = int(old["revision"].max()) + 1 if not old.empty else 0
     rows = []
-    for k, (label, names, params, run_dir) in enumerate(revisions):
-        ok = runfolder.status(run_dir).get("status") == "complete"
-        y = attribution.simulated_at(points, compare.simulation(run_dir).cycles) if ok else None
-        fit = attribution.misfit(points, y, sigma, dof) if ok else {"rms": math.nan, "deviance": math.nan,
-                                                                     "per_series": {}}
+    for k, (label, names, params, run_dir, y) in enumerate(revisions):
+        fit = attribution.misfit(points, y, sigma, dof) if y is not None else {"rms": math.nan, "deviance": math.nan,
+                                                                               "per_series": {}}
         row = {"revision": start + k, "label": label, "case": str(case_path), "effects": " ".join(names),
                "parameters": json.dumps(params, sort_keys=True), "run_dir": str(run_dir), "error_rms": fit["rms"],
                "deviance": fit["deviance"]}
@@ -257,7 +264,7 @@ def append_ledger(path: Path, revisions, points, sigma, dof: float, case_path) -
         rows.append(row)
     table = pd.concat([old, pd.DataFrame(rows)], ignore_index=True)
     path.parent.mkdir(parents=True, exist_ok=True)
-    table.to_csv(path, index=False)
+    runfolder.replace_atomic(path, lambda tmp: table.to_csv(tmp, index=False), "--work-dir")
     return table
 
 

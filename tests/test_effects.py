@@ -30,7 +30,7 @@ def matrix_line(text, name, phase="loading"):
 
 def test_every_built_in_effect_documents_itself():
     library = effects.available()
-    assert {"rolling_resistance", "cohesion", "rate_damping", "real_shape"} <= set(library)
+    assert {"rolling_resistance", "cohesion", "rate_damping", "fouling_lubrication", "real_shape"} <= set(library)
     for effect in library.values():
         assert len(effect.summary) > 200 and effect.parameters
         for p in effect.parameters:
@@ -76,6 +76,25 @@ def test_rate_damping_scales_the_dashpots_from_the_loading_on():
     # preparation keeps the baseline dashpots, and the step keeps its margin under the stronger ones
     assert damped.inputs.contact == base.inputs.contact
     assert deck.plan(damped.inputs).timestep.dt_s < deck.plan(base.inputs).timestep.dt_s
+
+
+def test_fouling_lubrication_lowers_grain_friction_from_the_loading_on():
+    base, fouled = resolved([]), resolved(["fouling_lubrication"], {"fouling_lubrication": {"friction_loss": 0.4}})
+    text, _ = deck.render(fouled.inputs)
+    loading = matrix_line(text, "coefficientFriction")
+    n = base.inputs.n_types
+    walls = (base.inputs.wall_atom_type, base.inputs.panel_atom_type)
+    for i in range(1, n + 1):
+        for j in range(1, n + 1):
+            factor = 1.0 if i in walls or j in walls else 0.6
+            assert loading[(i - 1) * n + j - 1] == pytest.approx(factor * base.inputs.contact_pair(i, j).friction)
+    # the packing is built and consolidated with the dry friction: the fouled values come after the
+    # full friction is restored at the end of the preparation, and after the loading label
+    before = text[:text.index("label loading")].splitlines()
+    dry = [l for l in before if l.startswith("fix m_fric") and "${" not in l][-1]
+    assert [float(v) for v in dry.split()[7:]] == pytest.approx([base.inputs.contact_pair(i, j).friction
+                                                                 for i in range(1, n + 1) for j in range(1, n + 1)])
+    assert fouled.inputs.contact == base.inputs.contact
 
 
 @pytest.mark.parametrize("names, parameters, field", [

@@ -33,7 +33,8 @@ from typing import Callable
 from ..errors import InputError, require_range
 from ..templating import TEMPLATE_DIR, environment
 
-BUILT_IN = ("rolling_resistance", "contact_plasticity", "cohesion", "rate_damping", "real_shape")
+BUILT_IN = ("rolling_resistance", "contact_plasticity", "cohesion", "rate_damping", "fouling_lubrication",
+            "real_shape")
 ENTRY_POINT_GROUP = "srmgen.effects"
 
 

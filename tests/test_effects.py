@@ -30,7 +30,8 @@ def matrix_line(text, name, phase="loading"):
 
 def test_every_built_in_effect_documents_itself():
     library = effects.available()
-    assert {"rolling_resistance", "cohesion", "rate_damping", "fouling_lubrication", "real_shape"} <= set(library)
+    assert {"rolling_resistance", "cohesion", "rate_damping", "fouling_lubrication", "soil_softening",
+            "real_shape"} <= set(library)
     for effect in library.values():
         assert len(effect.summary) > 200 and effect.parameters
         for p in effect.parameters:
@@ -95,6 +96,23 @@ def test_fouling_lubrication_lowers_grain_friction_from_the_loading_on():
     assert [float(v) for v in dry.split()[7:]] == pytest.approx([base.inputs.contact_pair(i, j).friction
                                                                  for i in range(1, n + 1) for j in range(1, n + 1)])
     assert fouled.inputs.contact == base.inputs.contact
+
+
+def test_soil_softening_softens_every_contact_a_soil_grain_takes_part_in():
+    base, soft = resolved([]), resolved(["soil_softening"], {"soil_softening": {"stiffness_loss": 0.36}})
+    text, _ = deck.render(soft.inputs)
+    kn = matrix_line(text, "kn")
+    n = base.inputs.n_types
+    for i in range(1, n + 1):
+        for j in range(1, n + 1):
+            before, after = base.inputs.contact_pair(i, j), soft.inputs.contact_pair(i, j)
+            keep = 0.64 if "soil" in (effects.phase_of(base.inputs, i), effects.phase_of(base.inputs, j)) else 1.0
+            assert kn[(i - 1) * n + j - 1] == pytest.approx(keep * before.kn_n_per_m)
+            assert after.kt_n_per_m == pytest.approx(keep * before.kt_n_per_m)
+            # damping ratio gamma / sqrt(k) unchanged: the contact is as damped as before, only softer
+            if before.kn_n_per_m > 0:
+                assert after.gamman ** 2 / after.kn_n_per_m == pytest.approx(before.gamman ** 2 / before.kn_n_per_m)
+    assert any(effects.phase_of(base.inputs, t) == "stone" for t in range(1, n + 1))
 
 
 @pytest.mark.parametrize("names, parameters, field", [

@@ -57,6 +57,8 @@ HOOKS = {
                  "pair_model fragment needs)",
     "walls": "after the wall meshes and fix wall/gran are defined",
     "before_prep": "after insertion, before the specimen is compacted",
+    "before_settle": "once the target porosity is reached and the full friction restored, before the "
+                     "specimen settles at sigma3 (condition it: soak, soften)",
     "before_loading": "after preparation and the cycle-0 output, before the axial ramp; a resumed "
                       "run executes it too (e.g. switch an effect on for the loading only)",
 }

@@ -98,21 +98,25 @@ def test_fouling_lubrication_lowers_grain_friction_from_the_loading_on():
     assert fouled.inputs.contact == base.inputs.contact
 
 
-def test_soil_softening_softens_every_contact_a_soil_grain_takes_part_in():
+def test_soil_softening_softens_every_contact_a_soil_grain_takes_part_in_from_the_loading_on():
     base, soft = resolved([]), resolved(["soil_softening"], {"soil_softening": {"stiffness_loss": 0.36}})
     text, _ = deck.render(soft.inputs)
-    kn = matrix_line(text, "kn")
+    loading = {name: matrix_line(text, name) for name in ("kn", "kt", "gamman")}
     n = base.inputs.n_types
     for i in range(1, n + 1):
         for j in range(1, n + 1):
-            before, after = base.inputs.contact_pair(i, j), soft.inputs.contact_pair(i, j)
+            law = base.inputs.contact_pair(i, j)
             keep = 0.64 if "soil" in (effects.phase_of(base.inputs, i), effects.phase_of(base.inputs, j)) else 1.0
-            assert kn[(i - 1) * n + j - 1] == pytest.approx(keep * before.kn_n_per_m)
-            assert after.kt_n_per_m == pytest.approx(keep * before.kt_n_per_m)
-            # damping ratio gamma / sqrt(k) unchanged: the contact is as damped as before, only softer
-            if before.kn_n_per_m > 0:
-                assert after.gamman ** 2 / after.kn_n_per_m == pytest.approx(before.gamman ** 2 / before.kn_n_per_m)
+            k = (i - 1) * n + j - 1
+            assert loading["kn"][k] == pytest.approx(keep * law.kn_n_per_m)
+            assert loading["kt"][k] == pytest.approx(keep * law.kt_n_per_m)
+            # damping ratio ~ gamma / sqrt(k) kept: the contact is as damped as before, only softer
+            assert loading["gamman"][k] == pytest.approx(keep ** 0.5 * law.gamman)
     assert any(effects.phase_of(base.inputs, t) == "stone" for t in range(1, n + 1))
+    # prepared with the baseline stiffness (the same packing as the baseline's)
+    assert matrix_line(text, "kn", "prep") == pytest.approx([base.inputs.contact_pair(i, j).kn_n_per_m
+                                                             for i in range(1, n + 1) for j in range(1, n + 1)])
+    assert soft.inputs.contact == base.inputs.contact
 
 
 @pytest.mark.parametrize("names, parameters, field", [

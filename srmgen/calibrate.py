@@ -9,7 +9,9 @@ GrainLearning's resampling reduced to one dimension:
 2. interpolate every measured point's model value between the samples
    (piecewise linear in the search variable) and take the value whose
    interpolated misfit is least; at an end of the sampled range, step
-   halfway towards that bound instead of extrapolating;
+   halfway towards that bound instead of extrapolating; where a run at that
+   value failed (a servo or the specimen gave way), step halfway from the best
+   run towards it instead;
 3. run there and repeat until ``max_runs`` runs are spent; when the
    interpolation points at a value already run (within ``rtol``), take the
    vertex of the parabola through the best run's misfit and its neighbours'
@@ -131,6 +133,11 @@ def _near(value: float, samples, rtol: float) -> bool:
     return any(abs(value - s.value) <= rtol * max(abs(s.value), 1e-300) for s in samples)
 
 
+def toward(value: float, target: float, log: bool) -> float:
+    """Halfway from ``value`` to ``target`` in the search variable."""
+    return _inverse(0.5 * (_forward(value, log) + _forward(target, log)), log)
+
+
 def bracket_step(samples, log: bool) -> float | None:
     """Next value from the runs' own misfits around the best run (successive parabolic interpolation).
 
@@ -150,7 +157,30 @@ def bracket_step(samples, log: bool) -> float | None:
     neighbours = [i for i in (k - 1, k + 1) if 0 <= i < len(ordered)]
     if not neighbours:
         return None
-    return _inverse(0.5 * (t[k] + t[neighbours[0]]), log)
+    return toward(ordered[k].value, ordered[neighbours[0]].value, log)
+
+
+def propose(samples, measured, sigma, dof: float, lo: float, hi: float, log: bool, rtol: float) -> float | None:
+    """The next parameter value to run, or None when the search has converged.
+
+    ``samples``: the runs so far (:class:`Sample`, failed ones included);
+    ``measured``, ``sigma``: shape (n,), the measured points and their noise.
+    """
+    good = [s for s in samples if s.ok]
+    if len(good) < 2:
+        return None
+    value = next_value([s.value for s in good], [s.values for s in good], measured, sigma, dof, lo, hi, log)
+    failed_there = [s for s in samples if not s.ok and _near(value, [s], rtol)]
+    if failed_there:
+        # a run at that value failed (a servo or the specimen gave way), which says nothing of
+        # the misfit between it and the best run: approach it from the best run
+        value = toward(min(good, key=lambda s: s.deviance).value, failed_there[0].value, log)
+    if _near(value, samples, rtol):
+        # the interpolation points at a value already run: narrow the bracket around the best run instead
+        value = bracket_step(good, log)
+        if value is None or _near(value, samples, rtol):
+            return None
+    return value
 
 
 def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, work_dir=None, np: int = 1,
@@ -207,16 +237,9 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
     samples = [sample(v.effect_parameters[effect][parameter], v.label, runs[v.label]) for v in first]
     spent = len(samples)
     while spent < max_runs:
-        good = [s for s in samples if s.ok]
-        if len(good) < 2:
+        value = propose(samples, points.value, sigma, dof, lo, hi, p.log, rtol)
+        if value is None:
             break
-        value = next_value([s.value for s in good], [s.values for s in good], points.value, sigma, dof, lo, hi,
-                           p.log)
-        if _near(value, samples, rtol):
-            # the interpolation points at a value already run: narrow the bracket around the best run instead
-            value = bracket_step(good, p.log)
-            if value is None or _near(value, samples, rtol):
-                break
         variant = diagnose.effect_variant(spec, effect, parameter, value)
         outcome = run_all(spec, [variant], work, np=np, workers=1)[variant.label]
         samples.append(sample(value, variant.label, outcome))

@@ -12,9 +12,11 @@ point comes from a run folder (:func:`simulated_at`). With
   uncertainty;
 
 the residual is ``r = y_meas - y_b`` and the *signature* of ``e`` is
-``s_e = y_e - y_b``. Both are whitened by their noise: ``r`` by
-``sigma * sqrt(1 + 1/k)`` (one measured specimen against a mean of ``k``),
-``s_e`` by the same.
+``s_e = y_e - y_b1``, with ``y_b1`` the replicate at the seed of the effect
+run: the same prepared specimen with and without the effect (common random
+numbers), so that the signature is the effect's and not that specimen's
+deviation from the mean. Both are whitened by ``sigma * sqrt(1 + 1/k)`` (one
+measured specimen against a mean of ``k``).
 
 The noise floor is itself estimated from ``k`` replicates, so a whitened
 point of a specimen the replicates did not include follows Student's t with
@@ -207,7 +209,7 @@ def attribute(residual: np.ndarray, signatures: dict[str, np.ndarray], sigma: np
     residual : ndarray, shape (n,)
         ``y_meas - y_b``.
     signatures : dict of str to ndarray, shape (n,) or (m, n)
-        ``y_e - y_b`` per candidate; with ``m`` rows, the effect run at ``m``
+        ``y_e - y_b1`` per candidate; with ``m`` rows, the effect run at ``m``
         values of its parameter (a signature can change shape with the
         parameter, not only size): the row that explains most counts, and
         :attr:`Candidate.sample` says which.

@@ -240,8 +240,16 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
 
 
 def attribute(evidence: Evidence, sampled: dict) -> attribution.Attribution:
-    """Residual and signatures (one row per sampled run of each candidate) to the ranking."""
+    """Residual and signatures (one row per sampled run of each candidate) to the ranking.
+
+    The residual is measured against the mean of the replicates; a signature is a candidate run
+    minus the replicate at its own seed (the case's, the first): the same prepared specimen with
+    and without the effect, so the specimen's own deviation from the mean is not taken for part of
+    the effect (it was: a run of an effect that does nothing, scaled up, fitted specimen noise).
+    """
     baseline = evidence.baseline.mean(axis=0)
-    signatures = {name: np.array([evidence.values[v.label] - baseline for v in vs]) for name, vs in sampled.items()}
+    same_specimen = evidence.baseline[0]
+    signatures = {name: np.array([evidence.values[v.label] - same_specimen for v in vs])
+                  for name, vs in sampled.items()}
     return attribution.attribute(evidence.points.value - baseline, signatures, evidence.sigma,
                                  replicates=evidence.baseline.shape[0])

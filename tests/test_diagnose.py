@@ -5,8 +5,8 @@ switched on at a value unlike its default, at another seed than the model's,
 with 2 % measurement noise. The baseline model lacks the effect. diagnose
 must name it first, calibrate must cut the misfit by half or more and land
 within 30 % of the hidden value; for measurements of the baseline itself
-(another seed, noise) diagnose must not claim an effect. About 10 minutes
-on two idle cores (18 runs of 25-40 s, two at a time, and the searches).
+(another seed, noise) diagnose must not claim an effect. About 12 minutes
+on two idle cores (25 runs of 25-40 s, two at a time, and the searches).
 
 All runs of the module share one work folder, as diagnose and calibrate
 share theirs in use: the baseline replicates and candidate runs are made
@@ -21,14 +21,17 @@ from post import compare
 from srmgen import calibrate, cli, diagnose, ensemble
 from srmgen.spec import load_spec
 
-CANDIDATES = ("rolling_resistance", "contact_plasticity", "rate_damping", "cohesion")
-# effect: (parameter, hidden value, seed of the "laboratory" specimen). Only these two of the
+CANDIDATES = ("rolling_resistance", "contact_plasticity", "rate_damping", "cohesion", "fouling_lubrication",
+              "soil_softening")
+# effect: (parameter, hidden value, seed of the "laboratory" specimen). Only these three of the
 # candidates are resolvable at this scale (docs/diagnose.md): a hidden cohesion of 2e5 J/m^3 came
-# out as weak contact plasticity, 5e5 and more make the lateral servo lose sigma3, and rate
-# damping's signature is at the noise floor.
+# out as weak contact plasticity, 5e5 and more make the lateral servo lose sigma3; rate damping's
+# signature is at the noise floor (0.2 x and 3 x); a fouling friction loss of 0.25 was ranked first
+# but explained 15 % (its axial signature changes from specimen to specimen).
 HIDDEN = {
     "rolling_resistance": ("coefficient", 0.06, 101),
     "contact_plasticity": ("plasticity_depth", 0.1, 102),
+    "soil_softening": ("stiffness_loss", 0.33, 103),
 }
 NULL_SEED = 104
 NOISE = 0.02

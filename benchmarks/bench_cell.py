@@ -1,18 +1,21 @@
 """Cost of the triaxial cell against a bare deck of the same particles.
 
 For the smoke case (427 particles) and the bench case (11,542 particles) it
-prepares the specimen once on 2 ranks (full deck), times the cyclic loading
-run there, resumes the same prepared specimen on 1 rank to time the loading
-again, and times a bare deck (templates/triaxial/bare.j2: the same particles
-and contact model read from the cycle-0 restart, no walls, no servos, held
-in place) on 1 and 2 ranks.  Figures are particle-steps per second of the
-LIGGGHTS loop ("Loop time of ... for N steps with M atoms").
+prepares the specimen once on 2 ranks (full deck), then times the cyclic
+loading of that same prepared specimen (resumed from its cycle-0 restart) on
+1 and 2 ranks, and a bare deck (templates/triaxial/bare.j2: the same
+particles and contact model read from the restart, no walls, no servos, held
+in place) on 1 and 2 ranks.  The four configurations are timed ``--repeats``
+times, interleaved, and the fastest timing of each is reported (other load
+on a shared machine only ever adds time; every timing is printed too).
+Figures are particle-steps per second of the LIGGGHTS loop ("Loop time of
+... for N steps with M atoms").
 
-    .venv/bin/python benchmarks/bench_cell.py [--out DIR] [--json FILE] [--cases smoke,bench]
+    .venv/bin/python benchmarks/bench_cell.py [--out DIR] [--json FILE] [--cases smoke,bench] [--repeats 3]
 
 Targets (docs/liggghts-notes.md): cell <= 1.3 x the bare deck's time per
 step; np=2 >= 1.5 x faster than np=1 at 10,000 particles.  The machine's other
-load is printed with the results; on a shared machine the figures scatter.
+load is printed with the results.
 """
 from __future__ import annotations
 
@@ -58,7 +61,13 @@ def run(folder: Path, deck_file: str, np_: int, extra: list[str] | None = None) 
     return proc.stdout
 
 
-def bench_case(name: str, out: Path) -> dict:
+def best(samples: list[dict]) -> dict:
+    """The fastest of repeated timings: other load on a shared machine only ever adds time."""
+    chosen = min(samples, key=lambda r: r["us_per_step"])
+    return {**chosen, "samples_us_per_step": [round(r["us_per_step"], 1) for r in samples]}
+
+
+def bench_case(name: str, out: Path, repeats: int) -> dict:
     inputs = deck.example_inputs(name)
     inputs = dataclasses.replace(inputs, dump_cycles=())       # one run per cycle
     plan = deck.plan(inputs)
@@ -69,34 +78,41 @@ def bench_case(name: str, out: Path) -> dict:
     t0 = time.time()
     full = run(folder, deck.DECK_NAME, 2)
     wall_full = time.time() - t0
-    cell2 = rate([e for e in loops(full) if e[2] == spc])
     cmd_p, cmd_q = PROBE_RE.search(full).groups()
-    # same prepared specimen on one rank: resume after cycle 0 in a copy
-    one = out / f"{name}_np1"
-    shutil.rmtree(one, ignore_errors=True)
-    one.mkdir(parents=True)
-    shutil.copytree(folder / "meshes", one / "meshes")
-    (one / "restart").mkdir()
     zero = "0" * len(str(inputs.cycles))
-    shutil.copy(folder / "restart" / f"cycle_{zero}.restart", one / "restart")
-    shutil.copy(folder / deck.DECK_NAME, one)
-    resumed = run(one, deck.DECK_NAME, 1, ["-var", "resume", zero, "-var", "cmd_p", cmd_p, "-var", "cmd_q", cmd_q])
-    cell1 = rate([e for e in loops(resumed) if e[2] == spc])
     (folder / "in.bare").write_text(deck.render_bare(inputs, f"restart/cycle_{zero}.restart", BARE_STEPS[name]))
-    bare = {np_: rate([e for e in loops(run(folder, "in.bare", np_)) if e[2] == BARE_STEPS[name]])
-            for np_ in (1, 2)}
+    # the loading of the same prepared specimen, resumed in a copy per rank count
+    resumed = {}
+    for np_ in (1, 2):
+        copy = out / f"{name}_np{np_}"
+        shutil.rmtree(copy, ignore_errors=True)
+        copy.mkdir(parents=True)
+        shutil.copytree(folder / "meshes", copy / "meshes")
+        (copy / "restart").mkdir()
+        shutil.copy(folder / "restart" / f"cycle_{zero}.restart", copy / "restart")
+        shutil.copy(folder / deck.DECK_NAME, copy)
+        resumed[np_] = copy
+    samples = {(kind, np_): [] for kind in ("cell", "bare") for np_ in (1, 2)}
+    for _ in range(repeats):                    # interleaved, so slow spells hit every configuration
+        for np_ in (1, 2):
+            cell = run(resumed[np_], deck.DECK_NAME, np_, ["-var", "resume", zero, "-var", "cmd_p", cmd_p,
+                                                           "-var", "cmd_q", cmd_q])
+            samples["cell", np_].append(rate([e for e in loops(cell) if e[2] == spc]))
+            bare = run(folder, "in.bare", np_)
+            samples["bare", np_].append(rate([e for e in loops(bare) if e[2] == BARE_STEPS[name]]))
+    cell1, cell2 = best(samples["cell", 1]), best(samples["cell", 2])
+    bare1, bare2 = best(samples["bare", 1]), best(samples["bare", 2])
     n_meshes = 2 + inputs.n_panels
-    result = {
+    return {
         "case": name, "atoms": cell2["atoms"], "steps_per_cycle": spc, "dt_s": plan.dt_s,
-        "full_run_wall_s": wall_full,
-        "cell": {"np1": cell1, "np2": cell2}, "bare": {"np1": bare[1], "np2": bare[2]},
+        "full_run_wall_s": wall_full, "repeats": repeats,
+        "cell": {"np1": cell1, "np2": cell2}, "bare": {"np1": bare1, "np2": bare2},
         "cell_over_bare": {f"np{k}": c["us_per_step"] / b["us_per_step"]
-                           for k, c, b in ((1, cell1, bare[1]), (2, cell2, bare[2]))},
+                           for k, c, b in ((1, cell1, bare1), (2, cell2, bare2))},
         "speedup_np2": {"cell": cell1["us_per_step"] / cell2["us_per_step"],
-                        "bare": bare[1]["us_per_step"] / bare[2]["us_per_step"]},
-        "wall_cost_us_per_mesh_step_np1": (cell1["us_per_step"] - bare[1]["us_per_step"]) / n_meshes,
+                        "bare": bare1["us_per_step"] / bare2["us_per_step"]},
+        "wall_cost_us_per_mesh_step_np1": (cell1["us_per_step"] - bare1["us_per_step"]) / n_meshes,
     }
-    return result
 
 
 def main(argv=None) -> int:
@@ -104,11 +120,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="scratch/bench_cell")
     ap.add_argument("--json", default=None)
     ap.add_argument("--cases", default="smoke,bench")
+    ap.add_argument("--repeats", type=int, default=3, help="timings per configuration; the fastest is reported")
     args = ap.parse_args(argv)
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     load_before = os.getloadavg()
-    results = [bench_case(c, out) for c in args.cases.split(",")]
+    results = [bench_case(c, out, args.repeats) for c in args.cases.split(",")]
     report = {"liggghts": liggghts.version(), "loadavg_before": load_before,
               "loadavg_after": os.getloadavg(), "results": results}
     for r in results:
@@ -118,7 +135,8 @@ def main(argv=None) -> int:
             c, b = r["cell"][k], r["bare"][k]
             print(f"  {k}: cell {c['particle_steps_per_s'] / 1e6:.3f} M p-steps/s ({c['us_per_step']:.0f} us/step), "
                   f"bare {b['particle_steps_per_s'] / 1e6:.3f} M p-steps/s ({b['us_per_step']:.0f} us/step), "
-                  f"cell/bare {r['cell_over_bare'][k]:.2f}")
+                  f"cell/bare {r['cell_over_bare'][k]:.2f}; all timings us/step: cell {c['samples_us_per_step']}, "
+                  f"bare {b['samples_us_per_step']}")
         print(f"  np2 speedup: cell {r['speedup_np2']['cell']:.2f}, bare {r['speedup_np2']['bare']:.2f}; "
               f"walls+servos {r['wall_cost_us_per_mesh_step_np1']:.1f} us per mesh per step (np1)")
     print(f"load average before {load_before}, after {report['loadavg_after']}")

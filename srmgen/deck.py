@@ -61,6 +61,8 @@ HOOKS = {
                      "specimen settles at sigma3 (condition it: soak, soften)",
     "before_loading": "after preparation and the cycle-0 output, before the axial ramp; a resumed "
                       "run executes it too (e.g. switch an effect on for the loading only)",
+    "every_history_point": "one command run between chunks of the cycles' run, at every history point "
+                           "(LIGGGHTS run ... every), e.g. to refresh a per-atom property",
 }
 
 

@@ -34,7 +34,7 @@ from ..errors import InputError, require_range
 from ..templating import TEMPLATE_DIR, environment
 
 BUILT_IN = ("rolling_resistance", "contact_plasticity", "cohesion", "rate_damping", "fouling_lubrication",
-            "soil_softening", "real_shape")
+            "soil_softening", "real_shape", "breakage")
 ENTRY_POINT_GROUP = "srmgen.effects"
 
 

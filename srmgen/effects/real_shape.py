@@ -41,26 +41,46 @@ def _kind() -> deck.ParticleKind:
 
 
 @cache
-def _clumps(n: int) -> tuple[tuple[str, ...], tuple[multisphere.Clump, ...]]:
-    files = sorted(multisphere.CLUMPS_DIR.glob(CLUMP_GLOB))[:n]
-    clumps = tuple(multisphere.Clump(*multisphere.read_template(f), overlapping=True) for f in files)
+def _clumps(n: int, pattern: str = CLUMP_GLOB, overlapping: bool = True
+            ) -> tuple[tuple[str, ...], tuple[multisphere.Clump, ...]]:
+    files = sorted(multisphere.CLUMPS_DIR.glob(pattern))[:n]
+    clumps = tuple(multisphere.Clump(*multisphere.read_template(f), overlapping=overlapping) for f in files)
     return tuple(f.name for f in files), clumps
 
 
-def apply(inputs, params):
+def with_stone_clumps(inputs, n: int, pattern: str = CLUMP_GLOB, overlapping: bool = True,
+                      size_factors=None, extra_params=None, integrator_on_last: bool = False):
+    """Every stone class as multisphere clumps of the first ``n`` templates matching ``pattern``.
+
+    ``size_factors`` (one per template, default 1) scale each clump's
+    equivalent diameter; ``extra_params`` is merged into every stone class's
+    params; the one fix multisphere is declared with the first stone class,
+    or with the last when ``integrator_on_last`` (after every class's own
+    fixes).
+    """
     deck.register_kind("multisphere", _kind())
-    n = int(params["templates"])
-    names, clumps = _clumps(n)
+    names, clumps = _clumps(n, pattern, overlapping)
     files = [f"templates/{name}" for name in names]
-    classes, ms_type, first = [], 1, True
-    for pc in inputs.particle_classes:
+    factors = list(size_factors or [1.0] * len(clumps))
+    stones = [k for k, pc in enumerate(inputs.particle_classes) if pc.phase == "stone"]
+    if not stones:
+        return inputs
+    owner = stones[-1] if integrator_on_last else stones[0]
+    classes, ms_type = [], 1
+    for k, pc in enumerate(inputs.particle_classes):
         if pc.phase != "stone":
             classes.append(pc)
             continue
         diameter_m = 2.0 * max(pc.radii_m)
-        shape = multisphere.class_params(list(clumps), files, [diameter_m] * n, first_ms_type=ms_type,
-                                         define_integrator=first)
+        shape = multisphere.class_params(list(clumps), files, [diameter_m * f for f in factors],
+                                         first_ms_type=ms_type, define_integrator=k == owner)
+        shape.update(extra_params or {})
         classes.append(replace(pc, kind="multisphere", radii_m=tuple(shape["bounding_radii_m"]),
-                               number_fractions=(1.0 / n,) * n, mass_fractions=None, params=shape))
-        ms_type, first = ms_type + n, False
+                               number_fractions=(1.0 / len(clumps),) * len(clumps), mass_fractions=None,
+                               params=shape))
+        ms_type += len(clumps)
     return replace(inputs, particle_classes=tuple(classes))
+
+
+def apply(inputs, params):
+    return with_stone_clumps(inputs, int(params["templates"]))

@@ -4,9 +4,11 @@ Diagnosis and calibration need many runs of one case that differ only in
 the seed, the effects and their parameters. A :class:`Variant` names such a
 difference; :func:`run_all` writes each variant as a self-contained case
 file, runs it in its own run folder and returns the folders. The folder name
-carries a hash of the variant's full input, so asking again for a variant
+carries a hash of the variant's full input, of the deck this version of
+srmgen writes for it and of the MPI ranks, so asking again for a variant
 that already ran (complete or failed) reuses its folder instead of running
-it twice, and a folder is never overwritten.
+it twice, a changed generator or another rank count runs anew, and a folder
+is never overwritten.
 
 Each run is a child interpreter (:func:`srmgen.run.run_in_child`),
 ``workers`` at a time.
@@ -22,6 +24,7 @@ from pathlib import Path
 import tomli_w
 
 from . import runfolder
+from .deck import render
 from .errors import InputError
 from .resolve import resolve
 from .run import default_workers, run_in_child
@@ -78,6 +81,14 @@ def case_key(data: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
+def run_key(data: dict, np: int) -> str:
+    """Key of a run of the input spec ``data`` on ``np`` ranks: the spec, the deck this version of
+    srmgen writes for it (a run made by another generator is not reused) and the ranks (np = 1 and
+    np = 2 are different realisations). Raises InputError for a bad spec."""
+    deck_text, _ = render(resolve(parse_spec(data)).inputs)
+    return case_key({"case": data, "deck": deck_text, "np": np})
+
+
 def _outcome(variant: Variant, case_file: Path, run_dir: Path, error: str = "") -> Outcome:
     state = runfolder.status(run_dir) if (run_dir / runfolder.STATUS_FILE).is_file() else {"status": "missing"}
     status = state.get("status")
@@ -118,8 +129,7 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
     planned = []
     for v in variants:
         data = case_data(base, v)
-        resolve(parse_spec(data))      # a bad variant is refused here, before anything runs
-        key = case_key(data)
+        key = run_key(data, np)        # a bad variant is refused here, before anything runs
         case_file = work / CASES_DIR / f"{v.label}-{key}.toml"
         if not case_file.exists():
             case_file.write_text(tomli_w.dumps(data))

@@ -152,6 +152,11 @@ def pair_matrix(inputs, value_for_pair: Callable[[int, int], float]) -> list[flo
     return [value_for_pair(i, j) for i in range(1, n + 1) for j in range(1, n + 1)]
 
 
+def phases(inputs, i: int, j: int) -> tuple[str, str]:
+    """The phases ("soil", "stone", "wall") of the two atom types of a contact."""
+    return phase_of(inputs, i), phase_of(inputs, j)
+
+
 def phase_of(inputs, atom_type: int) -> str:
     if atom_type in (inputs.wall_atom_type, inputs.panel_atom_type):
         return "wall"
@@ -159,4 +164,4 @@ def phase_of(inputs, atom_type: int) -> str:
 
 
 __all__ = ["Parameter", "Effect", "available", "apply_all", "fragment", "with_fragments", "pair_matrix",
-           "phase_of", "TEMPLATE_DIR"]
+           "phase_of", "phases", "TEMPLATE_DIR"]

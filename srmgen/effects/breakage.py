@@ -4,7 +4,7 @@ import math
 import numpy as np
 
 from . import Parameter, fragment, with_fragments
-from .real_shape import _clumps, with_stone_clumps
+from .real_shape import stone_clumps, with_stone_clumps
 
 NAME = "breakage"
 SUMMARY = """
@@ -34,7 +34,7 @@ TRIGGER = "brk_force"
 
 def volume_factors(n: int) -> list[float]:
     """Diameter factor per template that gives its disjoint clump the stone's volume (pi/6 d^3)."""
-    _, clumps = _clumps(n, CLUMP_GLOB, False)
+    _, clumps = stone_clumps(n, CLUMP_GLOB, False)
     return [(math.pi / 6.0 / float(np.sum(4.0 / 3.0 * math.pi * c.radii_m ** 3))) ** (1.0 / 3.0) for c in clumps]
 
 

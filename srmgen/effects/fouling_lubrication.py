@@ -1,5 +1,5 @@
 """Fouling lubrication: fines and water films at the grain contacts lower their friction."""
-from . import Parameter, fragment, pair_matrix, phase_of, with_fragments
+from . import Parameter, fragment, pair_matrix, phases, with_fragments
 
 NAME = "fouling_lubrication"
 SUMMARY = """
@@ -23,7 +23,7 @@ PARAMETERS = (
 def apply(inputs, params):
     def friction(i, j):
         law = inputs.contact_pair(i, j)
-        grains = "wall" not in (phase_of(inputs, i), phase_of(inputs, j))
+        grains = "wall" not in phases(inputs, i, j)
         return law.friction * (1.0 - params["friction_loss"]) if grains else law.friction
 
     return with_fragments(inputs, fragment(NAME, "before_loading", n_types=inputs.n_types,

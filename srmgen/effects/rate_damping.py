@@ -2,7 +2,7 @@
 from dataclasses import replace
 
 from ..deck import timestep_choice
-from . import Parameter, fragment, pair_matrix, phase_of, with_fragments
+from . import Parameter, fragment, pair_matrix, phases, with_fragments
 
 NAME = "rate_damping"
 SUMMARY = """
@@ -24,7 +24,7 @@ PARAMETERS = (
 
 def apply(inputs, params):
     def factor(i, j):
-        return params["factor"] if "wall" not in (phase_of(inputs, i), phase_of(inputs, j)) else 1.0
+        return params["factor"] if "wall" not in phases(inputs, i, j) else 1.0
 
     loading = replace(inputs, contact={(i, j): replace(law, gamman=law.gamman * factor(i, j),
                                                        gammat=law.gammat * factor(i, j))

@@ -41,7 +41,7 @@ def _kind() -> deck.ParticleKind:
 
 
 @cache
-def _clumps(n: int, pattern: str = CLUMP_GLOB, overlapping: bool = True
+def stone_clumps(n: int, pattern: str = CLUMP_GLOB, overlapping: bool = True
             ) -> tuple[tuple[str, ...], tuple[multisphere.Clump, ...]]:
     files = sorted(multisphere.CLUMPS_DIR.glob(pattern))[:n]
     clumps = tuple(multisphere.Clump(*multisphere.read_template(f), overlapping=overlapping) for f in files)
@@ -59,7 +59,7 @@ def with_stone_clumps(inputs, n: int, pattern: str = CLUMP_GLOB, overlapping: bo
     fixes).
     """
     deck.register_kind("multisphere", _kind())
-    names, clumps = _clumps(n, pattern, overlapping)
+    names, clumps = stone_clumps(n, pattern, overlapping)
     files = [f"templates/{name}" for name in names]
     factors = list(size_factors or [1.0] * len(clumps))
     stones = [k for k, pc in enumerate(inputs.particle_classes) if pc.phase == "stone"]

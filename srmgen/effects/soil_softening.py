@@ -1,7 +1,7 @@
 """Moisture softening of the fine soil: softer contacts wherever a soil grain touches."""
 from dataclasses import replace
 
-from . import Parameter, fragment, pair_matrix, phase_of, with_fragments
+from . import Parameter, fragment, pair_matrix, phases, with_fragments
 
 NAME = "soil_softening"
 SUMMARY = """
@@ -31,7 +31,7 @@ def apply(inputs, params):
 
     def law(i, j):
         base = inputs.contact_pair(i, j)
-        if "soil" not in (phase_of(inputs, i), phase_of(inputs, j)):
+        if "soil" not in phases(inputs, i, j):
             return base
         return replace(base, kn_n_per_m=base.kn_n_per_m * keep, kt_n_per_m=base.kt_n_per_m * keep,
                        gamman=base.gamman * keep ** 0.5, gammat=base.gammat * keep ** 0.5)

@@ -539,13 +539,13 @@ def post_process(run_dir) -> dict:
     analysis = analyse(run)
     metrics = to_json(analysis.metrics)
     metrics_path = run.path / METRICS_FILE
-    runfolder.write_json_atomic(metrics_path, metrics)
-    out_dir = run.path / REPORT_DIR
-    out_dir.mkdir(exist_ok=True)
-    figures = pictures(run, analysis, out_dir)
-    files = vtk_files(analysis, out_dir / VTK_DIR)
-    listing = {"figures": figures, "vtk": files}
-    runfolder.write_json_atomic(out_dir / FIGURES_FILE, listing)
+    # staged: a full disk half way through the pictures leaves the old report/ as it was
+    with runfolder.replacing_dir(run.path / REPORT_DIR) as out_dir:
+        figures = pictures(run, analysis, out_dir)
+        files = vtk_files(analysis, out_dir / VTK_DIR)
+        listing = {"figures": figures, "vtk": files}
+        runfolder.write_json_atomic(out_dir / FIGURES_FILE, listing)
+        runfolder.write_json_atomic(metrics_path, metrics)
     return {"metrics": metrics, "metrics_path": metrics_path, **listing}
 
 

@@ -126,12 +126,28 @@ def rock_content_from_dump(path: Path, atom_types: list[dict]) -> float | None:
     return float(100.0 * volume[stone[index]].sum() / volume.sum())
 
 
+def throughput(folder: Path, executions: list[dict]) -> tuple[float, float | None]:
+    """Wall time (s) over all of a run's executions (the first and each resume) and the
+    particle-steps per second they achieved together.
+
+    ``executions``: ``{"screen": file name, "wall_time_s": s}`` each, as the
+    runner records them in the manifest; an execution's particle-steps are
+    read from its own screen file, so a resume is not credited with the
+    steps of the execution before it.
+    """
+    wall = sum(e["wall_time_s"] for e in executions)
+    steps = sum(screen_facts((folder / e["screen"]).read_text(errors="replace"))["particle_steps"]
+                for e in executions if (folder / e["screen"]).is_file())
+    return wall, (steps / wall if wall > 0 else None)
+
+
 def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[str], nan_lines: list[str],
-               interrupted: str | None, wall_time_s: float) -> dict:
-    """The ``summary.json`` of a run folder."""
+               interrupted: str | None, executions: list[dict]) -> dict:
+    """The ``summary.json`` of a run folder (``executions`` as for :func:`throughput`)."""
     folder = Path(folder)
     screen = "".join(p.read_text(errors="replace") for p in screen_files(folder))
     facts = screen_facts(screen)
+    wall_time_s, particle_steps_per_s = throughput(folder, executions)
     resolved = tomllib.loads((folder / "case.resolved.toml").read_text())
     load = resolved["loading"]
     manifest = _read_manifest(folder)
@@ -146,7 +162,7 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
         "cycles_done": facts["cycles_done"],
         "wall_time_s": wall_time_s,
         "loop_time_s": facts["loop_time_s"],
-        "particle_steps_per_s": facts["particle_steps"] / wall_time_s if wall_time_s > 0 else None,
+        "particle_steps_per_s": particle_steps_per_s,
         "returncode": returncode,
         "errors": errors,
         "sigma3_error_max": None,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 from dataclasses import asdict
 
@@ -138,9 +139,10 @@ def cmd_run(args) -> int:
     from .run import SUMMARY_FILE, resume, run
 
     if args.resume:
-        folder = resume(args.target, np=args.np, show_progress=not args.quiet)
+        folder = resume(args.target, np=args.np, show_progress=not args.quiet, oversubscribe=args.oversubscribe)
     else:
-        folder = run(args.target, np=args.np or 2, show_progress=not args.quiet, out=args.out)
+        folder = run(args.target, np=2 if args.np is None else args.np, show_progress=not args.quiet, out=args.out,
+                     oversubscribe=args.oversubscribe)
     summary = runfolder.read_json(folder / SUMMARY_FILE)
     if args.json:
         print(json.dumps({"run_dir": str(folder), **summary}, indent=2))
@@ -150,6 +152,8 @@ def cmd_run(args) -> int:
                     "axial_amplitude_error_max", "peak_stress_ratio", "wall_time_s", "particle_steps_per_s"):
             if key in summary:
                 print(f"  {key}: {summary[key]}")
+    if summary.get("signal"):
+        return 128 + signal.Signals[summary["signal"]].value     # as a shell reports a signalled command
     return 0 if summary["status"] == "complete" else 1
 
 
@@ -437,6 +441,7 @@ def build_parser() -> Parser:
     p.add_argument("--np", type=int, default=None, help="MPI ranks (default 2; on --resume, as before)")
     p.add_argument("--resume", action="store_true", help="continue a killed or crashed run from its last restart")
     p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
+    p.add_argument("--oversubscribe", action="store_true", help="allow more ranks than cores")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_run)

@@ -74,6 +74,10 @@ def write_case(case: ResolvedCase, source_text: str, source: Path, folder: Path)
     (folder / ORIGINAL_SPEC).write_text(source_text)
     (folder / RESOLVED_SPEC).write_text(tomli_w.dumps(to_input_dict(case.spec)))
     deck_files = deck.write_deck(case.inputs, folder)
+    # made here rather than by the deck's `shell mkdir` (mode 0750 whatever the umask)
+    for name in (runfolder.DUMPS_DIR, runfolder.RESTART_DIR):
+        (folder / name).mkdir(mode=runfolder.DIR_MODE, exist_ok=True)
+    (folder / runfolder.LOCK_FILE).touch(mode=runfolder.FILE_MODE)
     runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest(case, source, folder, deck_files))
     runfolder.set_status(folder, "generated")
     return deck_files

@@ -5,12 +5,17 @@ runner, ``srmgen doctor`` and the tests launch it the same way.
 """
 from __future__ import annotations
 
+import functools
 import os
 import re
 import shutil
+import signal
 import subprocess
+import time
 from dataclasses import dataclass
 from pathlib import Path
+
+from .errors import InputError
 
 BINARY_NAMES = ("liggghts", "lmp_auto", "lmp")
 UNBUFFER = shutil.which("stdbuf")
@@ -46,6 +51,69 @@ def find_mpirun() -> Path:
             "mpirun not found; install it with: apt-get install -y --no-install-recommends openmpi-bin"
         )
     return Path(path)
+
+
+def available_cores() -> int:
+    """Cores this process may run on (its CPU affinity, not the machine's total)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:        # not on Linux
+        return os.cpu_count() or 1
+
+
+def check_ranks(np, oversubscribe: bool = False) -> int:
+    """``np`` as an MPI rank count for this machine, or an InputError naming ``--np``.
+
+    More ranks than cores only slow a run down (they take turns on a core), so
+    they need ``oversubscribe``.
+    """
+    cores = available_cores()
+    if isinstance(np, bool) or not isinstance(np, int) or np < 1 or (np > cores and not oversubscribe):
+        raise InputError("--np", f"{np} ranks", f"1..{cores} (the cores here; more with --oversubscribe)")
+    return np
+
+
+def find_launcher(np: int) -> None:
+    """Raise :class:`LiggghtsNotFound` unless the binary (and mpirun for ``np > 1``) is there."""
+    find_binary()
+    if np > 1:
+        find_mpirun()
+
+
+def ranks_in(folder: str | Path) -> list[int]:
+    """Process ids of the LIGGGHTS processes whose working directory is ``folder``.
+
+    Open MPI puts every rank in a process group of its own, and a rank outlives
+    a killed mpirun by seconds, still writing; only the process table knows
+    them (Linux ``/proc``: the executable and the working directory).
+    """
+    folder = Path(folder).resolve()
+    try:
+        binary = find_binary().resolve()
+    except LiggghtsNotFound:
+        return []
+    found = []
+    for entry in Path("/proc").glob("[0-9]*"):
+        try:
+            if Path(os.readlink(entry / "exe")) == binary and Path(os.readlink(entry / "cwd")) == folder:
+                found.append(int(entry.name))
+        except OSError:            # gone meanwhile, or another user's
+            continue
+    return found
+
+
+def stop_ranks(folder: str | Path, grace_s: float = 10.0) -> None:
+    """Wait up to ``grace_s`` for the LIGGGHTS processes of ``folder`` to end, then kill them."""
+    deadline = time.monotonic() + grace_s
+    while (pids := ranks_in(folder)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    while ranks_in(folder) and time.monotonic() < deadline + grace_s:
+        time.sleep(0.1)
 
 
 def mpi_env() -> dict[str, str]:
@@ -121,19 +189,41 @@ def run(input_file: str | Path, cwd: str | Path, np: int = 2, timeout_s: float =
 VERSION_RE = re.compile(r"LIGGGHTS \(Version ([^,]+),")
 
 
-def version() -> str:
-    """Version string printed in the banner, e.g. ``LIGGGHTS-PUBLIC 3.8.0``."""
-    proc = subprocess.run(
-        [str(find_binary()), "-h"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        text=True, timeout=60, stdin=subprocess.DEVNULL,
-    )
-    match = VERSION_RE.search(proc.stdout)
-    return match.group(1).strip() if match else "unknown"
-
-
+@functools.lru_cache(maxsize=None)
 def help_text() -> str:
+    """The binary's ``-h`` output (banner, compiled styles).
+
+    ``-log none`` comes first: LIGGGHTS opens ``log.liggghts`` in the working
+    directory before it reads ``-h``, which replaced the log of any run folder
+    srmgen was started in.
+    """
     proc = subprocess.run(
-        [str(find_binary()), "-h"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        [str(find_binary()), "-log", "none", "-h"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True, timeout=60, stdin=subprocess.DEVNULL,
     )
     return proc.stdout
+
+
+def version() -> str:
+    """Version string printed in the banner, e.g. ``LIGGGHTS-PUBLIC 3.8.0``."""
+    match = VERSION_RE.search(help_text())
+    return match.group(1).strip() if match else "unknown"
+
+
+def restart_readable(path: str | Path, timeout_s: float = 120) -> bool:
+    """Whether LIGGGHTS reads the restart file ``path`` without an error.
+
+    A restart written while the disk filled, or cut short by a kill, is empty
+    or truncated; LIGGGHTS then stops with an ERROR ("Invalid flag in header
+    section", "Did not assign all atoms"). The probe reads the file on one
+    rank, with its deck on stdin and no log, so it writes nothing.
+    """
+    path = Path(path)
+    if not path.is_file() or path.stat().st_size == 0:
+        return False
+    proc = subprocess.run(
+        [str(find_binary()), "-log", "none", "-echo", "none"], input=f"read_restart {path.name}\n",
+        cwd=path.parent, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, errors="replace",
+        timeout=timeout_s, env=mpi_env(),
+    )
+    return proc.returncode == 0 and not ERROR_RE.search(proc.stdout)

@@ -9,6 +9,7 @@ with no error and a carried load, is marked ``complete``.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
@@ -36,48 +37,78 @@ ERROR_RE = re.compile(r"^(ERROR.*|.*Lost atoms.*)$")
 NAN_RE = re.compile(r"\b(-?nan|-?inf)\b", re.IGNORECASE)
 
 
+PREPARED_RE = re.compile(r"^SRMGEN prepared ")
+
+
 @dataclass
 class Progress:
-    """Live state of a run as read from its screen output."""
+    """Live state of a run as read from its screen output.
+
+    The rate (cycles per hour) and the ETA come from the loading alone: the
+    clock starts when the specimen is prepared (or at once for a resumed run,
+    which starts loading from its restart), so a long preparation does not
+    distort them.
+    """
 
     cycles_total: int
     cycle: int = 0
+    first_cycle: int = 0
     sim_time_s: float = 0.0
     started: float = field(default_factory=time.monotonic)
+    loading_started: float | None = None
     errors: list[str] = field(default_factory=list)
     nan_lines: list[str] = field(default_factory=list)
     show: bool = True
+
+    def __post_init__(self) -> None:
+        if self.first_cycle > 0:
+            self.loading_started = self.started
 
     def feed(self, line: str) -> None:
         match = CYCLE_RE.match(line)
         if match:
             self.cycle, self.sim_time_s = int(match.group(1)), float(match.group(3))
             self.draw()
+        elif PREPARED_RE.match(line):
+            self.loading_started = time.monotonic()
         elif ERROR_RE.match(line):
             self.errors.append(line.strip())
         elif line.startswith("SRMGEN") and NAN_RE.search(line):
             self.nan_lines.append(line.strip())
 
+    def cycles_per_hour(self, now: float) -> float:
+        done = self.cycle - self.first_cycle
+        if self.loading_started is None or done <= 0 or now <= self.loading_started:
+            return math.nan
+        return 3600.0 * done / (now - self.loading_started)
+
     def draw(self) -> None:
         if not self.show:
             return
-        elapsed = time.monotonic() - self.started
+        now = time.monotonic()
+        rate = self.cycles_per_hour(now)
+        eta = 3600.0 * (self.cycles_total - self.cycle) / rate if rate > 0 else math.nan
         done = self.cycle / max(self.cycles_total, 1)
-        eta = elapsed * (1 - done) / done if done > 0 else math.nan
         width = 24
         bar = "#" * int(round(width * done)) + "-" * (width - int(round(width * done)))
         text = (f"[{bar}] cycle {self.cycle}/{self.cycles_total}  t = {self.sim_time_s:.4g} s  "
-                f"elapsed {elapsed:.0f} s  ETA {'--' if math.isnan(eta) else f'{eta:.0f} s'}")
+                f"elapsed {now - self.started:.0f} s  {'--' if math.isnan(rate) else f'{rate:.0f}'} cycles/h  "
+                f"ETA {'--' if math.isnan(eta) else f'{eta:.0f} s'}")
         end = "\r" if sys.stderr.isatty() else "\n"
         print(text, end=end, file=sys.stderr, flush=True)
 
 
 class Interrupted(Exception):
-    pass
+    """The run was stopped from outside: ``signal`` is the signal's name, or None for a timeout."""
+
+    def __init__(self, reason: str, signal_name: str | None = None):
+        super().__init__(reason)
+        self.signal = signal_name
 
 
 def _raise_interrupted(signum, frame):
-    raise Interrupted(signal.Signals(signum).name)
+    name = signal.Signals(signum).name
+    raise Interrupted(name, name)
 
 
 def prepare(target: str | Path, runs_root: Path = RUNS_ROOT, out: str | Path | None = None) -> Path:
@@ -99,15 +130,17 @@ def prepare(target: str | Path, runs_root: Path = RUNS_ROOT, out: str | Path | N
 
 
 def run(target: str | Path, np: int = 2, runs_root: Path = RUNS_ROOT, show_progress: bool = True,
-        timeout_s: float | None = None, out: str | Path | None = None) -> Path:
+        timeout_s: float | None = None, out: str | Path | None = None, oversubscribe: bool = False) -> Path:
     """Run a case (or a generated folder) to completion; returns the run folder.
 
     The folder ends ``complete`` or ``failed``; ``summary.json`` says why.
+    ``np`` may exceed the cores present only with ``oversubscribe``.
     """
-    if np < 1:
-        raise InputError("--np", f"{np} ranks", ">= 1")
+    liggghts.check_ranks(np, oversubscribe)
+    liggghts.find_launcher(np)
     folder = prepare(target, runs_root, out)
-    return _execute(folder, np, {}, SCREEN_FILE, show_progress, timeout_s)
+    with _claimed(folder) as lock:
+        return _execute(folder, np, {}, SCREEN_FILE, show_progress, timeout_s, lock)
 
 
 def default_workers(np: int) -> int:
@@ -141,39 +174,68 @@ PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)", re.MULTILINE)
 
 
 def resume(folder: str | Path, np: int | None = None, show_progress: bool = True,
-           timeout_s: float | None = None) -> Path:
-    """Continue a failed (killed, crashed) run from its last cycle-boundary restart.
+           timeout_s: float | None = None, oversubscribe: bool = False) -> Path:
+    """Continue a failed (killed, crashed) run from its last readable cycle-boundary restart.
 
     The deck carries the sinusoid's phase on its own step clock and is told
     the axial command it had learned by the end of that cycle, so the
     resumed cycles continue the load exactly where the restart left it.
+    Everything that can refuse the resume (state, ranks, binary, a process
+    still running the folder, no readable restart) is checked before the
+    folder is touched: a refused resume changes nothing.
     """
     folder = Path(folder)
     state = runfolder.status(folder)["status"]
     if state not in ("failed", "running"):
         raise InputError("--resume", f"{folder} is {state}", "a failed or interrupted run folder")
-    tags = sorted((int(m.group(1)), m.group(1)) for p in (folder / "restart").glob("cycle_*.restart")
-                  if (m := RESTART_RE.search(p.name)))
-    if not tags:
-        raise InputError("--resume", f"{folder} has no restart file (it stopped before the specimen was "
-                         "prepared)", "a run that reached a cycle boundary; rerun it with srmgen generate")
-    cycle, tag = tags[-1]
     manifest = runfolder.read_json(folder / runfolder.MANIFEST_FILE)
-    np = np or manifest.get("mpi_ranks") or 2
-    variables = {"resume": tag}
-    screens = screen_files(folder)
-    texts = [path.read_text(errors="replace") for path in screens]
-    commands = {int(c): (p, q) for text in texts for c, p, q in COMMAND_RE.findall(text)}
-    probes = [match for text in texts for match in PROBE_RE.findall(text)]
-    if probes:
-        commands.setdefault(0, probes[0])
-    if cycle in commands:
-        variables["cmd_p"], variables["cmd_q"] = commands[cycle]
-    screen = f"screen.resume{len(screens)}.txt"
-    _rewind_history(folder, cycle, keep_as=f"history.before_resume{len(screens)}.txt")
-    manifest.setdefault("resumed", []).append({"from_cycle": cycle, "at": runfolder.now_iso(), "mpi_ranks": np})
-    runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)
-    return _execute(folder, np, variables, screen, show_progress, timeout_s, start_cycle=cycle)
+    np = (manifest.get("mpi_ranks") or 2) if np is None else np
+    liggghts.check_ranks(np, oversubscribe)
+    liggghts.find_launcher(np)
+    with _claimed(folder) as lock:
+        cycle, tag = _last_readable_restart(folder)
+        variables = {"resume": tag}
+        screens = screen_files(folder)
+        texts = [path.read_text(errors="replace") for path in screens]
+        commands = {int(c): (p, q) for text in texts for c, p, q in COMMAND_RE.findall(text)}
+        probes = [match for text in texts for match in PROBE_RE.findall(text)]
+        if probes:
+            commands.setdefault(0, probes[0])
+        if cycle in commands:
+            variables["cmd_p"], variables["cmd_q"] = commands[cycle]
+        screen = f"screen.resume{len(screens)}.txt"
+        _rewind_history(folder, cycle, keep_as=f"history.before_resume{len(screens)}.txt")
+        manifest.setdefault("resumed", []).append({"from_cycle": cycle, "at": runfolder.now_iso(),
+                                                   "mpi_ranks": np})
+        runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)
+        return _execute(folder, np, variables, screen, show_progress, timeout_s, lock, start_cycle=cycle)
+
+
+@contextlib.contextmanager
+def _claimed(folder: Path):
+    """The folder's lock, refused while LIGGGHTS ranks of an earlier run still work in it
+    (a rank outlives a killed srmgen and mpirun by seconds)."""
+    with runfolder.locked(folder) as lock:
+        if pids := liggghts.ranks_in(folder):
+            raise InputError("run folder", f"{folder} is being run (LIGGGHTS pid {pids[0]} works in it)",
+                             "a folder no srmgen or LIGGGHTS process is running")
+        yield lock
+
+
+def _last_readable_restart(folder: Path) -> tuple[int, str]:
+    """Cycle number and file tag of the newest restart LIGGGHTS can read.
+
+    A restart cut short (full disk, a kill during the write) is skipped for
+    the one before it.
+    """
+    tags = sorted(((int(m.group(1)), m.group(1)) for p in (folder / "restart").glob("cycle_*.restart")
+                   if (m := RESTART_RE.search(p.name))), reverse=True)
+    for cycle, tag in tags:
+        if liggghts.restart_readable(folder / "restart" / f"cycle_{tag}.restart"):
+            return cycle, tag
+    found = f"only unreadable restart files ({len(tags)})" if tags else "no restart file"
+    raise InputError("--resume", f"{folder} has {found}: it stopped before the specimen was prepared",
+                     "a run that reached a cycle boundary; rerun it with srmgen generate")
 
 
 def _rewind_history(folder: Path, cycle: int, keep_as: str) -> None:
@@ -193,7 +255,7 @@ def _rewind_history(folder: Path, cycle: int, keep_as: str) -> None:
 
 
 def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_progress: bool,
-             timeout_s: float | None, start_cycle: int = 0) -> Path:
+             timeout_s: float | None, lock: runfolder.Lock, start_cycle: int = 0) -> Path:
     manifest = runfolder.read_json(folder / runfolder.MANIFEST_FILE)
     cycles = int(manifest["cycles"])
     log_name = LOG_FILE if screen_name == SCREEN_FILE else screen_name.replace("screen.", "log.").replace(".txt", ".liggghts")
@@ -203,16 +265,18 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
     runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)
     runfolder.set_status(folder, "running", pid=os.getpid(), mpi_ranks=np)
 
-    progress = Progress(cycles_total=cycles, cycle=start_cycle, show=show_progress)
+    progress = Progress(cycles_total=cycles, cycle=start_cycle, first_cycle=start_cycle, show=show_progress)
     previous = {s: signal.signal(s, _raise_interrupted) for s in (signal.SIGTERM, signal.SIGINT)}
     interrupted = None
     t0 = time.monotonic()
     returncode = None
     try:
         with (folder / screen_name).open("w") as screen:
+            # The ranks inherit the folder's lock: it is held while any of them lives, even
+            # when this process is killed, so no second run can start on the folder.
             proc = subprocess.Popen(args, cwd=folder, env=liggghts.mpi_env(), stdout=subprocess.PIPE,
                                     stderr=subprocess.STDOUT, text=True, errors="replace", bufsize=1,
-                                    start_new_session=True)
+                                    start_new_session=True, pass_fds=(lock.fd,))
             runfolder.set_status(folder, "running", pid=os.getpid(), mpi_ranks=np, liggghts_pgid=proc.pid)
             try:
                 for line in proc.stdout:
@@ -221,13 +285,14 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
                     if timeout_s is not None and time.monotonic() - t0 > timeout_s:
                         raise Interrupted(f"timeout after {timeout_s:g} s")
                 returncode = proc.wait()
+                liggghts.stop_ranks(folder)
             except Interrupted as exc:
-                interrupted = str(exc)
-                _stop(proc)
+                interrupted = exc
+                _stop(proc, folder)
                 returncode = proc.returncode
             except OSError as exc:
                 # the folder filled up or went read-only under the run: nothing more can be recorded
-                _stop(proc)
+                _stop(proc, folder)
                 raise runfolder.Unwritable("run folder", folder / screen_name, exc) from None
     finally:
         for s, handler in previous.items():
@@ -236,8 +301,11 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
     if show_progress and sys.stderr.isatty():
         print(file=sys.stderr)
 
+    manifest.setdefault("executions", []).append({"screen": screen_name, "mpi_ranks": np, "wall_time_s": wall})
     summary = assess_run(folder, cycles=cycles, returncode=returncode, errors=progress.errors,
-                         nan_lines=progress.nan_lines, interrupted=interrupted, wall_time_s=wall)
+                         nan_lines=progress.nan_lines, interrupted=None if interrupted is None else str(interrupted),
+                         executions=manifest["executions"])
+    summary["signal"] = None if interrupted is None else interrupted.signal
     runfolder.write_json_atomic(folder / SUMMARY_FILE, summary)
     manifest["finished"] = runfolder.now_iso()
     manifest["status"] = summary["status"]
@@ -246,15 +314,17 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
     return folder
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    """Stop mpirun and its ranks: TERM the process group, then KILL."""
+def _stop(proc: subprocess.Popen, folder: Path) -> None:
+    """Stop mpirun and its ranks: TERM the process group (mpirun passes it on to the
+    ranks), then KILL; ranks left behind by a killed mpirun are killed by name."""
     for sig, wait in ((signal.SIGTERM, 10), (signal.SIGKILL, 10)):
         try:
             os.killpg(proc.pid, sig)
         except ProcessLookupError:
-            return
+            break
         try:
             proc.wait(timeout=wait)
-            return
+            break
         except subprocess.TimeoutExpired:
             continue
+    liggghts.stop_ranks(folder)

@@ -7,12 +7,15 @@ atomically; a folder is ``complete`` only once every output is in place.
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
 import os
 import shutil
 import tempfile
 import time
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -20,7 +23,23 @@ from .errors import InputError
 
 STATUS_FILE = "status.json"
 MANIFEST_FILE = "manifest.json"
+LOCK_FILE = ".lock"
+DUMPS_DIR = "dumps"
+RESTART_DIR = "restart"
 STATUSES = ("generated", "running", "complete", "failed")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+#: mkstemp and mkdtemp create private files (0600, 0700); what srmgen writes
+#: gets the modes the user's umask gives any other file, so others on a
+#: shared machine can read the results when the umask says so.
+FILE_MODE = 0o666 & ~_umask()
+DIR_MODE = 0o777 & ~_umask()
 
 
 class Unwritable(InputError):
@@ -47,12 +66,47 @@ def replace_atomic(path: Path, write, field: str = "run folder") -> None:
         raise Unwritable(field, path, exc) from None
     os.close(fd)
     try:
+        os.chmod(tmp, FILE_MODE)
         write(Path(tmp))
         os.replace(tmp, path)
     except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
         if isinstance(exc, OSError):
             raise Unwritable(field, path, exc) from None
+        raise
+
+
+@contextlib.contextmanager
+def replacing_dir(destination: Path, field: str = "run folder"):
+    """Build a folder's new content in a staged folder beside it, then swap it in.
+
+    Yields the staged folder's path. On success the old folder (if any) is
+    replaced; on any error (a full disk while writing, a bug) the staged
+    folder is removed and the old one is left as it was.
+    """
+    destination = Path(destination)
+    try:
+        staged = Path(tempfile.mkdtemp(prefix=f".{destination.name}.partial-", dir=destination.parent))
+        os.chmod(staged, DIR_MODE)
+    except OSError as exc:
+        raise Unwritable(field, destination, exc) from None
+    try:
+        yield staged
+        old = destination.with_name(f".{destination.name}.old-{os.getpid()}-{time.monotonic_ns()}")
+        had_old = destination.exists()
+        if had_old:
+            os.rename(destination, old)
+        try:
+            os.rename(staged, destination)
+        except OSError:
+            if had_old:
+                os.rename(old, destination)
+            raise
+        shutil.rmtree(old, ignore_errors=True)
+    except BaseException as exc:
+        shutil.rmtree(staged, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise Unwritable(field, destination, exc) from None
         raise
 
 
@@ -84,6 +138,45 @@ def status(run_dir: Path) -> dict:
         raise InputError("run folder", f"{run_dir} has no {STATUS_FILE}: not an srmgen run folder",
                          "a folder made by srmgen generate or srmgen run")
     return read_json(path)
+
+
+@dataclass(frozen=True)
+class Lock:
+    """An exclusive lock on a run folder, held through the open descriptor ``fd``."""
+
+    path: Path
+    fd: int
+
+
+@contextlib.contextmanager
+def locked(run_dir: Path):
+    """Hold the run folder's lock, or raise InputError if another process holds it.
+
+    An OS lock (``flock``) on the folder's ``.lock`` file, made empty at
+    generation: it dies with the last process holding the descriptor, so a
+    killed run never leaves a stale lock, and LIGGGHTS ranks that inherit the
+    descriptor keep it while they live. The file is opened read-only, so
+    taking the lock writes nothing (a read-only folder fails later, naming
+    the file it could not write).
+    """
+    path = Path(run_dir) / LOCK_FILE
+    try:
+        if not path.exists():                 # a folder made before folders had a lock file
+            path.touch(mode=FILE_MODE)
+        fd = os.open(path, os.O_RDONLY)
+    except OSError as exc:
+        raise Unwritable("run folder", path, exc) from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        holder = status(run_dir).get("pid", "another process")
+        raise InputError("run folder", f"{run_dir} is being run (by srmgen pid {holder} or its LIGGGHTS ranks)",
+                         "a folder no srmgen or LIGGGHTS process is running") from None
+    try:
+        yield Lock(path, fd)
+    finally:
+        os.close(fd)
 
 
 def now_iso() -> str:
@@ -124,6 +217,7 @@ class Staging:
         try:
             parent.mkdir(parents=True, exist_ok=True)
             self.path = Path(tempfile.mkdtemp(prefix=f".{self.destination.name}.partial-", dir=parent))
+            os.chmod(self.path, DIR_MODE)
         except OSError as exc:
             raise InputError("--out", f"cannot create a folder in {parent}: {exc.strerror}",
                              "a writable directory") from None

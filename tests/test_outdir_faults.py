@@ -12,6 +12,7 @@ import hashlib
 import json
 import os
 import signal
+import shutil
 import subprocess
 import sys
 
@@ -167,3 +168,23 @@ def liggghts_alive(pgid) -> bool:
     except ProcessLookupError:
         return False
     return True
+
+
+def test_post_on_a_full_disk_leaves_the_folder_as_it_was(smoke_run, tmp_path):
+    """A disk that fills while the pictures are drawn: one line, and no half-written report/ or metrics.json."""
+    with tmpfs(tmp_path / "small", "8m") as root:
+        folder = root / "run"
+        shutil.copytree(smoke_run, folder, ignore=shutil.ignore_patterns("restart", "report", "metrics.json"))
+        fd = os.open(root / "filler", os.O_WRONLY | os.O_CREAT | os.O_APPEND)
+        try:
+            while True:
+                os.write(fd, b"\0" * 65536)
+        except OSError as exc:
+            assert exc.errno == errno.ENOSPC
+        finally:
+            os.close(fd)
+        # room for the first pictures, not for all of them
+        os.truncate(root / "filler", os.path.getsize(root / "filler") - 300_000)
+        before = snapshot(folder)
+        one_line_error(cli(["post", str(folder)], root), "No space left on device")
+        assert snapshot(folder) == before

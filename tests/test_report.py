@@ -185,7 +185,7 @@ def test_failed_run_is_reported_as_failed(smoke_run, tmp_path):
         [lines[0]] + [line for line in lines[1:] if int(float(line.split()[cycle_column])) < last]))
     planned = runfolder.read_json(run / "manifest.json")["cycles"]
     summary = assess_run(run, cycles=planned, returncode=None, errors=[], nan_lines=[],
-                         interrupted="SIGTERM", wall_time_s=1.0)
+                         interrupted="SIGTERM", executions=[{"screen": "screen.txt", "wall_time_s": 1.0}])
     runfolder.write_json_atomic(run / "summary.json", summary)
     runfolder.set_status(run, summary["status"], reason=summary["failure"])
     page = write_report(run).read_text()

@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-PAPER_TOML = REPO.parent / "shared" / "reference" / "paper.toml"
+PAPER_TOML = REPO / "tests" / "data" / "paper.toml"   # a copy of shared/reference/paper.toml (tests/data/README.md)
 
 
 @pytest.fixture(scope="session")
 def paper() -> dict:
-    """The study's tables (external reference; must exist beside the repository)."""
+    """The study's tables (external reference, kept in tests/data with its provenance)."""
     assert PAPER_TOML.is_file(), f"reference numbers missing: {PAPER_TOML}"
     return tomllib.loads(PAPER_TOML.read_text())
 

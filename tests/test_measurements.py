@@ -32,7 +32,7 @@ def test_good_file_is_converted_to_fractions(tmp_path):
 
 def test_shared_ballast_data_loads(repo):
     table = measurements.load(repo / "decks" / "measurements" / "tennakoon2014_ballast.csv")
-    raw = pd.read_csv(repo.parent / "shared" / "measurements" / "tennakoon2014_fouled_ballast_cyclic.csv")
+    raw = pd.read_csv(repo / "tests" / "data" / "tennakoon2014_fouled_ballast_cyclic.csv")
     assert len(table) == len(raw)
     assert sorted(table.series_id.unique()) == sorted(f"VCI{v}" for v in raw.VCI_percent.unique())
     axial0 = table[(table.series_id == "VCI0") & (table.quantity == "plastic_axial_strain")]

@@ -1,4 +1,4 @@
-"""Convert the shared Tennakoon & Indraratna (2014) digitised curves to srmgen's tidy schema.
+"""Convert the Tennakoon & Indraratna (2014) digitised curves to srmgen's tidy schema.
 
 Run from the repository root: python docs/examples/ballast/make_tidy.py
 Writes decks/measurements/tennakoon2014_ballast.csv. Test conditions are the
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pandas as pd
 
-SOURCE = Path("..") / "shared" / "measurements" / "tennakoon2014_fouled_ballast_cyclic.csv"
+SOURCE = Path("tests") / "data" / "tennakoon2014_fouled_ballast_cyclic.csv"   # copy of shared/measurements/
 TARGET = Path("decks") / "measurements" / "tennakoon2014_ballast.csv"
 
 raw = pd.read_csv(SOURCE)
@@ -34,6 +34,6 @@ tidy = pd.DataFrame({
 TARGET.parent.mkdir(parents=True, exist_ok=True)
 with TARGET.open("w") as handle:
     handle.write("# Tennakoon & Indraratna (2014), clay-fouled ballast, digitised by a third party; see\n"
-                 "# ../shared/measurements/tennakoon2014_fouled_ballast_cyclic.README.txt for provenance.\n")
+                 "# tests/data/tennakoon2014_fouled_ballast_cyclic.README.txt for provenance.\n")
     tidy.to_csv(handle, index=False)
 print(f"wrote {TARGET} ({len(tidy)} rows)")

@@ -24,7 +24,6 @@ import functools
 import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass, replace
 from dataclasses import field as dataclass_field
 from pathlib import Path
@@ -37,8 +36,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from post import measurements  # noqa: E402
-from post.rundir import METRICS_FILE, RESOLVED_SPEC, compute, to_json  # noqa: E402
+from post.rundir import compute, to_json  # noqa: E402
 from srmgen import runfolder  # noqa: E402
+from srmgen.runfolder import RunFolder  # noqa: E402
 from srmgen.errors import InputError, require_range  # noqa: E402
 
 QUANTITIES = measurements.QUANTITIES
@@ -102,41 +102,28 @@ def simulation(run_dir) -> Simulation:
         ``run folder``: not a directory, not a run folder, or not complete
         (a failed run is refused: its last cycles are not a test result).
     """
-    path = Path(run_dir)
-    if not path.is_dir():
-        raise InputError(_RUN_FIELD, f"{path} is not a directory", _RUN_ALLOWED)
-    status = runfolder.status(path)
-    if status.get("status") != "complete":
-        reason = f": {status['reason']}" if status.get("reason") else ""
-        raise InputError(_RUN_FIELD, f"{path} is {status.get('status')!r}{reason}", _RUN_ALLOWED)
-    if not (path / RESOLVED_SPEC).is_file():
-        raise InputError(_RUN_FIELD, f"{path / RESOLVED_SPEC} is missing", _RUN_ALLOWED)
-    metrics = _metrics(str(path.resolve()), (path / runfolder.STATUS_FILE).stat().st_mtime_ns)
+    run = RunFolder.open(run_dir, states=("complete",))
+    metrics = _metrics(str(run.path.resolve()), (run.path / runfolder.STATUS_FILE).stat().st_mtime_ns)
     rows = [{"cycle": row["cycle"], **{q: row.get(q) for q in QUANTITIES}} for row in metrics["cycles"]]
     if not rows:
-        raise InputError(_RUN_FIELD, f"{path} has no processed cycle", _RUN_ALLOWED)
-    return Simulation(path, path.name, run_conditions(path), pd.DataFrame(rows).astype(float))
+        raise InputError(_RUN_FIELD, f"{run.path} has no processed cycle", _RUN_ALLOWED)
+    return Simulation(run.path, run.path.name, run_conditions(run), pd.DataFrame(rows).astype(float))
 
 
 @functools.lru_cache(maxsize=64)
 def _metrics(path: str, status_mtime_ns: int) -> dict:
     # Keyed on the status file's time too, so a resumed (rewritten) folder is read afresh.
-    metrics_path = Path(path) / METRICS_FILE
+    metrics_path = Path(path) / runfolder.METRICS_FILE
     return json.loads(metrics_path.read_text()) if metrics_path.is_file() else compute(path)
 
 
-def run_conditions(path: Path) -> dict:
-    """A run's test conditions from ``case.resolved.toml`` (the roller mode from ``case.toml``)."""
-    spec = tomllib.loads((path / RESOLVED_SPEC).read_text())
-    load, material, specimen = (spec.get(k, {}) for k in ("loading", "material", "specimen"))
-    case_path = path / "case.toml"
-    written = tomllib.loads(case_path.read_text()).get("loading", {}) if case_path.is_file() else {}
-    values = {"frequency_hz": load.get("frequency_hz"), "sigma3_kpa": load.get("sigma3_kpa"),
-              "sigma1_min_kpa": load.get("sigma1_min_kpa"), "sigma1_max_kpa": load.get("sigma1_kpa"),
-              "mode": written.get("mode"), "rock_content_percent": material.get("rock_content_percent"),
-              "n0": material.get("n0"), "diameter_mm": specimen.get("diameter_mm"),
-              "height_mm": specimen.get("height_mm")}
-    return {k: v if isinstance(v, str) or v is None else float(v) for k, v in values.items()}
+def run_conditions(run: RunFolder) -> dict:
+    """A run's test conditions, named as in the measurement schema (the roller mode as the user named it)."""
+    load, spec = run.spec.loading, run.spec
+    return {"frequency_hz": load.frequency_hz, "sigma3_kpa": load.sigma3_kpa, "sigma1_min_kpa": load.sigma1_min_kpa,
+            "sigma1_max_kpa": load.sigma1_max_kpa, "mode": run.roller_mode,
+            "rock_content_percent": spec.rock_content_percent, "n0": spec.n0, "diameter_mm": spec.diameter_mm,
+            "height_mm": spec.height_mm}
 
 
 def synthetic_measurements(run_dir, series_id: str, noise_rel: float = 0.0, seed: int = 0,

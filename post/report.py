@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 import os
 import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
-from post.rundir import METRICS_FILE, REPORT_DIR, RunFolder, open_run, post_process, read_figures
+from post.rundir import post_process, read_figures
+from srmgen.runfolder import METRICS_FILE, REPORT_DIR, RunFolder
 
 REPORT_FILE = "index.html"
 
@@ -67,14 +67,14 @@ def write_report(run_dir) -> Path:
     Raises
     ------
     srmgen.errors.InputError
-        Not a finished srmgen run folder (see :func:`post.rundir.open_run`).
+        Not a finished srmgen run folder (see :meth:`srmgen.runfolder.RunFolder.open`).
     """
-    run = open_run(run_dir)
+    run = RunFolder.open(run_dir)
     figures = read_figures(run.path)
     if figures is None or not (run.path / METRICS_FILE).is_file():
         post_process(run.path)
         figures = read_figures(run.path)
-    metrics = json.loads((run.path / METRICS_FILE).read_text())
+    metrics = run.metrics
     out_dir = run.path / REPORT_DIR
     out_dir.mkdir(exist_ok=True)
     path = out_dir / REPORT_FILE
@@ -135,22 +135,17 @@ def _table(rows) -> str:
 
 def case_section(run: RunFolder) -> str:
     """Loading, specimen and particle classes of the case."""
-    spec, load = run.spec, run.spec.get("loading", {})
-    specimen, material = spec.get("specimen", {}), spec.get("material", {})
-    amplitude = (0.5 * (load["sigma1_kpa"] - load["sigma1_min_kpa"])
-                 if {"sigma1_kpa", "sigma1_min_kpa"} <= set(load) else None)
-    loading = [("Frequency", _unit(load.get("frequency_hz"), "Hz")),
-               ("Confining stress σ<sub>3</sub>", _unit(load.get("sigma3_kpa"), "kPa")),
-               ("Axial stress σ<sub>1</sub>, min to max",
-                f"{load.get('sigma1_min_kpa', '?')} to {load.get('sigma1_kpa', '?')} kPa"),
-               ("Axial amplitude", _unit(amplitude, "kPa")),
-               ("Cycles", spec.get("cycles"))]
-    sample = [("Diameter × height",
-               f"{specimen.get('diameter_mm', '?')} mm × {specimen.get('height_mm', '?')} mm"),
-              ("Target porosity n<sub>0</sub>", material.get("n0")),
-              ("Rock content", _unit(material.get("rock_content_percent"), "% by mass")),
-              ("Largest size", _unit(material.get("max_size_mm"), "mm")),
-              ("Effects", ", ".join(spec.get("effects", [])) or "none")]
+    spec, load = run.spec, run.spec.loading
+    loading = [("Frequency", _unit(load.frequency_hz, "Hz")),
+               ("Confining stress σ<sub>3</sub>", _unit(load.sigma3_kpa, "kPa")),
+               ("Axial stress σ<sub>1</sub>, min to max", f"{load.sigma1_min_kpa:g} to {load.sigma1_max_kpa:g} kPa"),
+               ("Axial amplitude", _unit(load.amplitude_kpa, "kPa")),
+               ("Cycles", spec.cycles)]
+    sample = [("Diameter × height", f"{spec.diameter_mm:g} mm × {spec.height_mm:g} mm"),
+              ("Target porosity n<sub>0</sub>", spec.n0),
+              ("Rock content", _unit(spec.rock_content_percent, "% by mass")),
+              ("Largest size", _unit(spec.max_size_mm, "mm")),
+              ("Effects", ", ".join(spec.effects) or "none")]
     out = ["<h2>Case</h2><h3>Loading</h3>", _table(loading), "<h3>Specimen</h3>", _table(sample)]
     design = run.manifest.get("design", {})
     classes = design.get("classes", [])

@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,17 +39,10 @@ from post.macro import (axial_strain, cycle_strains, local_porosity, love_weber_
                         section_grid, volumetric_strain)
 from post.readers import contact_table, last_snapshot, read_mesh  # noqa: E402
 from srmgen import runfolder  # noqa: E402
-from srmgen.assess import HISTORY_FILE, read_history  # noqa: E402
 from srmgen.errors import InputError  # noqa: E402
+from srmgen.runfolder import FIGURES_FILE, METRICS_FILE, REPORT_DIR, RunFolder  # noqa: E402
 
-METRICS_FILE = "metrics.json"
-REPORT_DIR = "report"
 VTK_DIR = "vtk"
-FIGURES_FILE = "figures.json"
-RESOLVED_SPEC = "case.resolved.toml"
-SUMMARY_FILE = "summary.json"
-FINISHED = ("complete", "failed")
-DUMP_KINDS = ("particles", "contacts", "wallcontacts", "mesh")
 
 #: The study's measurement spheres: 9 mm radius in a 50 mm-radius specimen.
 STUDY_PROBE_RADIUS_M = 0.009
@@ -60,116 +51,7 @@ PROBE_RADIUS_FRACTION = 0.18
 STEP_MAPS = 4
 ROSE_BINS = 36
 
-_DUMP_RE = re.compile(r"^(particles|contacts|wallcontacts)_c(\d+)\.txt$")
-_MESH_RE = re.compile(r"^mesh_c(\d+)_(\d+)\.stl$")
 _FOLDER_FIELD = "run folder"
-_FOLDER_ALLOWED = "a folder made by srmgen run whose status is complete or failed"
-
-
-# ------------------------------------------------------------------ the folder
-@dataclass(frozen=True)
-class RunFolder:
-    """The inputs of a finished run folder.
-
-    Attributes
-    ----------
-    path : Path
-    status : dict
-        ``status.json`` (``status``, ``reason``).
-    summary : dict
-        ``summary.json`` written by the runner ({} if absent).
-    spec : dict
-        ``case.resolved.toml``.
-    manifest : dict
-        ``manifest.json`` ({} if absent).
-    history : pandas.DataFrame or None
-        ``history.txt`` (columns of :func:`srmgen.deck.history_columns`).
-    dumps : dict of int to dict of str to Path
-        Per cycle K, the paths of its ``particles``, ``contacts``,
-        ``wallcontacts`` and ``mesh`` dumps; only cycles 0..K with all four
-        files, in order.
-    """
-
-    path: Path
-    status: dict
-    summary: dict
-    spec: dict
-    manifest: dict
-    history: pd.DataFrame | None
-    dumps: dict
-
-    @property
-    def cycles_planned(self) -> int:
-        return int(self.spec.get("cycles", 0))
-
-    @property
-    def specimen_radius_m(self) -> float:
-        return 0.5e-3 * float(self.spec["specimen"]["diameter_mm"])
-
-    @property
-    def frequency_hz(self) -> float:
-        return float(self.spec["loading"]["frequency_hz"])
-
-
-def open_run(run_dir) -> RunFolder:
-    """Read and check a run folder.
-
-    Raises
-    ------
-    srmgen.errors.InputError
-        Not a run folder, not finished (status other than complete or
-        failed), or a complete run lacking a file it must have (named).
-    """
-    path = Path(run_dir)
-    if not path.is_dir():
-        raise InputError(_FOLDER_FIELD, f"{path} is not a directory", _FOLDER_ALLOWED)
-    status = runfolder.status(path)
-    if status.get("status") not in FINISHED:
-        raise InputError(_FOLDER_FIELD, f"{path} is {status.get('status')!r}, not finished", _FOLDER_ALLOWED)
-    spec_path = path / RESOLVED_SPEC
-    if not spec_path.is_file():
-        raise InputError(_FOLDER_FIELD, f"{spec_path} is missing", _FOLDER_ALLOWED)
-    spec = tomllib.loads(spec_path.read_text())
-    complete = status["status"] == "complete"
-    history_path = path / HISTORY_FILE
-    if complete and not history_path.is_file():
-        raise InputError(_FOLDER_FIELD, f"{history_path} is missing from a complete run", _FOLDER_ALLOWED)
-    history = read_history(history_path) if history_path.is_file() else None
-    dumps = _cycle_dumps(path / "dumps", int(spec.get("cycles", 0)) if complete else None)
-    return RunFolder(path, status, _read_optional_json(path / SUMMARY_FILE), spec,
-                     _read_optional_json(path / runfolder.MANIFEST_FILE), history, dumps)
-
-
-def _read_optional_json(path: Path) -> dict:
-    return runfolder.read_json(path) if path.is_file() else {}
-
-
-def _cycle_dumps(folder: Path, cycles_required: int | None) -> dict:
-    """Dump paths per cycle, found by pattern (the cycle tag may be zero-padded).
-
-    With ``cycles_required`` (a complete run) every cycle 0..N must have all
-    four dumps, else InputError names the first missing one; otherwise the
-    leading run of cycles that have them all is returned.
-    """
-    found: dict[int, dict[str, Path]] = {}
-    for file in (folder.iterdir() if folder.is_dir() else ()):
-        dump, mesh = _DUMP_RE.match(file.name), _MESH_RE.match(file.name)
-        if dump:
-            found.setdefault(int(dump.group(2)), {})[dump.group(1)] = file
-        elif mesh:
-            found.setdefault(int(mesh.group(1)), {})["mesh"] = file
-    cycles = {}
-    last = cycles_required if cycles_required is not None else max(found, default=-1)
-    for k in range(last + 1):
-        files = found.get(k, {})
-        missing = [kind for kind in DUMP_KINDS if kind not in files]
-        if missing and cycles_required is not None:
-            name = f"mesh_c{k}_<step>.stl" if missing[0] == "mesh" else f"{missing[0]}_c{k}.txt"
-            raise InputError(_FOLDER_FIELD, f"{folder / name} is missing from a complete run", _FOLDER_ALLOWED)
-        if missing:
-            break
-        cycles[k] = files
-    return cycles
 
 
 # ------------------------------------------------------------------ one cycle
@@ -206,9 +88,8 @@ def read_cycle(cycle: int, files: dict) -> CycleState:
     particles = last_snapshot(files["particles"])
     pairs = last_snapshot(files["contacts"])
     walls = last_snapshot(files["wallcontacts"])
-    mesh_step = int(_MESH_RE.match(files["mesh"].name).group(2))
     steps = {files["particles"].name: particles.timestep, files["contacts"].name: pairs.timestep,
-             files["wallcontacts"].name: walls.timestep, files["mesh"].name: mesh_step}
+             files["wallcontacts"].name: walls.timestep, files["mesh"].name: runfolder.mesh_step(files["mesh"])}
     if len(set(steps.values())) != 1:
         raise InputError(_FOLDER_FIELD, f"the dumps of cycle {cycle} are of different timesteps: {steps}",
                          "dumps of one cycle written at the same step")
@@ -434,7 +315,7 @@ def analyse(run: RunFolder) -> Analysis:
         previous = state
         rows.append(row)
     series = strain_series(run.history, states[0], states[-1]) if states else None
-    _add_strains(rows, series, run.history, run.frequency_hz)
+    _add_strains(rows, series, run.history, run.spec.loading.frequency_hz)
     metrics = {"run": _run_facts(run, cycles), "cycles": rows, "final": _final(rows)}
     return Analysis(metrics, series, first, state, step_maps)
 
@@ -462,20 +343,15 @@ def _get(table: pd.DataFrame, k: int, column: str) -> float | None:
 
 
 def _run_facts(run: RunFolder, cycles: list[int]) -> dict:
-    load, specimen = run.spec.get("loading", {}), run.spec.get("specimen", {})
-    radius = run.specimen_radius_m if "diameter_mm" in specimen else None
+    load, radius = run.spec.loading, run.specimen_radius_m
     return {
-        "name": run.spec.get("name", run.path.name), "status": run.status.get("status"),
+        "name": run.name, "status": run.status.get("status"),
         "reason": run.status.get("reason") or run.summary.get("failure", ""),
-        "cycles_planned": run.cycles_planned, "cycles_processed": cycles[-1] if cycles else None,
-        "frequency_hz": load.get("frequency_hz"), "sigma3_pa": _kpa_to_pa(load.get("sigma3_kpa")),
-        "sigma1_min_pa": _kpa_to_pa(load.get("sigma1_min_kpa")), "sigma1_max_pa": _kpa_to_pa(load.get("sigma1_kpa")),
-        "specimen_radius_m": radius, "probe_radius_m": probe_radius(radius) if radius else None,
+        "cycles_planned": run.spec.cycles, "cycles_processed": cycles[-1] if cycles else None,
+        "frequency_hz": load.frequency_hz, "sigma3_pa": 1e3 * load.sigma3_kpa,
+        "sigma1_min_pa": 1e3 * load.sigma1_min_kpa, "sigma1_max_pa": 1e3 * load.sigma1_max_kpa,
+        "specimen_radius_m": radius, "probe_radius_m": probe_radius(radius),
     }
-
-
-def _kpa_to_pa(value):
-    return None if value is None else 1e3 * float(value)
 
 
 def _final(rows: list[dict]) -> dict:
@@ -501,7 +377,7 @@ def probe_radius(specimen_radius_m: float) -> float:
 
 def compute(run_dir) -> dict:
     """Per-cycle metrics of a finished run folder (see the module docstring and docs/report.md)."""
-    return to_json(analyse(open_run(run_dir)).metrics)
+    return to_json(analyse(RunFolder.open(run_dir)).metrics)
 
 
 def write_metrics(run_dir) -> Path:
@@ -535,7 +411,7 @@ def post_process(run_dir) -> dict:
         ``figures`` and ``vtk`` (lists of ``{"file", "title", "caption"}``
         relative to ``report/``), also written to ``report/figures.json``.
     """
-    run = open_run(run_dir)
+    run = RunFolder.open(run_dir)
     analysis = analyse(run)
     metrics = to_json(analysis.metrics)
     metrics_path = run.path / METRICS_FILE

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +18,6 @@ import pandas as pd
 
 from . import runfolder
 
-HISTORY_FILE = "history.txt"
 TOLERANCE = 0.05                 # sigma3 and axial amplitude must stay within 5 %
 PANEL_TOLERANCE = 0.15           # and each lateral panel alone within 15 %
 CARRY_FRACTION = 0.9             # a cycle whose axial peak stays below 90 % of target was not carried
@@ -28,22 +26,6 @@ LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (
 POROSITY_RE = re.compile(r"^SRMGEN prepared porosity (\S+)", re.MULTILINE)
 CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+)", re.MULTILINE)
 INSERTED_RE = re.compile(r"^SRMGEN inserted (\d+) of (\d+)", re.MULTILINE)
-
-
-def screen_files(folder: Path) -> list[Path]:
-    """The screen outputs of a run folder in the order they were written (first run, then resumes)."""
-    folder = Path(folder)
-    first = [folder / "screen.txt"] if (folder / "screen.txt").is_file() else []
-    resumes = sorted(folder.glob("screen.resume*.txt"), key=lambda p: int(p.name[len("screen.resume"):-4]))
-    return first + resumes
-
-
-def read_history(path: Path) -> pd.DataFrame:
-    """The deck's history file (whitespace separated, one title line) as a DataFrame."""
-    with Path(path).open() as handle:
-        names = handle.readline().lstrip("#").split()
-    # '#' lines: fix print writes its own header again when a resumed run appends
-    return pd.read_csv(path, sep=r"\s+", skiprows=1, names=names, engine="c", comment="#")
 
 
 def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float, sigma1_max_pa: float) -> dict:
@@ -145,11 +127,10 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
                interrupted: str | None, executions: list[dict]) -> dict:
     """The ``summary.json`` of a run folder (``executions`` as for :func:`throughput`)."""
     folder = Path(folder)
-    screen = "".join(p.read_text(errors="replace") for p in screen_files(folder))
+    screen = "".join(p.read_text(errors="replace") for p in runfolder.screen_files(folder))
     facts = screen_facts(screen)
     wall_time_s, particle_steps_per_s = throughput(folder, executions)
-    resolved = tomllib.loads((folder / "case.resolved.toml").read_text())
-    load = resolved["loading"]
+    load = runfolder.read_spec(folder).loading
     manifest = _read_manifest(folder)
     summary = {
         "status": "failed",
@@ -169,13 +150,13 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
         "panel_stress_error_max": None,
         "axial_amplitude_error_max": None,
     }
-    summary["achieved_rock_content"] = rock_content_from_dump(folder / "dumps" / "particles_c0.txt",
+    summary["achieved_rock_content"] = rock_content_from_dump(folder / runfolder.DUMPS_DIR / "particles_c0.txt",
                                                                sorted(manifest.get("atom_types", []),
                                                                       key=lambda t: t["atom_type"]))
-    if (folder / HISTORY_FILE).is_file():
-        history = read_history(folder / HISTORY_FILE)
-        summary.update(loading_errors(history, load["sigma3_kpa"] * 1e3, load["sigma1_min_kpa"] * 1e3,
-                                      load["sigma1_kpa"] * 1e3))
+    if (folder / runfolder.HISTORY_FILE).is_file():
+        history = runfolder.read_history(folder / runfolder.HISTORY_FILE)
+        summary.update(loading_errors(history, load.sigma3_kpa * 1e3, load.sigma1_min_kpa * 1e3,
+                                      load.sigma1_max_kpa * 1e3))
         if not np.isfinite(history.select_dtypes("number").to_numpy()).all():
             nan_lines = nan_lines + ["history.txt holds NaN or inf"]
     summary["failure"] = _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted)

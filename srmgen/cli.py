@@ -136,14 +136,14 @@ def cmd_generate(args) -> int:
 
 def cmd_run(args) -> int:
     from . import runfolder
-    from .run import SUMMARY_FILE, resume, run
+    from .run import resume, run
 
     if args.resume:
         folder = resume(args.target, np=args.np, show_progress=not args.quiet, oversubscribe=args.oversubscribe)
     else:
         folder = run(args.target, np=2 if args.np is None else args.np, show_progress=not args.quiet, out=args.out,
                      oversubscribe=args.oversubscribe)
-    summary = runfolder.read_json(folder / SUMMARY_FILE)
+    summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
     if args.json:
         print(json.dumps({"run_dir": str(folder), **summary}, indent=2))
     else:

@@ -38,14 +38,14 @@ def main(args) -> int:
 
     from . import runfolder
     from .generate import generate
-    from .run import SUMMARY_FILE, run
+    from .run import run
 
     print("\n".join(closed_form_report()))
     case = DECKS / "smoke.toml"
     folder = generate(case, out=args.out) if args.out else generate(case)
     print(f"\nSmoke case {case.name} -> {folder}")
     run(folder, np=2)
-    summary = runfolder.read_json(folder / SUMMARY_FILE)
+    summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
     print(f"status: {summary['status']}" + (f" ({summary['failure']})" if summary["failure"] else ""))
     for key in ("particles", "achieved_porosity", "achieved_rock_content", "sigma3_error_max",
                 "axial_amplitude_error_max", "peak_stress_ratio", "cycles_done", "wall_time_s",

@@ -6,14 +6,12 @@ when present, ``metrics.json``: numbers side by side with their difference.
 """
 from __future__ import annotations
 
-import json
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from . import runfolder
 
-OUTPUT_FILES = ("summary.json", "metrics.json")
+OUTPUT_FILES = (runfolder.SUMMARY_FILE, runfolder.METRICS_FILE)
 
 
 def flatten(data, prefix: str = "") -> dict[str, object]:
@@ -52,7 +50,7 @@ def _outputs(folder: Path) -> dict:
     for name in OUTPUT_FILES:
         path = folder / name
         if path.is_file():
-            values.update(flatten(json.loads(path.read_text()), f"{Path(name).stem}."))
+            values.update(flatten(runfolder.read_json(path), f"{Path(name).stem}."))
     return values
 
 
@@ -61,8 +59,7 @@ def diff(a: str | Path, b: str | Path) -> dict[str, list[Difference]]:
     a, b = Path(a), Path(b)
     for folder in (a, b):
         runfolder.status(folder)   # raises a clear error for a non-run folder
-    spec_a = flatten(tomllib.loads((a / "case.resolved.toml").read_text()))
-    spec_b = flatten(tomllib.loads((b / "case.resolved.toml").read_text()))
+    spec_a, spec_b = (flatten(runfolder.read_spec(folder).to_dict()) for folder in (a, b))
     hashes_a = runfolder.read_json(a / runfolder.MANIFEST_FILE).get("input_hashes", {})
     hashes_b = runfolder.read_json(b / runfolder.MANIFEST_FILE).get("input_hashes", {})
     return {

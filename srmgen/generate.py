@@ -21,8 +21,6 @@ from .resolve import ResolvedCase, resolve
 from .spec import CaseSpec, load_spec, to_input_dict
 
 RUNS_ROOT = Path("runs")
-RESOLVED_SPEC = "case.resolved.toml"
-ORIGINAL_SPEC = "case.toml"
 
 
 def srmgen_version() -> str:
@@ -35,7 +33,7 @@ def srmgen_version() -> str:
 def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Path]) -> dict:
     """What a rerun needs to know, with a hash of every input file."""
     spec = case.spec
-    inputs = [ORIGINAL_SPEC, RESOLVED_SPEC, *(str(p.relative_to(folder)) for p in deck_files)]
+    inputs = [runfolder.ORIGINAL_SPEC, runfolder.RESOLVED_SPEC, *(str(p.relative_to(folder)) for p in deck_files)]
     try:
         lig_version = liggghts.version()
     except liggghts.LiggghtsNotFound:
@@ -71,8 +69,8 @@ def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Pa
 
 def write_case(case: ResolvedCase, source_text: str, source: Path, folder: Path) -> list[Path]:
     """Write the whole run folder content into ``folder`` (which must be empty)."""
-    (folder / ORIGINAL_SPEC).write_text(source_text)
-    (folder / RESOLVED_SPEC).write_text(tomli_w.dumps(to_input_dict(case.spec)))
+    (folder / runfolder.ORIGINAL_SPEC).write_text(source_text)
+    (folder / runfolder.RESOLVED_SPEC).write_text(tomli_w.dumps(to_input_dict(case.spec)))
     deck_files = deck.write_deck(case.inputs, folder)
     # made here rather than by the deck's `shell mkdir` (mode 0750 whatever the umask)
     for name in (runfolder.DUMPS_DIR, runfolder.RESTART_DIR):

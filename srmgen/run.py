@@ -18,19 +18,16 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import deck, liggghts, runfolder
-from .assess import HISTORY_FILE, assess_run, screen_files
+from .assess import assess_run
 from .errors import InputError
 from .generate import RUNS_ROOT, generate
 
-SCREEN_FILE = "screen.txt"
-LOG_FILE = "log.liggghts"
-SUMMARY_FILE = "summary.json"
 
 CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+) time (\S+)")
 ERROR_RE = re.compile(r"^(ERROR.*|.*Lost atoms.*)$")
@@ -140,7 +137,7 @@ def run(target: str | Path, np: int = 2, runs_root: Path = RUNS_ROOT, show_progr
     liggghts.find_launcher(np)
     folder = prepare(target, runs_root, out)
     with _claimed(folder) as lock:
-        return _execute(folder, np, {}, SCREEN_FILE, show_progress, timeout_s, lock)
+        return _execute(folder, np, {}, runfolder.SCREEN_FILE, show_progress, timeout_s, lock)
 
 
 def default_workers(np: int) -> int:
@@ -195,7 +192,7 @@ def resume(folder: str | Path, np: int | None = None, show_progress: bool = True
     with _claimed(folder) as lock:
         cycle, tag = _last_readable_restart(folder)
         variables = {"resume": tag}
-        screens = screen_files(folder)
+        screens = runfolder.screen_files(folder)
         texts = [path.read_text(errors="replace") for path in screens]
         commands = {int(c): (p, q) for text in texts for c, p, q in COMMAND_RE.findall(text)}
         probes = [match for text in texts for match in PROBE_RE.findall(text)]
@@ -228,10 +225,10 @@ def _last_readable_restart(folder: Path) -> tuple[int, str]:
     A restart cut short (full disk, a kill during the write) is skipped for
     the one before it.
     """
-    tags = sorted(((int(m.group(1)), m.group(1)) for p in (folder / "restart").glob("cycle_*.restart")
+    tags = sorted(((int(m.group(1)), m.group(1)) for p in (folder / runfolder.RESTART_DIR).glob("cycle_*.restart")
                    if (m := RESTART_RE.search(p.name))), reverse=True)
     for cycle, tag in tags:
-        if liggghts.restart_readable(folder / "restart" / f"cycle_{tag}.restart"):
+        if liggghts.restart_readable(folder / runfolder.RESTART_DIR / f"cycle_{tag}.restart"):
             return cycle, tag
     found = f"only unreadable restart files ({len(tags)})" if tags else "no restart file"
     raise InputError("--resume", f"{folder} has {found}: it stopped before the specimen was prepared",
@@ -240,7 +237,7 @@ def _last_readable_restart(folder: Path) -> tuple[int, str]:
 
 def _rewind_history(folder: Path, cycle: int, keep_as: str) -> None:
     """Drop history rows written after the restart point (kept whole in ``keep_as``)."""
-    path = folder / HISTORY_FILE
+    path = folder / runfolder.HISTORY_FILE
     if not path.is_file():
         return
     shutil.copy2(path, folder / keep_as)
@@ -258,7 +255,7 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
              timeout_s: float | None, lock: runfolder.Lock, start_cycle: int = 0) -> Path:
     manifest = runfolder.read_json(folder / runfolder.MANIFEST_FILE)
     cycles = int(manifest["cycles"])
-    log_name = LOG_FILE if screen_name == SCREEN_FILE else screen_name.replace("screen.", "log.").replace(".txt", ".liggghts")
+    log_name = runfolder.LOG_FILE if screen_name == runfolder.SCREEN_FILE else screen_name.replace("screen.", "log.").replace(".txt", ".liggghts")
     args = liggghts.command(deck.DECK_NAME, np=np, log_file=log_name, variables=variables)
     manifest.update({"mpi_ranks": np, "liggghts_command": args, "started": manifest.get("started",
                                                                                       runfolder.now_iso())})
@@ -306,7 +303,7 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
                          nan_lines=progress.nan_lines, interrupted=None if interrupted is None else str(interrupted),
                          executions=manifest["executions"])
     summary["signal"] = None if interrupted is None else interrupted.signal
-    runfolder.write_json_atomic(folder / SUMMARY_FILE, summary)
+    runfolder.write_json_atomic(folder / runfolder.SUMMARY_FILE, summary)
     manifest["finished"] = runfolder.now_iso()
     manifest["status"] = summary["status"]
     runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)

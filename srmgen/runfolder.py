@@ -1,9 +1,25 @@
-"""Run folders: created whole or not at all, never overwritten.
+"""The run folder: its layout, how it is written, and a typed reader.
 
-A run folder is first assembled under a hidden temporary name next to its
-final place and renamed into place in one step, so a reader never sees a
-half-written folder. Its status lives in ``status.json``, replaced
-atomically; a folder is ``complete`` only once every output is in place.
+This module is the one owner of the folder's contract; every other module
+asks it for file names and contents. A run folder is first assembled under
+a hidden temporary name next to its final place and renamed into place in
+one step, so a reader never sees a half-written folder; it is never
+overwritten. Its status lives in ``status.json``, replaced atomically; a
+folder is ``complete`` only once every output is in place. Layout (see
+docs/run-folder.md):
+
+=====================  =====================================================
+``case.toml``          the case as the user gave it
+``case.resolved.toml`` the same case, self-contained (read back as CaseSpec)
+``manifest.json``      versions, hashes, design, executions
+``status.json``        generated / running / complete / failed
+``summary.json``       the runner's verdict
+``history.txt``        the deck's per-sample history of the loading
+``screen*.txt``        LIGGGHTS' screen output (first run, then resumes)
+``dumps/``             per-cycle particle, contact, wall-contact, mesh dumps
+``restart/``           per-cycle restarts
+``metrics.json``       post-processed metrics; ``report/`` pictures and page
+=====================  =====================================================
 """
 from __future__ import annotations
 
@@ -12,20 +28,36 @@ import fcntl
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import InputError
 
+if TYPE_CHECKING:
+    from .spec import CaseSpec
+
+ORIGINAL_SPEC = "case.toml"
+RESOLVED_SPEC = "case.resolved.toml"
 STATUS_FILE = "status.json"
 MANIFEST_FILE = "manifest.json"
+SUMMARY_FILE = "summary.json"
+HISTORY_FILE = "history.txt"
+METRICS_FILE = "metrics.json"
+SCREEN_FILE = "screen.txt"
+LOG_FILE = "log.liggghts"
 LOCK_FILE = ".lock"
 DUMPS_DIR = "dumps"
 RESTART_DIR = "restart"
+REPORT_DIR = "report"
+FIGURES_FILE = "figures.json"          # inside REPORT_DIR
+FINISHED = ("complete", "failed")
+DUMP_KINDS = ("particles", "contacts", "wallcontacts", "mesh")
 STATUSES = ("generated", "running", "complete", "failed")
 
 
@@ -122,8 +154,18 @@ def write_json_atomic(path: Path, data) -> None:
     replace_atomic(path, dump)
 
 
-def read_json(path: Path) -> dict:
-    return json.loads(Path(path).read_text())
+def read_json(path: Path, field: str = "run folder") -> dict:
+    """A JSON object from ``path``; InputError naming ``field`` if it is not one (not UTF-8, not JSON,
+    not an object)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(field, f"{path} is not valid JSON ({exc.__class__.__name__})",
+                         "a file written by srmgen") from None
+    if not isinstance(data, dict):
+        raise InputError(field, f"{path} holds a {type(data).__name__}, not an object", "a file written by srmgen")
+    return data
 
 
 def set_status(run_dir: Path, status: str, **details) -> None:
@@ -244,3 +286,158 @@ class Staging:
             raise InputError("--out", f"{self.destination} appeared while generating ({exc.strerror}); "
                              "it was left untouched", "a new folder") from None
         return self.destination
+
+
+# ---------------------------------------------------------------------- reading
+def screen_files(folder: Path) -> list[Path]:
+    """The screen outputs of a run folder in the order they were written (first run, then resumes)."""
+    folder = Path(folder)
+    first = [folder / SCREEN_FILE] if (folder / SCREEN_FILE).is_file() else []
+    resumes = sorted(folder.glob("screen.resume*.txt"), key=lambda p: int(p.name[len("screen.resume"):-4]))
+    return first + resumes
+
+
+def read_history(path: Path):
+    """The deck's history file (whitespace separated, one title line) as a pandas DataFrame."""
+    import pandas as pd          # only readers of histories pay for pandas
+
+    with Path(path).open() as handle:
+        names = handle.readline().lstrip("#").split()
+    # '#' lines: fix print writes its own header again when a resumed run appends
+    return pd.read_csv(path, sep=r"\s+", skiprows=1, names=names, engine="c", comment="#")
+
+
+_DUMP_RE = re.compile(r"^(particles|contacts|wallcontacts)_c(\d+)\.txt$")
+_MESH_RE = re.compile(r"^mesh_c(\d+)_(\d+)\.stl$")
+_FOLDER_ALLOWED = "a folder made by srmgen run whose status is complete or failed"
+
+
+def mesh_step(path: Path) -> int:
+    """The timestep in a mesh dump's name (``mesh_c<cycle>_<step>.stl``)."""
+    return int(_MESH_RE.match(Path(path).name).group(2))
+
+
+def cycle_dumps(folder: Path, cycles_required: int | None = None) -> dict[int, dict[str, Path]]:
+    """Dump paths per cycle of ``folder``'s ``dumps/``, found by pattern (the tag may be zero-padded).
+
+    With ``cycles_required`` (a complete run) every cycle 0..N must have all
+    four dumps (:data:`DUMP_KINDS`), else InputError names the first missing
+    one; otherwise the leading run of cycles that have them all is returned.
+    """
+    folder = Path(folder) / DUMPS_DIR
+    found: dict[int, dict[str, Path]] = {}
+    for file in (folder.iterdir() if folder.is_dir() else ()):
+        dump, mesh = _DUMP_RE.match(file.name), _MESH_RE.match(file.name)
+        if dump:
+            found.setdefault(int(dump.group(2)), {})[dump.group(1)] = file
+        elif mesh:
+            found.setdefault(int(mesh.group(1)), {})["mesh"] = file
+    cycles = {}
+    last = cycles_required if cycles_required is not None else max(found, default=-1)
+    for k in range(last + 1):
+        files = found.get(k, {})
+        missing = [kind for kind in DUMP_KINDS if kind not in files]
+        if missing and cycles_required is not None:
+            name = f"mesh_c{k}_<step>.stl" if missing[0] == "mesh" else f"{missing[0]}_c{k}.txt"
+            raise InputError("run folder", f"{folder / name} is missing from a complete run", _FOLDER_ALLOWED)
+        if missing:
+            break
+        cycles[k] = files
+    return cycles
+
+
+@dataclass(frozen=True)
+class RunFolder:
+    """A run folder as typed data: what every reader of a run needs.
+
+    Attributes
+    ----------
+    path : Path
+    status : dict
+        ``status.json`` (``status``, ``reason``, ...).
+    spec : srmgen.spec.CaseSpec
+        ``case.resolved.toml``, parsed and checked as any case is.
+    manifest : dict
+        ``manifest.json`` ({} if absent).
+    summary : dict
+        ``summary.json`` written by the runner ({} if absent).
+    history : pandas.DataFrame or None
+        ``history.txt`` (columns of :func:`srmgen.deck.history_columns`).
+    dumps : dict of int to dict of str to Path
+        Per cycle K, the paths of its :data:`DUMP_KINDS` dumps; only cycles
+        0..K that have all four, in order.
+    roller_mode : str or None
+        The roller mode the user named in ``case.toml`` (the resolved spec
+        holds its stresses instead).
+    """
+
+    path: Path
+    status: dict
+    spec: "CaseSpec"
+    manifest: dict
+    summary: dict
+    history: object
+    dumps: dict
+    roller_mode: str | None = None
+
+    @classmethod
+    def open(cls, run_dir, states: tuple[str, ...] = FINISHED) -> "RunFolder":
+        """Read and check a run folder whose status is one of ``states``.
+
+        Raises
+        ------
+        srmgen.errors.InputError
+            Not a run folder, in another state, or a complete run lacking a
+            file it must have (named).
+        """
+        from .spec import read_toml
+
+        path = Path(run_dir)
+        if not path.is_dir():
+            raise InputError("run folder", f"{path} is not a directory", _FOLDER_ALLOWED)
+        state = status(path)
+        if state.get("status") not in states:
+            wanted = "finished" if set(states) == set(FINISHED) else " or ".join(states)
+            reason = f" ({state['reason']})" if state.get("reason") else ""
+            raise InputError("run folder", f"{path} is {state.get('status')!r}, not {wanted}{reason}",
+                             f"a run folder whose status is {' or '.join(states)}")
+        spec = read_spec(path)
+        complete = state["status"] == "complete"
+        history_path = path / HISTORY_FILE
+        if complete and not history_path.is_file():
+            raise InputError("run folder", f"{history_path} is missing from a complete run", _FOLDER_ALLOWED)
+        original = path / ORIGINAL_SPEC
+        loading = read_toml(original, "run folder").get("loading", {}) if original.is_file() else {}
+        mode = loading.get("mode") if isinstance(loading, dict) and isinstance(loading.get("mode"), str) else None
+        return cls(path=path, status=state, spec=spec, manifest=_optional_json(path / MANIFEST_FILE),
+                   summary=_optional_json(path / SUMMARY_FILE),
+                   history=read_history(history_path) if history_path.is_file() else None,
+                   dumps=cycle_dumps(path, spec.cycles if complete else None), roller_mode=mode)
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def specimen_radius_m(self) -> float:
+        return 0.5e-3 * self.spec.diameter_mm
+
+    @property
+    def metrics(self) -> dict | None:
+        """``metrics.json`` if the run was post-processed, else None."""
+        path = self.path / METRICS_FILE
+        return read_json(path) if path.is_file() else None
+
+
+def read_spec(run_dir: Path) -> "CaseSpec":
+    """The run folder's case (``case.resolved.toml``), checked as any case is."""
+    from .spec import parse_spec, read_toml
+
+    path = Path(run_dir) / RESOLVED_SPEC
+    if not path.is_file():
+        raise InputError("run folder", f"{path} is missing", _FOLDER_ALLOWED)
+    return parse_spec(read_toml(path, "run folder"), base_dir=path.parent)
+
+
+def _optional_json(path: Path) -> dict:
+    return read_json(path) if path.is_file() else {}

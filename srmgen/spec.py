@@ -125,15 +125,23 @@ def _num(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> fl
     return require_range(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
 
 
+def read_toml(path: str | Path, field: str) -> dict:
+    """A TOML file as a mapping; InputError naming ``field`` if it is not UTF-8 TOML."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise InputError(field, f"{path} is not UTF-8 text (byte {exc.start})", "a UTF-8 TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(field, f"{path} is not valid TOML: {exc}", "TOML") from None
+
+
 def load_spec(path: str | Path) -> CaseSpec:
     """Read and check a case spec file. Relative gradation paths are relative to the file."""
     path = Path(path)
     if not path.is_file():
         raise InputError("case", f"{str(path)!r} does not exist", "an existing .toml case file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("case", f"{path} is not valid TOML: {exc}", "TOML") from None
+    data = read_toml(path, "case")
     data.setdefault("name", path.stem)
     return parse_spec(data, base_dir=path.parent)
 

@@ -47,7 +47,7 @@ import tomli_w
 from . import runfolder
 from .errors import InputError
 from .resolve import resolve
-from .run import SUMMARY_FILE, default_workers, run_in_child
+from .run import default_workers, run_in_child
 from .spec import parse_spec
 
 CAMPAIGNS_ROOT = Path("campaigns")
@@ -57,7 +57,6 @@ RUNS_DIR = "runs"
 TABLE_CSV = "results.csv"
 TABLE_JSON = "results.json"
 PLOT_FILE = "plastic_strain.png"
-METRICS_FILE = "metrics.json"
 EXECUTORS = ("local", "dask")
 CAMPAIGN_KEYS = {"name", "base", "seeds", "grid"}
 GRID_ALLOWED = "a table of dotted case keys, each with a non-empty list of values"
@@ -258,7 +257,7 @@ def run_case(job: CaseJob) -> CaseResult:
 
 def collect(job: CaseJob, reason_if_missing: str) -> CaseResult:
     """A case's row from its run folder: ``summary.json``, and ``metrics.json`` (computed if absent)."""
-    summary_path = job.run_dir / SUMMARY_FILE
+    summary_path = job.run_dir / runfolder.SUMMARY_FILE
     if not summary_path.is_file():
         return CaseResult(job.name, job.values, "failed", reason_if_missing, job.run_dir)
     summary = runfolder.read_json(summary_path)
@@ -280,7 +279,7 @@ def plastic_curve(run_dir: Path) -> list[tuple[int, float, float | None]]:
     # imported here, as matplotlib below: the case processes import this module and need neither
     from post.rundir import write_metrics
 
-    path = run_dir / METRICS_FILE
+    path = run_dir / runfolder.METRICS_FILE
     metrics = runfolder.read_json(path if path.is_file() else write_metrics(run_dir))
     return [(row["cycle"], row["plastic_axial_strain"], row.get("resilient_axial_strain"))
             for row in metrics["cycles"] if row.get("plastic_axial_strain") is not None]

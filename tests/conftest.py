@@ -1,6 +1,7 @@
-"""Shared fixtures: the study's numbers and the repository paths."""
+"""Shared fixtures: the study's numbers and the repository paths; the fast tier's guard."""
 from __future__ import annotations
 
+import os
 import tomllib
 from pathlib import Path
 
@@ -8,6 +9,13 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER_TOML = REPO / "tests" / "data" / "paper.toml"   # a copy of shared/reference/paper.toml (tests/data/README.md)
+
+
+def pytest_configure(config):
+    # The fast tier (-m "not liggghts") must not start LIGGGHTS: with the binary hidden, a test
+    # that needs it and lacks the mark fails at once instead of quietly taking minutes.
+    if "not liggghts" in (config.getoption("markexpr") or ""):
+        os.environ["SRMGEN_LIGGGHTS"] = "/nonexistent/liggghts-is-not-run-in-the-fast-tier"
 
 
 @pytest.fixture(scope="session")

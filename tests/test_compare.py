@@ -16,6 +16,8 @@ from srmgen.errors import InputError
 from srmgen.generate import generate
 from srmgen.run import run
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 COLUMNS = ["series_id", "quantity", "cycle", "value", "unit", "frequency_hz", "sigma3_kpa", "sigma1_min_kpa",
            "sigma1_max_kpa", "rock_content_percent", "n0"]
 #: The loading and material of decks/smoke.toml as its resolved case states them.

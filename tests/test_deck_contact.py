@@ -10,6 +10,8 @@ import pytest
 from srmgen import deck, liggghts
 from srmgen.deck import ContactProbe
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 PROBE_RE = re.compile(r"^SRMGEN probe (\d+) x (\S+) z (\S+)(?: z_anchor (\S+))?$", re.MULTILINE)
 
 

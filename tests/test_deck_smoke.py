@@ -14,6 +14,8 @@ import pytest
 
 from srmgen import deck, liggghts
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 NP = 2
 
 

@@ -21,6 +21,8 @@ from post import compare
 from srmgen import calibrate, cli, diagnose, ensemble
 from srmgen.spec import load_spec
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 CANDIDATES = ("rolling_resistance", "contact_plasticity", "rate_damping", "cohesion", "fouling_lubrication",
               "soil_softening")
 # effect: (parameter, hidden value, seed of the "laboratory" specimen). Only these three of the

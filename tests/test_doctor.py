@@ -2,9 +2,12 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from srmgen import doctor
 
 
+@pytest.mark.liggghts
 def test_doctor_on_this_machine():
     result = subprocess.run([sys.executable, "-m", "srmgen.cli", "doctor", "--json"], capture_output=True, text=True)
     checks = json.loads(result.stdout)

@@ -47,6 +47,7 @@ def test_the_breaking_force_is_the_strength_times_the_stone_diameter_squared(rep
     assert breakage.threshold_n(inputs, 2.0) == pytest.approx(2e6 * d ** 2)
 
 
+@pytest.mark.liggghts
 def test_strong_stones_stay_whole(runs):
     outcomes, types = runs
     run = outcomes[STRONG]
@@ -56,6 +57,7 @@ def test_strong_stones_stay_whole(runs):
         assert spheres > 0 and spins == spheres // SPHERES_PER_STONE
 
 
+@pytest.mark.liggghts
 def test_weak_stones_break_under_the_load_and_the_specimen_settles(runs):
     outcomes, types = runs
     weak, strong = outcomes[WEAK].run_dir, outcomes[STRONG].run_dir

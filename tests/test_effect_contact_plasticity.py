@@ -76,12 +76,14 @@ def measured_stiffness(probe, row):
     return probe.force_n / (probe.radius_i_m + probe.radius_j_m - (float(z) - float(z_anchor)))
 
 
+@pytest.mark.liggghts
 def test_like_pairs_load_with_the_baseline_stiffness(plastic_contacts):
     base, probes, rows = plastic_contacts
     for k, p in enumerate(probes[:2], start=1):
         assert measured_stiffness(p, rows[k]) == pytest.approx(base.contact_pair(p.i, p.j).kn_n_per_m, rel=0.01)
 
 
+@pytest.mark.liggghts
 def test_unlike_pairs_follow_the_hooke_formula(plastic_contacts):
     """Stone-soil k1 is whatever LIGGGHTS' Hooke law gives the two matched moduli:
     the binary agrees with the formula srmgen uses."""
@@ -99,6 +101,7 @@ def test_unlike_pairs_follow_the_hooke_formula(plastic_contacts):
     assert 0.5 < expected / base.contact_pair(p.i, p.j).kn_n_per_m < 2.0
 
 
+@pytest.mark.liggghts
 def test_a_bouncing_contact_keeps_a_plastic_overlap(tmp_path):
     """Damped at 0.3 of critical the probe overshoots and comes to rest on the
     stiffer unloading branch: deeper than F / k1, as plasticity demands."""

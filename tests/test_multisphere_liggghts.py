@@ -17,6 +17,8 @@ from scipy.spatial.distance import pdist
 from srmgen import liggghts, multisphere, shapes
 from srmgen.deck import _seed_stream
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 DECKS = Path(__file__).parent / "decks"
 DENSITY = 2650.0
 STONE_D_M = 0.010

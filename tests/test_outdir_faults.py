@@ -123,6 +123,7 @@ def test_generate_below_a_file_instead_of_a_directory(tmp_path, repo):
     assert snapshot(tmp_path) == before
 
 
+@pytest.mark.liggghts
 @pytest.mark.parametrize("fault, cause", FAULTS)
 def test_run_a_case_from_an_unwritable_directory(request, repo, fault, cause):
     root, spoil = request.getfixturevalue(fault)
@@ -134,6 +135,7 @@ def test_run_a_case_from_an_unwritable_directory(request, repo, fault, cause):
     assert set(after) - set(before) <= {"runs"} and {k: after[k] for k in before} == before
 
 
+@pytest.mark.liggghts
 @pytest.mark.parametrize("fault, cause", FAULTS)
 def test_run_a_generated_folder_that_became_unwritable(request, repo, fault, cause):
     root, spoil = request.getfixturevalue(fault)
@@ -145,6 +147,7 @@ def test_run_a_generated_folder_that_became_unwritable(request, repo, fault, cau
     assert runfolder.status(folder)["status"] == "generated"      # never started, still runnable
 
 
+@pytest.mark.liggghts
 def test_a_disk_that_fills_while_liggghts_runs(tmp_path, repo):
     with tmpfs(tmp_path / "small", "300k") as root:
         folder = generate(repo / "decks" / "smoke.toml", out=root / "case")
@@ -170,6 +173,7 @@ def liggghts_alive(pgid) -> bool:
     return True
 
 
+@pytest.mark.liggghts
 def test_post_on_a_full_disk_leaves_the_folder_as_it_was(smoke_run, tmp_path):
     """A disk that fills while the pictures are drawn: one line, and no half-written report/ or metrics.json."""
     with tmpfs(tmp_path / "small", "8m") as root:

@@ -20,6 +20,8 @@ from post.metrics import snapshot_metrics
 from post.readers import contact_table, iter_snapshots, last_snapshot
 from test_post_support import run_deck
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 SPACING = 0.01
 # Three whole lattice cells, offset so that every face of the box cuts spheres.
 INTERIOR = [0.0213, 0.0513, 0.0213, 0.0513, 0.0213, 0.0513]

@@ -13,6 +13,8 @@ from post.readers import contact_table, iter_snapshots
 from post.vtk import write_contacts, write_particles
 from test_post_support import run_deck
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):

@@ -12,6 +12,8 @@ from post.metrics import snapshot_metrics
 from post.readers import contact_table, iter_snapshots, last_snapshot
 from test_post_support import run_deck
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 STEPS = 20
 SPACING = 0.01
 

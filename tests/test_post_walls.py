@@ -10,6 +10,8 @@ from post.metrics import snapshot_metrics
 from post.readers import contact_table, iter_snapshots, last_snapshot, read_log, read_mesh
 from test_post_support import run_deck, write_plate
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 WIDTH, HEIGHT = 0.03, 0.05
 SPEED, PRESS_STEPS, RELAX_STEPS, DT = 0.5, 5000, 5000, 1e-5
 TOP_Z = HEIGHT - SPEED * PRESS_STEPS * DT

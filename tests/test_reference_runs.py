@@ -5,7 +5,8 @@ from pathlib import Path
 import pytest
 
 from post.rundir import compute
-from srmgen.generate import ORIGINAL_SPEC, RESOLVED_SPEC, generate
+from srmgen.generate import generate
+from srmgen.runfolder import ORIGINAL_SPEC, RESOLVED_SPEC
 from srmgen.run import run
 
 REFERENCE = Path(__file__).resolve().parent.parent / "runs" / "reference"
@@ -40,10 +41,12 @@ def assert_reproduces(reference: Path, rerun: Path) -> None:
     assert got["resilient_axial_strain"] == pytest.approx(expected["resilient_axial_strain"], rel=0.05)
 
 
+@pytest.mark.liggghts
 def test_a_rerun_reproduces_the_smoke_reference(smoke_run):
     assert_reproduces(REFERENCE / "smoke", smoke_run)
 
 
+@pytest.mark.liggghts
 @pytest.mark.parametrize("folder", [p for p in FOLDERS if p.name != "smoke"], ids=lambda p: p.name)
 def test_a_rerun_reproduces_the_reference(folder, tmp_path):
     """The other references rerun here, on the ranks they were made with."""

@@ -17,10 +17,11 @@ import pytest
 from PIL import Image
 
 from post.report import write_report
-from post.rundir import METRICS_FILE, post_process
+from post.rundir import post_process
 from srmgen import runfolder
-from srmgen.assess import assess_run, read_history
+from srmgen.assess import assess_run
 from srmgen.errors import InputError
+from srmgen.runfolder import METRICS_FILE, read_history
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -56,6 +57,7 @@ def _strict_json(text: str):
     return json.loads(text, parse_constant=refuse)
 
 
+@pytest.mark.liggghts
 def test_metrics_json_is_strict_and_covers_every_dumped_cycle(smoke_run, posted):
     metrics = _strict_json((smoke_run / METRICS_FILE).read_text())
     assert metrics == posted["metrics"]
@@ -66,6 +68,7 @@ def test_metrics_json_is_strict_and_covers_every_dumped_cycle(smoke_run, posted)
     assert not list(smoke_run.glob(f".{METRICS_FILE}.*")), "temporary file left behind"
 
 
+@pytest.mark.liggghts
 def test_plastic_strain_is_the_platen_displacement_at_each_cycles_stress_minimum(smoke_run, posted):
     rows = posted["metrics"]["cycles"]
     assert rows[0]["plastic_axial_strain"] == 0.0 and rows[0]["axial_strain"] == 0.0
@@ -83,6 +86,7 @@ def test_plastic_strain_is_the_platen_displacement_at_each_cycles_stress_minimum
         assert row["resilient_axial_strain"] == pytest.approx(strain.max() - strain.min(), rel=0.02)
 
 
+@pytest.mark.liggghts
 def test_porosity_from_the_dumps_agrees_with_the_decks_column(smoke_run, posted):
     history = read_history(smoke_run / "history.txt")
     for row in posted["metrics"]["cycles"]:
@@ -92,6 +96,7 @@ def test_porosity_from_the_dumps_agrees_with_the_decks_column(smoke_run, posted)
         assert row["porosity"] > row["porosity_history"]
 
 
+@pytest.mark.liggghts
 def test_coordination_number_counts_the_contact_dump(smoke_run, posted):
     for row in posted["metrics"]["cycles"]:
         k = row["cycle"]
@@ -102,6 +107,7 @@ def test_coordination_number_counts_the_contact_dump(smoke_run, posted):
         assert 0 < row["rattlers"] < particles
 
 
+@pytest.mark.liggghts
 def test_fabric_tensors_have_unit_trace(posted):
     for row in posted["metrics"]["cycles"]:
         for key in ("fabric", "force_fabric"):
@@ -113,6 +119,7 @@ def test_fabric_tensors_have_unit_trace(posted):
         assert 0.2 < row["vertical_force_share"] < 0.8
 
 
+@pytest.mark.liggghts
 def test_love_weber_stress_matches_the_wall_stresses(smoke_run, posted):
     history = read_history(smoke_run / "history.txt")
     for row in posted["metrics"]["cycles"]:
@@ -138,6 +145,7 @@ class _Links(HTMLParser):
             self.images.append(attrs.get("src", ""))
 
 
+@pytest.mark.liggghts
 def test_report_links_every_picture_and_paraview_file(smoke_run, posted, report_html):
     report = smoke_run / "report"
     links = _Links()
@@ -162,6 +170,7 @@ def test_report_links_every_picture_and_paraview_file(smoke_run, posted, report_
     assert ("FAILED" in report_html) == (status == "failed")
 
 
+@pytest.mark.liggghts
 def test_vtu_files_hold_the_particles_and_contacts(smoke_run, posted):
     last = posted["metrics"]["cycles"][-1]
     particles = meshio.read(smoke_run / "report" / "vtk" / f"particles_c{last['cycle']}.vtu")
@@ -172,6 +181,7 @@ def test_vtu_files_hold_the_particles_and_contacts(smoke_run, posted):
     assert contacts.cells_dict["line"].shape == (last["contacts"], 2)
 
 
+@pytest.mark.liggghts
 def test_failed_run_is_reported_as_failed(smoke_run, tmp_path):
     """The real run cut back to a run killed during its last cycle, then assessed by srmgen itself."""
     run = tmp_path / "killed"

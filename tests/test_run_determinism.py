@@ -3,10 +3,13 @@ import json
 import tomllib
 
 import numpy as np
+import pytest
 import tomli_w
 
 from post.rundir import compute
 from srmgen.run import run
+
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
 
 def _variant(repo, tmp_path, seed):

@@ -1,5 +1,4 @@
 """Faults on the real binary: a LIGGGHTS error, an interrupted run, a load the specimen cannot carry."""
-import contextlib
 import hashlib
 import json
 import os
@@ -19,6 +18,7 @@ from srmgen.generate import generate
 from srmgen.run import run
 
 
+@pytest.mark.liggghts
 def test_liggghts_error_is_caught_and_the_log_kept(tmp_path, repo):
     folder = generate(repo / "decks" / "smoke.toml", out=tmp_path / "broken")
     (folder / "meshes" / "top.stl").unlink()          # LIGGGHTS cannot open a wall mesh
@@ -30,6 +30,7 @@ def test_liggghts_error_is_caught_and_the_log_kept(tmp_path, repo):
     assert "ERROR" in (folder / "screen.txt").read_text()
 
 
+@pytest.mark.liggghts
 def test_sigterm_marks_the_run_failed_and_keeps_its_log(tmp_path, repo):
     folder = generate(repo / "decks" / "smoke.toml", out=tmp_path / "killed")
     proc = subprocess.Popen([sys.executable, "-m", "srmgen.cli", "run", str(folder), "--quiet"],
@@ -51,6 +52,7 @@ def test_sigterm_marks_the_run_failed_and_keeps_its_log(tmp_path, repo):
     assert [pid for pid in ranks if int(pid) != os.getpid()] == []
 
 
+@pytest.mark.liggghts
 def test_a_load_the_specimen_cannot_carry_is_reported_as_failure(tmp_path, repo):
     case = tomllib.loads((repo / "decks" / "smoke.toml").read_text())
     case["name"] = "overload"
@@ -94,6 +96,7 @@ def _history_cycle(folder) -> float:
     return float(rows[-1][lines[0].split().index("cycle")]) if rows else 0
 
 
+@pytest.mark.liggghts
 def test_liggghts_killed_mid_cycle_is_failed_then_resumed_to_the_same_cycle_count(tmp_path, repo):
     folder = generate(repo / "decks" / "smoke.toml", out=tmp_path / "resumable")
     proc = subprocess.Popen([sys.executable, "-m", "srmgen.cli", "run", str(folder), "--quiet"],
@@ -151,6 +154,7 @@ def test_a_missing_liggghts_binary_is_named_and_leaves_the_folder_runnable(tmp_p
     assert runfolder.status(folder)["status"] == "generated"      # nothing started, nothing lost
 
 
+@pytest.mark.liggghts
 def test_a_folder_being_run_is_locked_while_any_of_its_processes_lives(tmp_path, repo):
     folder = generate(repo / "decks" / "smoke.toml", out=tmp_path / "locked")
     proc = subprocess.Popen([sys.executable, "-m", "srmgen.cli", "run", str(folder), "--quiet"],
@@ -188,6 +192,7 @@ def test_a_folder_being_run_is_locked_while_any_of_its_processes_lives(tmp_path,
         orphan.wait(timeout=30)
 
 
+@pytest.mark.liggghts
 def test_srmgen_started_inside_a_run_folder_leaves_its_log_alone(smoke_run, tmp_path, repo):
     """`liggghts -h` (version, compiled styles) used to replace ./log.liggghts with its banner."""
     folder = tmp_path / "copy"

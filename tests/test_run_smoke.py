@@ -9,8 +9,11 @@ import pytest
 
 from srmgen import runfolder
 from srmgen.errors import InputError
-from srmgen.generate import RESOLVED_SPEC, generate
+from srmgen.generate import generate
+from srmgen.runfolder import RESOLVED_SPEC
 from srmgen.run import run
+
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
 SUMMARY_KEYS = {"status", "particles", "achieved_porosity", "achieved_rock_content", "timestep_s",
                 "sigma3_error_max", "axial_amplitude_error_max", "cycles_done", "wall_time_s",

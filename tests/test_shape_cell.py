@@ -3,10 +3,13 @@ import json
 import tomllib
 
 import numpy as np
+import pytest
 import tomli_w
 
 from post.readers import last_snapshot
 from srmgen.run import run
+
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
 
 def test_stone_bearing_smoke_case_runs_rigid_and_on_target(repo, tmp_path):

@@ -45,6 +45,7 @@ def check_table(result, keys):
     assert result.plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.liggghts
 def test_local_executor_runs_a_frequency_grid(tmp_path, repo):
     path = write_campaign(tmp_path, repo, {"cycles": [1], "loading.frequency_hz": [15, 20]})
     result = sweep(path, executor="local", workers=2, np=1, out=tmp_path / "out", show_progress=False)
@@ -56,6 +57,7 @@ def test_local_executor_runs_a_frequency_grid(tmp_path, repo):
         assert f"frequency_hz = {case.values['loading.frequency_hz']:.1f}" in spec
 
 
+@pytest.mark.liggghts
 def test_dask_local_cluster_runs_a_seed_grid(tmp_path, repo):
     path = write_campaign(tmp_path, repo, {"cycles": [1], "loading.frequency_hz": [20]}, seeds=[1, 2])
     result = sweep(path, executor="dask", workers=2, np=1, out=tmp_path / "out", show_progress=False)
@@ -66,6 +68,7 @@ def test_dask_local_cluster_runs_a_seed_grid(tmp_path, repo):
     assert seeds == [1, 2]
 
 
+@pytest.mark.liggghts
 def test_a_failed_case_is_tabulated_and_the_sweep_exits_1(tmp_path, repo, monkeypatch):
     """Through the command line and an already running Dask scheduler; LIGGGHTS made unfindable."""
     from distributed import LocalCluster
@@ -85,6 +88,7 @@ def test_a_failed_case_is_tabulated_and_the_sweep_exits_1(tmp_path, repo, monkey
     assert runfolder.status(tmp_path / "out" / row["run_dir"])["status"] == "generated"
 
 
+@pytest.mark.liggghts
 def test_ctrl_c_stops_the_running_case_cancels_the_rest_and_still_writes_the_table(tmp_path, repo):
     path = write_campaign(tmp_path, repo, {"cycles": [1], "loading.frequency_hz": [10, 15, 20]})
     out = tmp_path / "out"

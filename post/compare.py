@@ -28,18 +28,15 @@ from dataclasses import dataclass, replace
 from dataclasses import field as dataclass_field
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from post import measurements  # noqa: E402
-from post.rundir import compute, to_json  # noqa: E402
-from srmgen import runfolder  # noqa: E402
-from srmgen.runfolder import RunFolder  # noqa: E402
-from srmgen.errors import InputError, require_range  # noqa: E402
+from post import measurements
+from post.plots import plt, save
+from post.rundir import compute, to_json
+from srmgen import runfolder
+from srmgen.runfolder import RunFolder
+from srmgen.errors import InputError, require_range
 
 QUANTITIES = measurements.QUANTITIES
 #: Conditions that decide a default match (the specimen size is not one: DEM specimens are scaled down).
@@ -787,6 +784,4 @@ def draw(result: SeriesError, path: Path, log_cycles: bool = True) -> Path:
     bottom.set_ylabel("sim - meas (%)")
     bottom.set_xlabel("Number of load cycles N" + (" (log)" if log_cycles else ""))
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save(fig, path)

@@ -3,6 +3,10 @@ and displacement maps on a vertical section, contact-force roses.
 
 Inputs are arrays/DataFrames in SI units (m, Pa, N); axes are drawn in mm.
 Every function writes ``path`` and returns it.
+
+This is the one place that selects matplotlib's off-screen backend and the
+one way figures are written (:func:`save`): every module that draws imports
+``plt`` and ``save`` from here.
 """
 from __future__ import annotations
 
@@ -22,10 +26,14 @@ MM = 1e3
 _AXIS = {"x": 0, "y": 1, "z": 2}
 
 
-def _save(fig, path) -> Path:
+DPI = 150
+
+
+def save(fig, path) -> Path:
+    """Write ``fig`` as PNG to ``path`` (parents made) at :data:`DPI`, close it, return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150, bbox_inches="tight")
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
     plt.close(fig)
     return path
 
@@ -57,7 +65,7 @@ def cumulative_strain(series: Mapping[str, pd.DataFrame], path, title: str | Non
     ax.legend(frameon=False)
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def porosity_map(horizontal_m, vertical_m, porosity, path, probe_radius_m: float | None = None,
@@ -95,7 +103,7 @@ def porosity_map(horizontal_m, vertical_m, porosity, path, probe_radius_m: float
     fig.colorbar(filled, ax=ax, label="Porosity", shrink=0.85, format="%.2f")
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def displacement_map(displacements: pd.DataFrame, path, plane: str = "xz", offset_m: float | None = None,
@@ -153,7 +161,7 @@ def displacement_map(displacements: pd.DataFrame, path, plane: str = "xz", offse
     fig.colorbar(discs, ax=ax, label="Displacement (mm)", shrink=0.85)
     if title:
         ax.set_title(title)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def contact_rose(edges, values, path, title: str | None = None, label: str = "Mean normal force (N)",
@@ -183,4 +191,4 @@ def contact_rose(edges, values, path, title: str | None = None, label: str = "Me
     fig.colorbar(mappable, ax=ax, label=label, shrink=0.7, pad=0.1)
     if title:
         ax.set_title(title, pad=14)
-    return _save(fig, path)
+    return save(fig, path)

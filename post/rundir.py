@@ -23,24 +23,21 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from post import plots, vtk  # noqa: E402
-from post.fabric import (contact_normals, coordination_number, displacements, force_weighted_fabric,  # noqa: E402
+from post import plots, vtk
+from post.plots import plt
+from post.fabric import (contact_normals, coordination_number, displacements, force_weighted_fabric,
                          index_of, mechanical_coordination, normal_force_magnitude, orientation_rose, principal,
                          satake_fabric, strong_weak_split, vertical_force_share)
-from post.geometry import cap_volume, sphere_volume  # noqa: E402
-from post.macro import (axial_strain, cycle_strains, local_porosity, love_weber_stress, overlap_lenses,  # noqa: E402
+from post.geometry import cap_volume, sphere_volume
+from post.macro import (axial_strain, cycle_strains, local_porosity, love_weber_stress, overlap_lenses,
                         section_grid, volumetric_strain)
-from post.readers import contact_table, last_snapshot, read_mesh  # noqa: E402
-from srmgen import runfolder  # noqa: E402
-from srmgen.errors import InputError  # noqa: E402
-from srmgen.runfolder import FIGURES_FILE, METRICS_FILE, REPORT_DIR, RunFolder  # noqa: E402
+from post.readers import contact_table, last_snapshot, read_mesh
+from srmgen import runfolder
+from srmgen.errors import InputError
+from srmgen.runfolder import FIGURES_FILE, METRICS_FILE, REPORT_DIR, RunFolder
 
 VTK_DIR = "vtk"
 
@@ -558,10 +555,7 @@ def strain_per_cycle(rows: list[dict], path: Path, name: str) -> Path:
         ax.grid(alpha=0.3)
         ax.set_xlim(left=0)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+    return plots.save(fig, path)
 
 
 def stress_history(history: pd.DataFrame, series: pd.DataFrame, rows: list[dict], path: Path, title: str) -> Path:
@@ -588,10 +582,7 @@ def stress_history(history: pd.DataFrame, series: pd.DataFrame, rows: list[dict]
     bottom.grid(alpha=0.3)
     bottom.legend(frameon=False, fontsize=8, loc="upper left")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+    return plots.save(fig, path)
 
 
 def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:

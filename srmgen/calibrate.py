@@ -33,20 +33,17 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
+import tomli_w
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-import tomli_w  # noqa: E402
+from post import attribution, compare, measurements
+from post.plots import plt, save
 
-from post import attribution, compare, measurements  # noqa: E402
-
-from . import diagnose, effects as effect_library, runfolder  # noqa: E402
-from .ensemble import Variant, case_data, run_all  # noqa: E402
-from .errors import InputError  # noqa: E402
-from .spec import load_spec  # noqa: E402
+from . import diagnose, effects as effect_library, runfolder
+from .ensemble import Variant, case_data, run_all
+from .errors import InputError
+from .spec import load_spec
 
 LEDGER_FILE = "ledger.csv"
 PLOT_FILE = "error_by_revision.png"
@@ -305,6 +302,4 @@ def plot_ledger(ledger: Path, out: Path) -> Path:
     ax.set_yscale("log")
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return save(fig, out)

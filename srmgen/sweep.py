@@ -488,11 +488,9 @@ def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
 
 def plot_plastic_strain(results: list[CaseResult], path: Path, title: str) -> Path:
     """Plastic axial strain (%) against the cycle, one line per complete case (negative = net extension)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
+
+    from post.plots import plt, save
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
     plotted = [r for r in results if r.plastic_strain_by_cycle]
@@ -509,7 +507,5 @@ def plot_plastic_strain(results: list[CaseResult], path: Path, title: str) -> Pa
     ax.grid(alpha=0.3)
     if plotted:
         ax.legend(frameon=False, fontsize=8)
-    fig.savefig(path, dpi=150, bbox_inches="tight", format="png")
-    plt.close(fig)
-    return path
+    return save(fig, path)
 

@@ -1,71 +1,100 @@
 """Which candidate effect explains the misfit between a model and measurements.
 
-Everything here is plain arithmetic on vectors of *points*: the measured
-(quantity, cycle) pairs a diagnosis compares at. The model's value at each
-point comes from a run folder (:func:`simulated_at`). With
+Everything here is arithmetic on vectors of *points*: the measured
+(series, quantity, cycle) triples a diagnosis compares at; a run's value at
+each point comes from its run folder (:func:`simulated_at`).
 
-* ``y_meas`` the measurements, ``y_b`` the baseline model (mean of ``k`` seed
-  replicates), ``y_e`` the model with candidate effect ``e`` switched on;
-* ``sigma`` the noise of one specimen at each point: the seed-to-seed
-  standard deviation of the replicates (pooled per quantity, because a few
-  replicates give poor per-point estimates), combined with the measurement
-  uncertainty;
+The question is one of model choice. The models are *none* (the baseline is
+right, the residual is specimen noise), each candidate effect ``e`` alone
+with its parameter ``theta`` anywhere in the range its runs cover, and pairs
+of effects acting together. With
 
-the residual is ``r = y_meas - y_b`` and the *signature* of ``e`` is
-``s_e = y_e - y_b1``, with ``y_b1`` the replicate at the seed of the effect
-run: the same prepared specimen with and without the effect (common random
-numbers), so that the signature is the effect's and not that specimen's
-deviation from the mean. Both are whitened by ``sigma * sqrt(1 + 1/k)`` (one
-measured specimen against a mean of ``k``).
+* ``B`` the baseline at ``k`` seeds (k, n), ``y_b`` their mean;
+* ``r = y_meas - y_b`` the residual;
+* the *signature* of ``e`` at a design value ``theta_j``: the mean over
+  ``m >= 2`` seeds of (run with ``e`` - baseline replicate of the same seed),
+  the same prepared specimen with and without the effect (common random
+  numbers), with the variance of that mean;
 
-The noise floor is itself estimated from ``k`` replicates, so a whitened
-point of a specimen the replicates did not include follows Student's t with
-``nu = k - 1`` degrees of freedom, not a normal law: rare specimen events (a
-sudden collapse of a small packing) are far likelier than a normal law says,
-and the misfit is the t deviance ``D(r) = (nu + 1) sum log(1 + r^2 / nu)``
-(twice the negative log likelihood; a point 30 noise units off weighs about
-as much as a few points 5 units off, instead of 36 times as much).
+the model ``e`` says ``r = s_e(theta) + noise``, with ``s_e`` interpolated
+piecewise linearly between the design values (and the *neutral* value, where
+the effect is the baseline and the signature is zero): never extrapolated
+beyond the outermost run, so a signature near the noise floor is not blown up
+until it fits noise.
 
-Each candidate alone is fitted as ``r ~ a_e s_e`` with ``a_e >= 0`` (an
-effect is either present or not; a negative amount is not that effect). Its
-``delta = D(r) - D(r - a_e s_e)`` is the misfit it removes and
-``explained_fraction = delta / D(r)``. A residual is *above noise* when
-``D(r)`` exceeds what ``n`` t-distributed points give with probability
-``alpha`` (Monte Carlo, fixed seed); a candidate *explains* it when its
-``delta`` (a likelihood-ratio statistic, about chi-square with one degree of
-freedom) is significant at ``alpha`` after a Bonferroni correction over the
-candidates and it explains at least half of the residual. The confidence of
-the leading candidate is its Akaike weight ``exp(delta / 2)`` normalised over
-all candidates. A candidate whose signature ``|s_e|`` (whitened) is below 3
-cannot be told from noise at the scale the runs were made: it is reported as
-not resolvable.
+**Noise.** One specimen's deviation from the mean of ``k`` replicates is
+Gaussian with a covariance estimated from the replicates themselves: per
+(series, quantity) block, standard deviations smoothed along ``ln N`` and an
+exponential correlation ``exp(-|ln N_i - ln N_j| / l)`` whose length ``l`` is
+the maximum-likelihood value for the replicate deviations (a cumulative
+quantity such as plastic strain is a random walk in N: ``l = 2``; a per-cycle
+quantity of a stiffer specimen stays stiffer: ``l`` large). Points of one
+curve are thus not counted as independent evidence. The measurement
+uncertainty adds independently, the signature's own variance too.
+
+**Evidence.** Each model's marginal likelihood integrates its parameter(s)
+over a prior that gives each segment between design values the same mass
+(log-spaced design values: a log-uniform prior). What is left of
+overconfidence (correlation between quantities, a covariance estimated from
+a few replicates) is measured, not assumed: each replicate in turn is taken
+as "measurements" of the baseline against the others (leave-one-out: the
+truth is *none*), and the largest likelihood ratio any candidate reaches on
+them is compared with what the same procedure gives on replicates drawn from
+the fitted noise model itself (its 90th percentile: only an excess beyond the
+statistic's own scatter counts); their ratio is the tempering ``phi >= 1`` by
+which every log-likelihood is divided. Posterior probabilities with prior
+:data:`PRIOR` give the verdict (the most probable model, claimed only when its
+probability reaches :data:`CLAIM_LEVEL`; otherwise none) and its confidence.
+
+A candidate is *resolvable* at a parameter value when the expected
+``2 log`` Bayes factor of its signature there (its squared whitened size over
+``phi``) reaches :data:`RESOLVABLE_2LOGBF`; the range where that holds comes
+from the model's runs alone, before any measurement is compared.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+import itertools
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
-from scipy import optimize, stats
+from scipy import linalg, special
 
 from .measurements import QUANTITIES
 
-ALPHA = 0.01
-MIN_EXPLAINED = 0.5
-RESOLVABLE_SNR = 3.0
-NULL_SAMPLES = 20000
+#: Prior mass of the model classes: the baseline is right; one effect is missing; two are.
+PRIOR = {"none": 0.4, "single": 0.4, "pair": 0.2}
+#: Posterior probability a model of missing effects needs before it is claimed: below it the
+#: verdict is none (a false claim sends an engineer after physics that is not there; a miss
+#: only asks for more data).
+CLAIM_LEVEL = 0.75
+#: Expected 2 log Bayes factor an effect needs to be told from noise (about 20:1).
+RESOLVABLE_2LOGBF = 2.0 * math.log(20.0)
+#: Correlation lengths (in ln N) the noise model chooses from.
+CORRELATION_LENGTHS = np.geomspace(0.05, 50.0, 31)
+#: Half-width (in ln N) of the smoothing of per-point variances along a curve.
+SMOOTHING_LN_N = 0.5
+GRID_SINGLE = 41
+GRID_PAIR = 17
+#: Degrees of freedom of a curve's scale per replicate beyond the first (None: Gaussian curves).
+CURVE_DOF: float | None = 1.0
+#: Replicate sets drawn from the fitted noise model to calibrate the tempering.
+TEMPERING_DRAWS = 20
 
 
+# ------------------------------------------------------------------ points
 @dataclass(frozen=True)
 class Points:
     """The measured points, in one order shared by every vector below.
 
     Attributes
     ----------
-    quantity, series : ndarray of str, shape (n,)
+    series, quantity : ndarray of str, shape (n,)
     cycle, value, uncertainty : ndarray of float, shape (n,)
-        Load cycle N, measured value and its standard deviation (fractions;
-        0 where not given).
+        Load cycle N, measured value and its standard deviation (the
+        quantity's unit; 0 where not given).
     """
 
     series: np.ndarray
@@ -79,6 +108,15 @@ class Points:
 
     def subset(self, keep: np.ndarray) -> "Points":
         return Points(*(getattr(self, f)[keep] for f in ("series", "quantity", "cycle", "value", "uncertainty")))
+
+    def blocks(self) -> list[np.ndarray]:
+        """Index arrays of the curves: one per (series, quantity), points in cycle order."""
+        return list(self._blocks)
+
+    @functools.cached_property
+    def _blocks(self) -> tuple[np.ndarray, ...]:
+        keys = pd.Series(list(zip(self.series, self.quantity)))
+        return tuple(np.asarray(sorted(idx, key=lambda i: self.cycle[i])) for idx in keys.groupby(keys).indices.values())
 
 
 def measured_points(table: pd.DataFrame, quantities=None) -> Points:
@@ -119,138 +157,495 @@ def simulated_at(points: Points, cycles: pd.DataFrame) -> np.ndarray:
     return out
 
 
-def specimen_noise(points: Points, replicates: np.ndarray) -> np.ndarray:
-    """Noise of one specimen at each point (shape (n,)).
+def smoothed_variance(points: Points, samples: np.ndarray, ddof: int = 1) -> np.ndarray:
+    """Per-point variance over ``samples`` (rows), smoothed along each curve in ln N.
 
-    The seed-to-seed variance of the replicates (shape (k, n), k >= 2) is
-    pooled over the points of each quantity; the measurement uncertainty
-    adds in quadrature. Points where every replicate agrees exactly (e.g.
-    plastic strain at N = 0) get the uncertainty alone.
+    A few samples give a poor variance at one point; its neighbours on the
+    same curve (Gaussian weights of half-width :data:`SMOOTHING_LN_N` in
+    ln N) share it. Shape (n,).
     """
-    variance = np.nanvar(replicates, axis=0, ddof=1)
-    pooled = np.zeros(len(points))
-    for q in np.unique(points.quantity):
-        mask = points.quantity == q
-        pooled[mask] = np.nanmean(variance[mask])
-    return np.sqrt(pooled + points.uncertainty ** 2)
+    raw = np.nanvar(samples, axis=0, ddof=ddof) if len(samples) > ddof else np.zeros(len(points))
+    out = np.zeros(len(points))
+    for idx in points.blocks():
+        x = np.log(np.maximum(points.cycle[idx], 1e-9))
+        w = np.exp(-0.5 * ((x[:, None] - x[None, :]) / SMOOTHING_LN_N) ** 2)
+        out[idx] = w @ raw[idx] / w.sum(axis=1)
+    return out
+
+
+def specimen_noise(points: Points, replicates: np.ndarray) -> np.ndarray:
+    """Standard deviation of one specimen at each point (shape (n,)): the replicates' spread,
+    smoothed along each curve, with the measurement uncertainty in quadrature."""
+    return np.sqrt(smoothed_variance(points, replicates) + points.uncertainty ** 2)
+
+
+# ------------------------------------------------------------------ noise
+def _correlation(x: np.ndarray, length: float) -> np.ndarray:
+    return np.exp(-np.abs(x[:, None] - x[None, :]) / length)
+
+
+def _fit_length(x: np.ndarray, sd: np.ndarray, deviations: np.ndarray, dof: int) -> float:
+    """The correlation length (ln N) that makes the replicate deviations (k, m) most likely.
+
+    ``exp(-|x_i - x_j| / l)`` on ordered points is the Ornstein-Uhlenbeck
+    correlation, a Markov chain: its log-determinant and quadratic form follow
+    from the one-step correlations ``rho_i = exp(-(x_{i+1} - x_i) / l)`` in
+    O(m), for every candidate length at once.
+    """
+    if len(x) < 2 or dof < 1 or not np.any(sd > 0):
+        return float(CORRELATION_LENGTHS[0])
+    z = deviations / np.where(sd > 0, sd, 1.0)                             # (k, m), x ascending
+    rho = np.exp(-np.diff(x)[None, :] / CORRELATION_LENGTHS[:, None])      # (L, m-1)
+    rho = np.minimum(rho, 1.0 - 1e-9)
+    one_minus = 1.0 - rho ** 2
+    logdet = np.sum(np.log(one_minus), axis=1)                              # (L,)
+    steps = (z[None, :, 1:] - rho[:, None, :] * z[None, :, :-1]) ** 2 / one_minus[:, None, :]
+    quad = np.sum(z[:, 0] ** 2) + np.sum(steps, axis=(1, 2))                # (L,)
+    loglik = -0.5 * dof * logdet - 0.5 * quad
+    return float(CORRELATION_LENGTHS[int(np.argmax(loglik))])
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """One measured specimen's deviation from the mean of ``replicates`` model specimens.
+
+    Attributes
+    ----------
+    points : Points
+    sd : ndarray, shape (n,)
+        Specimen standard deviation per point (smoothed along its curve).
+    length : dict of (series, quantity) to float
+        Correlation length of each curve, in ln N.
+    replicates : int
+        How many model specimens the compared model value averages (``k`` for the mean of the
+        replicates): that mean is itself uncertain, by 1/k of a specimen's covariance.
+    blocks : tuple of ndarray
+        Index arrays of the curves (:meth:`Points.blocks`).
+    covariances : tuple of ndarray
+        Each curve's covariance (specimen, mean of the replicates, measurement uncertainty).
+    dof : float or None
+        Degrees of freedom of each curve's scale (``k - 1`` replicates' worth: :data:`CURVE_DOF`);
+        None for a Gaussian.
+    """
+
+    points: Points
+    sd: np.ndarray
+    length: dict
+    replicates: int
+    blocks: tuple
+    covariances: tuple
+    dof: float | None = None
+
+    @classmethod
+    def from_replicates(cls, points: Points, replicates: np.ndarray, mean_of: int | None = None) -> "NoiseModel":
+        """Estimate the model from the replicates' values at the points (shape (k, n), k >= 2).
+
+        ``mean_of``: how many model specimens the compared model value averages (default k, the
+        replicates' mean; 1 for a single run), which adds 1/mean_of of a specimen's covariance.
+        """
+        k = replicates.shape[0]
+        averaged = k if mean_of is None else mean_of
+        sd = np.sqrt(smoothed_variance(points, replicates))
+        sd = np.maximum(sd, np.maximum(1e-6 * np.abs(points.value), 1e-12))
+        deviations = replicates - replicates.mean(axis=0)
+        blocks = tuple(points.blocks())
+        lengths, covariances = {}, []
+        for idx in blocks:
+            key = (str(points.series[idx[0]]), str(points.quantity[idx[0]]))
+            x = np.log(np.maximum(points.cycle[idx], 1e-9))
+            lengths[key] = _fit_length(x, sd[idx], deviations[:, idx], k - 1)
+            cov = (1.0 + 1.0 / averaged) * np.outer(sd[idx], sd[idx]) * _correlation(x, lengths[key])
+            covariances.append(cov + np.diag(points.uncertainty[idx] ** 2 + 1e-12 * np.max(np.diag(cov))))
+        dof = None if CURVE_DOF is None else CURVE_DOF * (k - 1)
+        return cls(points, sd, lengths, averaged, blocks, tuple(covariances), dof)
+
+    def log_likelihood(self, x: np.ndarray, extra_variance: np.ndarray | None = None) -> np.ndarray | float:
+        """Log density of the deviation ``x`` (shape (n,), or (g, n) for g deviations at once), with
+        ``extra_variance`` (n,) (a signature's own uncertainty) added on the diagonal: per curve a
+        multivariate Student t with :attr:`dof` degrees of freedom (the curve's scale is estimated from
+        the replicates), Gaussian when ``dof`` is None."""
+        x = np.atleast_2d(np.asarray(x, float))
+        total = np.zeros(len(x))
+        for idx, cov in zip(self.blocks, self.covariances):
+            if extra_variance is not None:
+                cov = cov + np.diag(extra_variance[idx])
+            chol = linalg.cho_factor(cov, lower=True)
+            part = x[:, idx]
+            quad = np.sum(part.T * linalg.cho_solve(chol, part.T), axis=0)
+            logdet = 2.0 * float(np.sum(np.log(np.diag(chol[0]))))
+            p = len(idx)
+            if self.dof is None:
+                total -= 0.5 * (quad + logdet + p * math.log(2.0 * math.pi))
+            else:
+                nu = self.dof
+                total += (special.gammaln(0.5 * (nu + p)) - special.gammaln(0.5 * nu)
+                          - 0.5 * p * math.log(nu * math.pi) - 0.5 * logdet - 0.5 * (nu + p) * np.log1p(quad / nu))
+        return total if len(total) > 1 else float(total[0])
+
+    def whitened_norm2(self, x: np.ndarray) -> np.ndarray | float:
+        """``x^T C^-1 x``: the squared size of ``x`` (shape (n,), or (n, m) for m vectors at once) in
+        noise units, correlations included."""
+        x = np.asarray(x, float)
+        total = 0.0
+        for idx, cov in zip(self.blocks, self.covariances):
+            part = x[idx]
+            total = total + np.sum(part * linalg.cho_solve(linalg.cho_factor(cov, lower=True), part), axis=0)
+        return total if x.ndim > 1 else float(total)
+
+    def floor(self) -> dict[str, float]:
+        """Median specimen standard deviation per quantity."""
+        q = self.points.quantity
+        return {str(name): float(np.median(self.sd[q == name])) for name in np.unique(q)}
+
+
+# ------------------------------------------------------------------ signatures
+@dataclass(frozen=True)
+class Signature:
+    """An effect's paired signature at its design values.
+
+    Attributes
+    ----------
+    effect, parameter : str
+    nodes : ndarray, shape (J,)
+        Parameter values, ascending; the neutral value (zero signature) included where known.
+    mean : ndarray, shape (J, n)
+        Mean over seeds of (effect run - baseline replicate of the same seed).
+    variance : ndarray, shape (J, n)
+        Variance of that mean (0 at the neutral node).
+    seeds : int
+        Specimens per design value.
+    """
+
+    effect: str
+    parameter: str
+    nodes: np.ndarray
+    mean: np.ndarray
+    variance: np.ndarray
+    seeds: int
+
+    @classmethod
+    def from_runs(cls, effect: str, parameter: str, points: Points, values: dict[float, np.ndarray],
+                  paired: dict[float, np.ndarray], neutral: float | None,
+                  single_variance: np.ndarray) -> "Signature":
+        """``values[theta]``: effect runs (m, n); ``paired[theta]``: the baseline replicates of the same seeds;
+        ``single_variance`` (n,): the variance given to a signature measured on one specimen only
+        (one specimen's variance: a paired difference is rarely noisier)."""
+        nodes, means, variances = [], [], []
+        seeds = min(len(v) for v in values.values())
+        for theta in sorted(values):
+            differences = values[theta] - paired[theta]
+            nodes.append(theta)
+            means.append(differences.mean(axis=0))
+            variances.append(smoothed_variance(points, differences) / len(differences) if len(differences) > 1
+                             else np.asarray(single_variance, float))
+        if neutral is not None and neutral not in values:
+            nodes.append(neutral)
+            means.append(np.zeros(len(points)))
+            variances.append(np.zeros(len(points)))
+        order = np.argsort(nodes)
+        nodes = np.asarray(nodes, float)[order]
+        return cls(effect, parameter, nodes, np.asarray(means)[order], np.asarray(variances)[order], seeds)
+
+    def _coordinate(self, theta):
+        """The node index as a continuous coordinate: segment j..j+1 between nodes j and j+1."""
+        return np.interp(theta, self.nodes, np.arange(len(self.nodes), dtype=float))
+
+    def grid(self, size: int) -> np.ndarray:
+        """``size`` parameter values spread evenly over the node coordinate: each segment between
+        design values gets the same prior mass (log-spaced design values give a log-uniform prior)."""
+        if len(self.nodes) == 1:
+            return self.nodes.copy()
+        u = np.linspace(0.0, len(self.nodes) - 1.0, size)
+        return np.interp(u, np.arange(len(self.nodes), dtype=float), self.nodes)
+
+    def at(self, theta: float) -> tuple[np.ndarray, np.ndarray]:
+        """Signature and its variance at ``theta`` (linear between nodes; clipped to their range)."""
+        mean, variance = self.table(np.array([theta], float))
+        return mean[0], variance[0]
+
+    def table(self, thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`at` for many values at once: signatures and variances, shape (g, n) each."""
+        if len(self.nodes) == 1:
+            return np.repeat(self.mean, len(thetas), axis=0), np.repeat(self.variance, len(thetas), axis=0)
+        u = self._coordinate(np.asarray(thetas, float))
+        j = np.minimum(np.floor(u).astype(int), len(self.nodes) - 2)
+        t = (u - j)[:, None]
+        return ((1 - t) * self.mean[j] + t * self.mean[j + 1],
+                (1 - t) ** 2 * self.variance[j] + t ** 2 * self.variance[j + 1])
+
+
+# ------------------------------------------------------------------ evidence
+@dataclass(frozen=True)
+class ModelFit:
+    """One model's fit: which effects, at which parameter values, how likely."""
+
+    effects: tuple[str, ...]
+    parameters: tuple[float, ...]       # the most likely value of each effect's parameter
+    log_likelihood: float               # untempered, at those values
+    log_evidence: float                 # tempered and integrated over the parameters
+    prior: float
+    posterior: float = 0.0
+
+    @property
+    def name(self) -> str:
+        return "+".join(self.effects) or "none"
+
+
+def _grid_fit(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signature, ...], phi: float,
+              grids: list[np.ndarray], exact: bool = True) -> tuple[tuple[float, ...], float, float]:
+    """(best parameters, best log-likelihood, tempered log evidence) of ``residual`` explained by the
+    sum of ``signatures``, each parameter on its grid in ``grids`` (equal prior mass per grid point).
+
+    ``exact``: the signatures' own variance at every grid point; otherwise its mean over the grid
+    (one factorisation for the whole grid: for pairs and the tempering's many fits).
+    """
+    combos = list(itertools.product(*grids))
+    index = np.array(list(itertools.product(*(range(len(g)) for g in grids))))
+    tables = [s.table(g) for s, g in zip(signatures, grids)]
+    means = np.sum([tab[0][index[:, i]] for i, tab in enumerate(tables)], axis=0)
+    variances = np.sum([tab[1][index[:, i]] for i, tab in enumerate(tables)], axis=0)
+    if exact:
+        loglik = np.array([noise.log_likelihood(residual - m, v) for m, v in zip(means, variances)])
+    else:
+        loglik = np.atleast_1d(noise.log_likelihood(residual[None, :] - means, variances.mean(axis=0)))
+    best = int(np.argmax(loglik))
+    evidence = float(special.logsumexp(loglik / phi) - math.log(len(loglik)))
+    return tuple(float(t) for t in combos[best]), float(loglik[best]), evidence
+
+
+def resolvable_grid(noise: NoiseModel, signature: Signature, phi: float, size: int) -> np.ndarray:
+    """The points of the signature's grid of ``size`` at which the expected 2 log Bayes factor of the
+    signature over noise (its squared whitened size over ``phi``) reaches :data:`RESOLVABLE_2LOGBF`:
+    where a claim of the effect means something. An effect weaker than that is, for this
+    diagnosis, the baseline."""
+    grid = signature.grid(size)
+    size2 = noise.whitened_norm2(signature.table(grid)[0].T) / phi
+    return grid[np.atleast_1d(size2) >= RESOLVABLE_2LOGBF]
+
+
+def _max_ratio(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signature, ...]) -> float:
+    """The largest ``2 log`` likelihood ratio (against none) any candidate alone reaches on ``residual``
+    within its resolvable range."""
+    null = noise.log_likelihood(residual)
+    best = null
+    for s in signatures:
+        grid = resolvable_grid(noise, s, 1.0, GRID_SINGLE)
+        if len(grid):
+            best = max(best, _grid_fit(noise, residual, (s,), 1.0, [grid], exact=False)[1])
+    return 2.0 * max(best - null, 0.0)
+
+
+def _loo_statistics(points: Points, replicates: np.ndarray, signatures: tuple[Signature, ...]) -> list[float]:
+    """For each replicate left out as measurements of the baseline: :func:`_max_ratio` on it, against
+    the mean and noise model of the others."""
+    stats = []
+    for i in range(replicates.shape[0]):
+        others = np.delete(replicates, i, axis=0)
+        stats.append(_max_ratio(NoiseModel.from_replicates(points, others), replicates[i] - others.mean(axis=0),
+                                signatures))
+    return stats
+
+
+def _draw(noise: NoiseModel, size: int, rng: np.random.Generator) -> np.ndarray:
+    """``size`` specimens (size, n) drawn from the noise model (its specimen part alone)."""
+    out = np.zeros((size, len(noise.points)))
+    for idx, cov in zip(noise.blocks, noise.covariances):
+        specimen = (cov - np.diag(noise.points.uncertainty[idx] ** 2)) / (1.0 + 1.0 / noise.replicates)
+        out[:, idx] = rng.multivariate_normal(np.zeros(len(idx)), specimen, size=size, method="cholesky")
+    return out
+
+
+@dataclass(frozen=True)
+class Tempering:
+    """By how much every log-likelihood is divided, and why (:func:`tempering`)."""
+
+    phi: float
+    estimation: float                 # the inflation from estimating the covariance from k replicates
+    misspecification: float           # what the leave-one-out replicates show beyond that
+    loo_statistics: tuple[float, ...]
+
+
+def tempering(points: Points, replicates: np.ndarray, signatures: tuple[Signature, ...],
+              draws: int = TEMPERING_DRAWS, seed: int = 0) -> Tempering:
+    """``phi = estimation * misspecification >= 1``.
+
+    *Estimation*: specimens drawn from the noise model fitted to the
+    replicates, ``k`` of them as replicates and one as measurements of the
+    baseline; the mean of :func:`_max_ratio` with the covariance re-estimated
+    from the drawn replicates, over the same with the covariance known (each
+    plus 1: they are often 0): how far a covariance from ``k`` replicates
+    overstates what noise can do.
+
+    *Misspecification*: each real replicate in turn plays the measurements of
+    the baseline against the others (:func:`_loo_statistics`); the same on
+    replicate sets drawn from the fitted model is the reference (its 90th
+    percentile: only an excess beyond the statistic's own scatter counts),
+    which catches what the noise model's form misses (quantities that move
+    together, say). Needs ``k >= 3`` replicates; with fewer, phi = 1.
+    """
+    k = replicates.shape[0]
+    if k < 3 or not signatures:
+        return Tempering(1.0, 1.0, 1.0, ())
+    noise = NoiseModel.from_replicates(points, replicates)
+    known = replace(noise, dof=None)
+    rng = np.random.default_rng(seed)
+    estimated, exact = [], []
+    for _ in range(2 * draws):
+        specimens = _draw(noise, k + 1, rng)
+        residual = specimens[k] - specimens[:k].mean(axis=0)
+        estimated.append(_max_ratio(NoiseModel.from_replicates(points, specimens[:k]), residual, signatures))
+        exact.append(_max_ratio(known, residual, signatures))
+    # the statistics are 0 whenever no resolvable signature fits (often, on noise): ratios of
+    # (mean + 1), the mean of one chi-square(1), stay finite and near 1 where both are near 0
+    estimation = max(1.0, (float(np.mean(estimated)) + 1.0) / (float(np.mean(exact)) + 1.0))
+    observed = _loo_statistics(points, replicates, signatures)
+    honest = [np.mean(_loo_statistics(points, _draw(noise, k, rng), signatures)) for _ in range(draws)]
+    misspecification = max(1.0, (float(np.mean(observed)) + 1.0) / (float(np.quantile(honest, 0.9)) + 1.0))
+    return Tempering(estimation * misspecification, estimation, misspecification, tuple(observed))
 
 
 @dataclass(frozen=True)
 class Candidate:
+    """One effect's standing in a diagnosis (the ``ranking`` rows of ``srmgen diagnose --json``)."""
+
     effect: str
-    scale: float               # a_e: the amount of the signature in the residual (1 = as run)
-    explained_fraction: float
-    delta_deviance: float      # misfit (t deviance) the effect removes
-    signal_to_noise: float     # |s_e| whitened: how far the effect moves the model, in noise units
-    resolvable: bool
-    significant: bool
-    confidence: float = 0.0
-    sample: int = 0            # which of the candidate's runs (parameter values) explains most
+    parameter: str
+    value: float               # most likely parameter value of the effect alone
+    explained_fraction: float  # share of the residual's squared size (noise units) it removes
+    delta_deviance: float      # 2 (log L at value - log L of none), untempered
+    signal_to_noise: float     # largest whitened size of its signature over its runs
+    resolvable: bool           # its signature can be told from noise somewhere in its range
+    resolvable_range: tuple[float, float] | None   # parameter values at which it can
+    confidence: float          # posterior probability that the effect is present (alone or in a pair)
+    significant: bool          # the evidence of the effect alone beats that of none
 
     def to_json(self) -> dict:
-        return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in self.__dict__.items()}
+        data = dict(self.__dict__)
+        data["resolvable_range"] = None if self.resolvable_range is None else list(self.resolvable_range)
+        data["scale"] = 1.0        # kept for scripts: the signature is no longer scaled, its parameter is fitted
+        return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in data.items()}
 
 
 @dataclass(frozen=True)
 class Attribution:
     ranking: tuple[Candidate, ...]
-    deviance: float            # D(r) of the baseline
-    chi2: float                # |r|^2 of the baseline (the normal-law misfit, for reference)
+    models: tuple[ModelFit, ...]        # every model, most probable first
+    chi2: float                         # r^T C^-1 r of the baseline
     n_points: int
-    dof: float                 # nu of the t law
-    p_value: float             # P(D_null > D(r)): the baseline's misfit being specimen noise
-    above_noise: bool
-    alpha: float
+    tempering: "Tempering"
+    p_value: float                      # P(chi2 of noise >= chi2): the baseline's misfit being specimen noise
+
+    @property
+    def best(self) -> ModelFit:
+        return self.models[0]
+
+    @property
+    def phi(self) -> float:
+        return self.tempering.phi
+
+    @property
+    def claimed(self) -> bool:
+        """The most probable model has missing effects and reaches :data:`CLAIM_LEVEL`."""
+        return bool(self.best.effects) and self.best.posterior >= CLAIM_LEVEL
+
+    @property
+    def missing_effects(self) -> tuple[str, ...]:
+        """The effects of the most probable model if it is claimed (empty: none is missing)."""
+        return self.best.effects if self.claimed else ()
 
     @property
     def missing_effect(self) -> str | None:
-        """The leading candidate when it explains the residual, else None."""
-        if not (self.above_noise and self.ranking):
+        """The effect to add first: the claimed model's, the better of a pair alone."""
+        if not self.claimed:
             return None
-        best = self.ranking[0]
-        return best.effect if best.significant and best.explained_fraction >= MIN_EXPLAINED else None
+        return [c.effect for c in self.ranking if c.effect in self.best.effects][0]
+
+    @property
+    def confidence(self) -> float:
+        """Posterior probability of the verdict: the claimed model's, or that of none."""
+        return self.best.posterior if self.claimed else next(m.posterior for m in self.models if not m.effects)
+
+    @property
+    def above_noise(self) -> bool:
+        return self.claimed
 
 
-def deviance(z: np.ndarray, dof: float) -> float:
-    """Student-t deviance ``(nu + 1) sum log(1 + z^2 / nu)`` of whitened residuals ``z``."""
-    return float((dof + 1.0) * np.sum(np.log1p(np.asarray(z) ** 2 / dof)))
+def resolvable_range(noise: NoiseModel, signature: Signature, phi: float) -> tuple[float, float] | None:
+    """Lowest and highest parameter value of :func:`resolvable_grid`; None if nowhere."""
+    ok = resolvable_grid(noise, signature, phi, GRID_SINGLE)
+    return (float(ok.min()), float(ok.max())) if len(ok) else None
 
 
-def null_deviances(n: int, dof: float, samples: int = NULL_SAMPLES, seed: int = 0) -> np.ndarray:
-    """Deviances of ``n`` t-distributed points: the misfit of pure specimen noise."""
-    t = np.random.default_rng(seed).standard_t(dof, size=(samples, n))
-    return (dof + 1.0) * np.log1p(t ** 2 / dof).sum(axis=1)
-
-
-def best_scale(r: np.ndarray, s: np.ndarray, dof: float) -> float:
-    """The a >= 0 that minimises D(r - a s); 0 when s points away from r."""
-    norm2 = float(s @ s)
-    if norm2 == 0 or r @ s <= 0:
-        return 0.0
-    upper = 4.0 * max(float(np.abs(r).max()) / np.sqrt(norm2 / len(s)), float(r @ s) / norm2)
-    # the t deviance has several minima in a (each fitting another group of points):
-    # the global one from a grid, then polished
-    grid = np.linspace(0.0, upper, 401)
-    values = (dof + 1.0) * np.log1p((r[None, :] - grid[:, None] * s[None, :]) ** 2 / dof).sum(axis=1)
-    k = int(np.argmin(values))
-    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-    found = optimize.minimize_scalar(lambda a: deviance(r - a * s, dof), bounds=(lo, hi), method="bounded",
-                                     options={"xatol": 1e-9 * upper})
-    best = float(found.x) if found.fun < values[k] else float(grid[k])
-    return best if deviance(r - best * s, dof) < deviance(r, dof) else 0.0
-
-
-def attribute(residual: np.ndarray, signatures: dict[str, np.ndarray], sigma: np.ndarray, replicates: int,
-              alpha: float = ALPHA) -> Attribution:
-    """Rank candidate effects by how much of the residual each explains alone.
+def attribute(points: Points, measured: np.ndarray, replicates: np.ndarray,
+              signatures: tuple[Signature, ...], pairs: bool = True) -> Attribution:
+    """Rank the candidate effects and choose among none, each alone and (``pairs``) each pair.
 
     Parameters
     ----------
-    residual : ndarray, shape (n,)
-        ``y_meas - y_b``.
-    signatures : dict of str to ndarray, shape (n,) or (m, n)
-        ``y_e - y_b1`` per candidate; with ``m`` rows, the effect run at ``m``
-        values of its parameter (a signature can change shape with the
-        parameter, not only size): the row that explains most counts, and
-        :attr:`Candidate.sample` says which.
-    sigma : ndarray, shape (n,)
-        Noise of one specimen (:func:`specimen_noise`), > 0.
-    replicates : int
-        ``k`` (>= 2), the number of baseline replicates averaged in ``y_b``.
+    points : Points
+    measured : ndarray, shape (n,)
+        The measurements at the points (``points.value``).
+    replicates : ndarray, shape (k, n)
+        The baseline at ``k >= 2`` seeds.
+    signatures : tuple of Signature
     """
-    dof = float(replicates - 1)
-    scale = sigma * np.sqrt(1.0 + 1.0 / replicates)
-    r = residual / scale
-    d0 = deviance(r, dof)
-    n = len(r)
-    p_value = float(np.mean(null_deviances(n, dof) >= d0))
-    tests = sum(np.atleast_2d(s).shape[0] for s in signatures.values())
-    threshold = stats.chi2.isf(2 * alpha / max(tests, 1), 1)
-    rows = []
-    for name, signature in signatures.items():
-        fits = []
-        for sample, row in enumerate(np.atleast_2d(signature)):
-            s = row / scale
-            a = best_scale(r, s, dof)
-            fits.append((d0 - deviance(r - a * s, dof), a, sample, float(np.sqrt(s @ s))))
-        delta, a, sample, _ = max(fits)
-        snr = max(f[3] for f in fits)
-        rows.append(Candidate(name, a, delta / d0 if d0 > 0 else 0.0, delta, snr, bool(snr >= RESOLVABLE_SNR),
-                              bool(delta > threshold), sample=sample))
-    rows.sort(key=lambda c: c.delta_deviance, reverse=True)
-    if rows:
-        deltas = np.array([c.delta_deviance for c in rows])
-        weights = np.exp((deltas - deltas.max()) / 2)
-        weights /= weights.sum()
-        rows = [Candidate(**{**c.__dict__, "confidence": float(w)}) for c, w in zip(rows, weights)]
-    return Attribution(tuple(rows), d0, float(r @ r), n, dof, p_value, p_value < alpha, alpha)
+    noise = NoiseModel.from_replicates(points, replicates)
+    residual = measured - replicates.mean(axis=0)
+    temper = tempering(points, replicates, signatures)
+    phi = temper.phi
+    null_ll = noise.log_likelihood(residual)
+    chi2 = noise.whitened_norm2(residual)
+    # with the covariance right, the whitened chi2 of noise alone is chi-square(n)
+    n = len(points)
+    p_value = float(special.gammaincc(n / 2.0, chi2 / (2.0 * phi))) if n else 1.0
+    models = [ModelFit((), (), null_ll, null_ll / phi, PRIOR["none"])]
+    # each effect is weighed over the parameter values at which it can be told from noise
+    single_grids = {s.effect: resolvable_grid(noise, s, phi, GRID_SINGLE) for s in signatures}
+    pair_grids = {s.effect: resolvable_grid(noise, s, phi, GRID_PAIR) for s in signatures}
+    claimable = [s for s in signatures if len(single_grids[s.effect])]
+    singles = {}
+    for s in signatures:
+        grid = single_grids[s.effect] if len(single_grids[s.effect]) else s.grid(GRID_SINGLE)
+        theta, ll, ev = _grid_fit(noise, residual, (s,), phi, [grid])
+        singles[s.effect] = ModelFit((s.effect,), theta, ll, ev, PRIOR["single"] / max(len(claimable), 1))
+        if s in claimable:
+            models.append(singles[s.effect])
+    combos = [(a, b) for a, b in itertools.combinations(claimable, 2)
+              if len(pair_grids[a.effect]) and len(pair_grids[b.effect])] if pairs else []
+    for a, b in combos:
+        theta, ll, ev = _grid_fit(noise, residual, (a, b), phi, [pair_grids[a.effect], pair_grids[b.effect]],
+                                  exact=False)
+        models.append(ModelFit((a.effect, b.effect), theta, ll, ev, PRIOR["pair"] / len(combos)))
+    # the mass of a model class nobody can claim goes to none
+    unclaimed = (PRIOR["single"] if not claimable else 0.0) + (PRIOR["pair"] if not combos else 0.0)
+    models[0] = replace(models[0], prior=PRIOR["none"] + unclaimed)
+    weights = np.array([math.log(m.prior) + m.log_evidence for m in models])
+    post = np.exp(weights - special.logsumexp(weights))
+    models = sorted((ModelFit(m.effects, m.parameters, m.log_likelihood, m.log_evidence, m.prior, float(p))
+                     for m, p in zip(models, post)), key=lambda m: m.posterior, reverse=True)
+    none = next(m for m in models if not m.effects)
+    ranking = []
+    for s in signatures:
+        fit = singles[s.effect]
+        explained, _ = s.at(fit.parameters[0])
+        remaining = noise.whitened_norm2(residual - explained)
+        presence = sum(m.posterior for m in models if s.effect in m.effects)
+        grid = single_grids[s.effect]
+        span = (float(grid.min()), float(grid.max())) if len(grid) else None
+        snr = max(math.sqrt(noise.whitened_norm2(row)) for row in s.mean)
+        ranking.append(Candidate(
+            s.effect, s.parameter, fit.parameters[0], (chi2 - remaining) / chi2 if chi2 > 0 else 0.0,
+            2.0 * (fit.log_likelihood - null_ll), snr, span is not None, span, float(presence),
+            bool(fit.log_evidence > none.log_evidence)))
+    ranking.sort(key=lambda c: (c.confidence, c.delta_deviance), reverse=True)
+    return Attribution(tuple(ranking), tuple(models), chi2, n, temper, p_value)
 
 
-def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray, dof: float) -> dict:
+def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray) -> dict:
     """How far a model is from the measurements, overall and per series and quantity.
 
-    Returns ``{"rms": sqrt(mean((sim - meas)^2 / sigma^2)), "deviance": D of those, "per_series":
-    {series: {quantity: rmse}}}`` (RMSE in the quantity's own unit, fractions).
+    Returns ``{"rms": sqrt(mean((sim - meas)^2 / sigma^2)), "per_series": {series: {quantity: rmse}}}``
+    (RMSE in the quantity's own unit).
     """
     z = (simulated - points.value) / sigma
     per = {}
@@ -258,8 +653,9 @@ def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray, dof: float)
         for q in np.unique(points.quantity[points.series == s]):
             mask = (points.series == s) & (points.quantity == q)
             per.setdefault(str(s), {})[str(q)] = float(np.sqrt(np.mean((simulated[mask] - points.value[mask]) ** 2)))
-    return {"rms": float(np.sqrt(np.mean(z ** 2))), "deviance": deviance(z, dof), "per_series": per}
+    return {"rms": float(np.sqrt(np.mean(z ** 2))), "per_series": per}
 
 
-__all__ = ["Points", "measured_points", "simulated_at", "specimen_noise", "Candidate", "Attribution",
-           "deviance", "null_deviances", "best_scale", "attribute", "misfit", "QUANTITIES"]
+__all__ = ["Points", "measured_points", "simulated_at", "smoothed_variance", "specimen_noise", "NoiseModel",
+           "Signature", "ModelFit", "Candidate", "Attribution", "Tempering", "tempering", "resolvable_range", "attribute",
+           "misfit", "QUANTITIES"]

@@ -116,11 +116,34 @@ def _metrics(path: str, status_mtime_ns: int) -> dict:
 
 def run_conditions(run: RunFolder) -> dict:
     """A run's test conditions, named as in the measurement schema (the roller mode as the user named it)."""
-    load, spec = run.spec.loading, run.spec
+    return spec_conditions(run.spec, run.roller_mode)
+
+
+def spec_conditions(spec, mode: str | None = None) -> dict:
+    """The test conditions of a case (:class:`srmgen.spec.CaseSpec`), as :func:`run_conditions` gives a run's.
+
+    ``mode``: the roller mode as named (default: the case's own, if it names one).
+    """
+    load = spec.loading
+    if mode is None and load.style.startswith("mode:"):
+        mode = load.style.removeprefix("mode:")
     return {"frequency_hz": load.frequency_hz, "sigma3_kpa": load.sigma3_kpa, "sigma1_min_kpa": load.sigma1_min_kpa,
-            "sigma1_max_kpa": load.sigma1_max_kpa, "mode": run.roller_mode,
+            "sigma1_max_kpa": load.sigma1_max_kpa, "mode": mode,
             "rock_content_percent": spec.rock_content_percent, "n0": spec.n0, "diameter_mm": spec.diameter_mm,
             "height_mm": spec.height_mm}
+
+
+def series_for_conditions(measured: pd.DataFrame, conditions: dict) -> tuple[list[str], dict[str, str]]:
+    """The series whose conditions agree with ``conditions`` (as :func:`match` pairs them with a run),
+    and for the others why not; before any run exists."""
+    matched, unmatched = [], {}
+    for sid, group in measured.groupby("series_id", sort=True):
+        compared, differ = condition_differences(group[list(measurements.CONDITIONS)].iloc[0].to_dict(), conditions)
+        if compared and not differ:
+            matched.append(str(sid))
+        else:
+            unmatched[str(sid)] = _why(compared, differ)
+    return matched, unmatched
 
 
 def synthetic_measurements(run_dir, series_id: str, noise_rel: float = 0.0, seed: int = 0,

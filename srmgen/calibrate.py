@@ -23,8 +23,10 @@ specimen); the noise that weights the misfit is the baseline replicates'
 (:func:`srmgen.diagnose.gather`). The best sample becomes the calibrated
 case. The ledger (CSV) gets one row per model revision: the baseline, the
 effect at its default, the calibrated effect. The misfit the search
-minimises is the Student-t deviance of :mod:`post.attribution`; the error
-the ledger reports is the RMS residual in noise units.
+minimises is the squared residual in noise units with the correlations
+along each measured curve (:class:`post.attribution.NoiseModel`, one model
+run against one specimen); the error the ledger reports is the RMS residual
+in noise units.
 """
 from __future__ import annotations
 
@@ -58,7 +60,7 @@ class Sample:
     run_dir: Path
     values: np.ndarray | None   # the run at the measured points; None for a failed run
     error_rms: float            # sqrt(mean(((sim - meas) / sigma)^2)); inf for a failed run
-    deviance: float             # t deviance of the same residuals (what the search minimises)
+    deviance: float             # r^T C^-1 r of the same residuals, correlations included (what the search minimises)
 
     @property
     def ok(self) -> bool:
@@ -98,7 +100,7 @@ def _inverse(t: float, log: bool) -> float:
     return math.exp(t) if log else t
 
 
-def next_value(values, predictions, measured, sigma, dof: float, lo: float, hi: float, log: bool) -> float:
+def next_value(values, predictions, measured, misfit, lo: float, hi: float, log: bool) -> float:
     """Where the interpolated misfit is least (see the module docstring).
 
     Parameters
@@ -107,18 +109,16 @@ def next_value(values, predictions, measured, sigma, dof: float, lo: float, hi: 
         Parameter values run so far (successful runs).
     predictions : array (m, n)
         Their model values at the n measured points.
-    measured, sigma : array (n,)
-    dof : float
-        Degrees of freedom of the t deviance the misfit is measured by.
+    measured : array (n,)
+    misfit : callable
+        Residuals (n, g) to their misfits (g,), e.g. :meth:`post.attribution.NoiseModel.whitened_norm2`.
     """
     order = np.argsort(values)
     t = np.array([_forward(v, log) for v in np.asarray(values)[order]])
     y = np.asarray(predictions)[order]
     grid = np.linspace(t[0], t[-1], GRID)
     curves = np.array([np.interp(grid, t, y[:, i]) for i in range(y.shape[1])])
-    z = (curves - measured[:, None]) / sigma[:, None]
-    misfit = (dof + 1.0) * np.log1p(z ** 2 / dof).sum(axis=0)
-    k = int(np.argmin(misfit))
+    k = int(np.argmin(misfit(curves - measured[:, None])))
     if k == 0 and t[0] > _forward(lo, log) + 1e-12:
         return _inverse(0.5 * (t[0] + _forward(lo, log)), log)
     if k == GRID - 1 and t[-1] < _forward(hi, log) - 1e-12:
@@ -157,16 +157,16 @@ def bracket_step(samples, log: bool) -> float | None:
     return toward(ordered[k].value, ordered[neighbours[0]].value, log)
 
 
-def propose(samples, measured, sigma, dof: float, lo: float, hi: float, log: bool, rtol: float) -> float | None:
+def propose(samples, measured, misfit, lo: float, hi: float, log: bool, rtol: float) -> float | None:
     """The next parameter value to run, or None when the search has converged.
 
-    ``samples``: the runs so far (:class:`Sample`, failed ones included);
-    ``measured``, ``sigma``: shape (n,), the measured points and their noise.
+    ``samples``: the runs so far (:class:`Sample`, failed ones included); ``measured``: shape
+    (n,), the measured points; ``misfit``: as for :func:`next_value`.
     """
     good = [s for s in samples if s.ok]
     if len(good) < 2:
         return None
-    value = next_value([s.value for s in good], [s.values for s in good], measured, sigma, dof, lo, hi, log)
+    value = next_value([s.value for s in good], [s.values for s in good], measured, misfit, lo, hi, log)
     failed_there = [s for s in samples if not s.ok and _near(value, [s], rtol)]
     if failed_there:
         # a run at that value failed (a servo or the specimen gave way), which says nothing of
@@ -210,17 +210,17 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
     out = Path(out) if out else work / f"{spec.name}-calibrated.toml"
     if out.exists():
         raise InputError("--out", f"{out} exists; a calibrated case is never overwritten", "a new file name")
-    table = measurements.load(meas_csv)
+    chosen = diagnose.select_series(measurements.load(meas_csv), spec, series)     # before any run
 
     base = diagnose.baseline_variants(spec, replicates)
     first = [diagnose.effect_variant(spec, effect, parameter, v) for v in p.design_values()]
     runs = run_all(spec, base + first, work, np=np, workers=workers)
     if not runs[base[0].label].ok:
         raise RuntimeError(f"the baseline run failed: {runs[base[0].label].reason}")
-    chosen = diagnose.select_series(table, runs[base[0].label].run_dir, series)
-    evidence = diagnose.gather(chosen, runs, [v.label for v in base], quantities)
-    # one model specimen against one measured specimen: twice one specimen's variance
-    points, dof, sigma = evidence.points, evidence.baseline.shape[0] - 1.0, evidence.sigma * math.sqrt(2.0)
+    evidence = diagnose.gather(chosen, runs, base, quantities)
+    # one model specimen against one measured specimen: twice one specimen's covariance
+    points, sigma = evidence.points, evidence.sigma * math.sqrt(2.0)
+    noise = attribution.NoiseModel.from_replicates(points, evidence.baseline, mean_of=1)
 
     def sample(value: float, label: str, outcome) -> Sample:
         if not outcome.ok:
@@ -228,13 +228,13 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
         y = evidence.values.get(label)
         if y is None:           # a run the search added after the evidence was gathered
             y = attribution.simulated_at(points, compare.simulation(outcome.run_dir).cycles)
-        fit = attribution.misfit(points, y, sigma, dof)
-        return Sample(value, label, outcome.run_dir, y, fit["rms"], fit["deviance"])
+        fit = attribution.misfit(points, y, sigma)
+        return Sample(value, label, outcome.run_dir, y, fit["rms"], noise.whitened_norm2(y - points.value))
 
     samples = [sample(v.effect_parameters[effect][parameter], v.label, runs[v.label]) for v in first]
     spent = len(samples)
     while spent < max_runs:
-        value = propose(samples, points.value, sigma, dof, lo, hi, p.log, rtol)
+        value = propose(samples, points.value, noise.whitened_norm2, lo, hi, p.log, rtol)
         if value is None:
             break
         variant = diagnose.effect_variant(spec, effect, parameter, value)
@@ -247,7 +247,7 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
         raise RuntimeError(f"every calibration run of {effect} failed; see {work}")
     best = min(ok, key=lambda s: s.deviance)
     baseline_y = evidence.baseline[0]          # the case's own seed: the first replicate
-    baseline_rms = attribution.misfit(points, baseline_y, sigma, dof)["rms"]
+    baseline_rms = attribution.misfit(points, baseline_y, sigma)["rms"]
 
     calibrated = case_data(spec, Variant("calibrated", spec.seed, (effect,), {effect: {parameter: best.value}}))
     calibrated["name"] = f"{spec.name}-calibrated"
@@ -262,20 +262,20 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
                  (f"+{effect} calibrated", [*spec.effects, effect], {effect: {parameter: best.value}}, best.run_dir,
                   best.values)]
     ledger = work / LEDGER_FILE
-    append_ledger(ledger, revisions, points, sigma, dof, case_path)
+    append_ledger(ledger, revisions, points, sigma, noise, case_path)
     plot = plot_ledger(ledger, work / PLOT_FILE)
     return Calibration(effect, parameter, best.value, tuple(samples), baseline_rms, out, ledger, plot)
 
 
-def append_ledger(path: Path, revisions, points, sigma, dof: float, case_path) -> pd.DataFrame:
+def append_ledger(path: Path, revisions, points, sigma, noise, case_path) -> pd.DataFrame:
     """Add one row per revision (label, effects, parameters, run folder, its values at the
     points or None for a failed run) with the error overall and per series."""
     old = pd.read_csv(path) if path.is_file() else pd.DataFrame()
     start = int(old["revision"].max()) + 1 if not old.empty else 0
     rows = []
     for k, (label, names, params, run_dir, y) in enumerate(revisions):
-        fit = attribution.misfit(points, y, sigma, dof) if y is not None else {"rms": math.nan, "deviance": math.nan,
-                                                                               "per_series": {}}
+        fit = attribution.misfit(points, y, sigma) if y is not None else {"rms": math.nan, "per_series": {}}
+        fit["deviance"] = noise.whitened_norm2(y - points.value) if y is not None else math.nan
         row = {"revision": start + k, "label": label, "case": str(case_path), "effects": " ".join(names),
                "parameters": json.dumps(params, sort_keys=True), "run_dir": str(run_dir), "error_rms": fit["rms"],
                "deviance": fit["deviance"]}

@@ -333,7 +333,7 @@ def _names(values) -> list[str] | None:
 def _run_options(p) -> None:
     p.add_argument("--work-dir", default=None, help="where the runs go and are reused from "
                                                    "(default: runs/diagnose-<case>)")
-    p.add_argument("--replicates", type=int, default=3, help="baseline seeds for the noise floor (default 3)")
+    p.add_argument("--replicates", type=int, default=4, help="baseline seeds for the noise model (default 4)")
     p.add_argument("--np", type=int, default=1, help="MPI ranks per run (default 1)")
     p.add_argument("--workers", type=int, default=None, help="runs at a time (default: cores / np)")
     p.add_argument("--series", nargs="+", default=None, help="measured series to use (default: those matching)")
@@ -347,17 +347,22 @@ def cmd_diagnose(args) -> int:
     try:
         result = diagnose(args.measurements, args.case, effects=_names(args.effects), replicates=args.replicates,
                           work_dir=args.work_dir, np=args.np, workers=args.workers, series=_names(args.series),
-                          quantities=_names(args.quantities))
+                          quantities=_names(args.quantities), signature_seeds=args.signature_seeds,
+                          pairs=not args.no_pairs)
     except RuntimeError as exc:
         print(f"srmgen: diagnosis failed: {exc}", file=sys.stderr)
         return 1
     data = result.to_json()
-    lines = [f"{'effect':22s} {'explained':>9s} {'x default':>9s} {'dD':>8s} {'S/N':>6s}  confidence"]
-    lines += [f"{c['effect']:22s} {100 * c['explained_fraction']:8.0f}% {c['scale']:9.2g} {c['delta_deviance']:8.1f} "
-              f"{c['signal_to_noise']:6.1f}  {100 * c['confidence']:.0f} %" + ("" if c["resolvable"] else
-                                                                             "  (not resolvable)")
-              for c in data["ranking"]]
-    lines += ["", f"verdict: {data['verdict']}", data["statement"]]
+    lines = [f"{'effect':22s} {'parameter':>26s} {'explained':>9s} {'2 dlogL':>8s} {'S/N':>6s} {'P(present)':>10s}"
+             "  resolvable range"]
+    for c in data["ranking"]:
+        value = f"{c['parameter']} = {c['value']:.3g}" if c["parameter"] else "on"
+        span = (f"{c['resolvable_range'][0]:.3g}..{c['resolvable_range'][1]:.3g}" if c["resolvable_range"]
+                else "not resolvable")
+        lines.append(f"{c['effect']:22s} {value:>26s} {100 * c['explained_fraction']:8.0f}% {c['delta_deviance']:8.1f} "
+                     f"{c['signal_to_noise']:6.1f} {100 * c['confidence']:9.0f}%  {span}")
+    lines += ["", f"verdict: {' + '.join(data['verdicts']) or 'none'} (confidence {100 * data['confidence']:.0f} %)",
+              data["statement"]]
     _emit(data, args.json, lines)
     return 0
 
@@ -511,6 +516,9 @@ def build_parser() -> Parser:
     p.add_argument("measurements", metavar="MEAS.csv")
     p.add_argument("case", metavar="CASE.toml")
     p.add_argument("--effects", nargs="+", default=None, help="candidate effects (default: all the case lacks)")
+    p.add_argument("--signature-seeds", type=int, default=2,
+                   help="specimens each candidate's signature is measured on (default 2)")
+    p.add_argument("--no-pairs", action="store_true", help="weigh single effects only, not pairs acting together")
     _run_options(p)
     p.set_defaults(func=cmd_diagnose)
 

@@ -1,18 +1,24 @@
-"""Which physical effect is the model missing? Run it, compare, attribute.
+"""Which physical effect is the model missing? Run it, compare, choose among models.
 
 ``diagnose`` runs, each in its own run folder (:mod:`srmgen.ensemble`):
 
-* the baseline case at ``replicates`` seeds, whose spread is the noise floor
-  of one specimen at this scale;
-* the case with each candidate effect switched on at its default parameters,
-  at the case's own seed;
+* the baseline case at ``replicates`` seeds, whose spread is the noise of
+  one specimen at this scale (and, left out one at a time, the check of how
+  far that noise model can be trusted);
+* each candidate effect at the design values of its parameter, on the first
+  ``signature_seeds`` of those seeds: every signature is paired with the
+  baseline of its own specimen and measured on more than one specimen;
 
-then reads every run at the measured points and hands the residual and the
-signatures to :func:`post.attribution.attribute`. The work folder keeps the
-runs, so calibrating afterwards (:mod:`srmgen.calibrate`) reuses them.
+then reads every run at the measured points and hands them to
+:func:`post.attribution.attribute`, which weighs *none*, each effect alone
+and each pair by their evidence. The work folder keeps the runs, so
+calibrating afterwards (:mod:`srmgen.calibrate`) reuses them.
+:func:`diagnose_loop` repeats diagnose, add the winner, calibrate, until
+*none* wins.
 """
 from __future__ import annotations
 
+from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,7 +33,9 @@ from .ensemble import Outcome, Variant, run_all
 from .errors import InputError
 from .spec import CaseSpec, load_spec
 
-DEFAULT_REPLICATES = 3
+DEFAULT_REPLICATES = 4
+#: Specimens each signature is measured on (the first seeds of the baseline).
+SIGNATURE_SEEDS = 2
 #: Seeds of the baseline replicates: the case's seed, then these offsets from it.
 SEED_STRIDE = 7919
 
@@ -36,14 +44,21 @@ def work_dir_for(spec: CaseSpec) -> Path:
     return Path("runs") / f"diagnose-{spec.name}"
 
 
+def replicate_seeds(spec: CaseSpec, replicates: int) -> list[int]:
+    return [spec.seed + k * SEED_STRIDE for k in range(replicates)]
+
+
 def baseline_variants(spec: CaseSpec, replicates: int) -> list[Variant]:
-    return [Variant(f"baseline-s{k + 1}", spec.seed + k * SEED_STRIDE) for k in range(replicates)]
+    return [Variant(f"baseline-s{k + 1}", seed) for k, seed in enumerate(replicate_seeds(spec, replicates))]
 
 
-def effect_variant(spec: CaseSpec, effect: str, parameter: str, value: float) -> Variant:
-    """The case with ``effect`` on and ``parameter`` at ``value`` (its other parameters at default)."""
+def effect_variant(spec: CaseSpec, effect: str, parameter: str, value: float, seed: int | None = None) -> Variant:
+    """The case with ``effect`` on and ``parameter`` at ``value`` (its other parameters at default),
+    at ``seed`` (default: the case's)."""
+    seed = spec.seed if seed is None else seed
+    suffix = "" if seed == spec.seed else f"-seed{seed}"
     # a case name takes letters, digits, '-', '_', '.': no '+' of an exponent
-    return Variant(f"{effect}-{parameter}-{value:.6g}".replace("+", ""), spec.seed, (effect,),
+    return Variant(f"{effect}-{parameter}-{value:.6g}{suffix}".replace("+", ""), seed, (effect,),
                    {effect: {parameter: value}})
 
 
@@ -53,13 +68,15 @@ def first_parameter(effect: str):
     return parameters[0] if parameters else None
 
 
-def candidate_variants(spec: CaseSpec, effect: str) -> list[Variant]:
-    """An effect at the design values of its first parameter (:meth:`Parameter.design_values`):
-    a signature can change shape along the parameter, so one value is not enough."""
+def candidate_variants(spec: CaseSpec, effect: str, seeds: list[int] | None = None) -> list[Variant]:
+    """An effect at the design values of its first parameter (:meth:`Parameter.design_values`) on each
+    of ``seeds`` (default: the case's): a signature can change shape along the parameter, and one
+    specimen's signature carries that specimen's noise."""
+    seeds = seeds or [spec.seed]
     p = first_parameter(effect)
     if p is None:
-        return [Variant(effect, spec.seed, (effect,))]
-    return [effect_variant(spec, effect, p.name, v) for v in p.design_values()]
+        return [Variant(effect + ("" if s == spec.seed else f"-seed{s}"), s, (effect,)) for s in seeds]
+    return [effect_variant(spec, effect, p.name, v, s) for v in p.design_values() for s in seeds]
 
 
 def check_candidates(spec: CaseSpec, names) -> list[str]:
@@ -81,30 +98,33 @@ class Evidence:
     """The measured points and every usable run's values there."""
 
     points: Points
-    baseline: np.ndarray            # (k, n) replicate values
+    baseline: np.ndarray            # (k, n) replicate values, in the replicates' seed order
+    baseline_seeds: tuple[int, ...]  # (k,) the seed of each row
     sigma: np.ndarray               # (n,) noise of one specimen
     values: dict                    # label -> (n,) values of the other runs
     dropped_points: int             # points outside the range every run covers
 
 
-def select_series(table: pd.DataFrame, run_dir: Path, series: list[str] | None) -> pd.DataFrame:
-    """The measured series of this case: named ones, or those whose conditions match the run."""
+def select_series(table: pd.DataFrame, spec: CaseSpec, series: list[str] | None) -> pd.DataFrame:
+    """The measured series of this case: named ones, or those whose conditions match the case's.
+
+    Checked from the case alone, before any run is spent.
+    """
     if series:
         unknown = sorted(set(series) - set(table["series_id"]))
         if unknown:
             raise InputError("--series", f"{unknown[0]!r} is not in the measurements",
                              ", ".join(sorted(set(table["series_id"]))))
         return table[table["series_id"].isin(series)]
-    matching = compare.match(table, [run_dir])
-    if not matching:
-        why = "; ".join(f"{s}: {r}" for s, r in matching.unmatched_series.items())
+    matched, unmatched = compare.series_for_conditions(table, compare.spec_conditions(spec))
+    if not matched:
+        why = "; ".join(f"{s}: {r}" for s, r in unmatched.items())
         raise InputError("measurements", f"no series matches the case's conditions ({why})",
                          "measurements of this case, or name them with --series")
-    return table[table["series_id"].isin([p.series_id for p in matching])]
+    return table[table["series_id"].isin(matched)]
 
 
-def gather(table: pd.DataFrame, runs: dict[str, Outcome], baseline_labels: list[str],
-           quantities=None) -> Evidence:
+def gather(table: pd.DataFrame, runs: dict[str, Outcome], baseline: list[Variant], quantities=None) -> Evidence:
     """Read every complete run at the measured points (the common range of all of them)."""
     points = attribution.measured_points(table, quantities)
     if len(points) == 0:
@@ -117,17 +137,38 @@ def gather(table: pd.DataFrame, runs: dict[str, Outcome], baseline_labels: list[
                          "points at cycles 0..cycles of the case")
     points = points.subset(usable)
     at = {label: v[usable] for label, v in at.items()}
-    base = [label for label in baseline_labels if label in at]
+    base = [v for v in baseline if v.label in at]
     if len(base) < 2:
         raise RuntimeError(f"only {len(base)} baseline replicate(s) completed; the noise floor needs 2 or more: "
                            + "; ".join(f"{o.variant.label}: {o.reason}" for o in runs.values() if not o.ok))
-    replicates = np.array([at[label] for label in base])
+    replicates = np.array([at[v.label] for v in base])
     sigma = attribution.specimen_noise(points, replicates)
     # a quantity that no seed moves and nobody measured with an uncertainty carries no information
-    floor = np.maximum(1e-6 * np.abs(points.value), 1e-12)
-    sigma = np.maximum(sigma, floor)
-    others = {label: v for label, v in at.items() if label not in baseline_labels}
-    return Evidence(points, replicates, sigma, others, int((~usable).sum()))
+    sigma = np.maximum(sigma, np.maximum(1e-6 * np.abs(points.value), 1e-12))
+    labels = {v.label for v in baseline}
+    others = {label: v for label, v in at.items() if label not in labels}
+    return Evidence(points, replicates, tuple(v.seed for v in base), sigma, others, int((~usable).sum()))
+
+
+def signatures(evidence: Evidence, designs: dict[str, list[Variant]]) -> tuple[attribution.Signature, ...]:
+    """Each candidate's paired signature from its complete runs (a run whose specimen's baseline
+    replicate is missing is left out)."""
+    paired_row = {seed: i for i, seed in enumerate(evidence.baseline_seeds)}
+    out = []
+    for effect, variants in designs.items():
+        p = first_parameter(effect)
+        runs, paired = defaultdict(list), defaultdict(list)
+        for v in variants:
+            if v.label in evidence.values and v.seed in paired_row:
+                theta = v.effect_parameters[effect][p.name] if p is not None else 0.0
+                runs[theta].append(evidence.values[v.label])
+                paired[theta].append(evidence.baseline[paired_row[v.seed]])
+        if runs:
+            out.append(attribution.Signature.from_runs(
+                effect, p.name if p is not None else "", evidence.points,
+                {t: np.array(v) for t, v in runs.items()}, {t: np.array(v) for t, v in paired.items()},
+                p.neutral if p is not None else None, evidence.sigma ** 2))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -136,41 +177,49 @@ class Diagnosis:
     evidence: Evidence
     runs: dict
     candidates: tuple[str, ...]
-    sampled: dict                   # effect -> the Variants its signatures come from
+    signatures: tuple[attribution.Signature, ...]
 
     def best_parameters(self, effect: str) -> dict:
-        """The parameter values of the candidate's run that explains most."""
+        """The most likely value of the candidate's parameter, alone ({} for an effect without one)."""
         row = next(c for c in self.attribution.ranking if c.effect == effect)
-        return dict(self.sampled[effect][row.sample].effect_parameters.get(effect, {}))
+        return {row.parameter: row.value} if row.parameter else {}
 
     @property
     def verdict(self) -> str:
-        """The missing effect's name, or ``"none"`` when no candidate explains the residual."""
+        """The missing effect to add first, or ``"none"`` when the baseline is the most probable model."""
         return self.attribution.missing_effect or "none"
 
     def statement(self) -> str:
         a = self.attribution
         noise = ", ".join(f"{q} {s:.3g}" for q, s in self.noise_floor().items())
-        head = (f"Baseline misfit: t deviance {a.deviance:.1f} over {a.n_points} points, chi2 {a.chi2:.1f} "
-                f"(p = {a.p_value:.2g} that it is specimen noise; noise of one specimen: {noise}).")
+        head = (f"Baseline misfit: chi2 {a.chi2:.1f} over {a.n_points} points, correlations along each curve "
+                f"included (p = {a.p_value:.2g} that it is specimen noise; noise of one specimen: {noise}). "
+                f"Evidence tempered by phi = {a.phi:.2g} ({a.tempering.estimation:.2g} for a covariance from "
+                f"{self.evidence.baseline.shape[0]} replicates, {a.tempering.misspecification:.2g} from the "
+                "replicates left out in turn as measurements of the baseline).")
         failed = [f"{label} ({o.reason})" for label, o in self.runs.items() if not o.ok]
         tail = f" Runs that failed and were left out: {', '.join(failed)}." if failed else ""
         blind = [c.effect for c in a.ranking if not c.resolvable]
         if blind:
-            tail += (f" Not resolvable at this scale (signature below {attribution.RESOLVABLE_SNR:g} noise units): "
-                     f"{', '.join(blind)}.")
-        if not a.above_noise:
-            return head + " The baseline agrees with the measurements within noise: no candidate explains " \
-                          "the residual above noise." + tail
-        if self.verdict == "none":
-            best = a.ranking[0] if a.ranking else None
-            lead = f" (the best, {best.effect}, explains {100 * best.explained_fraction:.0f} %)" if best else ""
-            return head + f" The residual is above noise, but no candidate explains it{lead}." + tail
-        best = a.ranking[0]
-        at = ", ".join(f"{k} = {v:.3g}" for k, v in self.best_parameters(best.effect).items())
-        return (head + f" Missing effect: {best.effect}. Alone it explains {100 * best.explained_fraction:.0f} % "
-                f"of the residual ({best.scale:.2g} times its signature at {at or 'its defaults'}; confidence "
-                f"{100 * best.confidence:.0f} %)." + tail)
+            tail += f" Not resolvable anywhere in the range of their runs: {', '.join(blind)}."
+        best = a.best
+        if not a.claimed:
+            none = next(m for m in a.models if not m.effects)
+            lead = "" if not best.effects else (f" The most probable model, {best.name}, has {100 * best.posterior:.0f} "
+                                                f"%, below the {100 * attribution.CLAIM_LEVEL:.0f} % a claim needs.")
+            return head + f" No effect is established as missing (the baseline: {100 * none.posterior:.0f} %)." \
+                + lead + tail
+        values = ", ".join(f"{e} {self._value_text(e, t)}" for e, t in zip(best.effects, best.parameters))
+        if len(best.effects) == 1:
+            row = next(c for c in a.ranking if c.effect == best.effects[0])
+            return (head + f" Missing effect: {best.effects[0]} ({values}; confidence {100 * best.posterior:.0f} %"
+                    f"; alone it explains {100 * row.explained_fraction:.0f} % of the residual)." + tail)
+        return (head + f" Missing effects, together: {values} (confidence {100 * best.posterior:.0f} %); add "
+                f"{self.verdict} first, calibrate it, and diagnose again." + tail)
+
+    def _value_text(self, effect: str, value: float) -> str:
+        p = first_parameter(effect)
+        return f"{p.name} = {value:.3g}" if p is not None else "on"
 
     def noise_floor(self) -> dict[str, float]:
         pts, sigma = self.evidence.points, self.evidence.sigma
@@ -181,12 +230,19 @@ class Diagnosis:
         return {
             "ranking": [{**c.to_json(), "parameters": self.best_parameters(c.effect)} for c in a.ranking],
             "verdict": self.verdict,
+            "verdicts": list(a.missing_effects),
+            "confidence": a.confidence,
             "statement": self.statement(),
+            "models": [{"effects": list(m.effects), "parameters": list(m.parameters), "posterior": m.posterior,
+                        "log_evidence": m.log_evidence} for m in a.models],
             "residual_above_noise": a.above_noise,
-            "deviance": a.deviance, "chi2": a.chi2, "dof": a.dof, "n_points": a.n_points, "p_value": a.p_value,
-            "alpha": a.alpha,
+            "chi2": a.chi2, "n_points": a.n_points, "p_value": a.p_value,
+            "phi": a.phi, "phi_estimation": a.tempering.estimation,
+            "phi_misspecification": a.tempering.misspecification,
+            "loo_statistics": list(a.tempering.loo_statistics),
             "noise_floor": self.noise_floor(),
             "replicates": int(self.evidence.baseline.shape[0]),
+            "signature_seeds": min((s.seeds for s in self.signatures), default=0),
             "dropped_points": self.evidence.dropped_points,
             "candidates": list(self.candidates),
             "runs": {label: {"run_dir": str(o.run_dir), "status": o.status, "reason": o.reason}
@@ -194,9 +250,25 @@ class Diagnosis:
         }
 
 
+def check_request(table: pd.DataFrame, spec: CaseSpec, replicates: int, signature_seeds: int,
+                  quantities) -> None:
+    """Everything a diagnosis can refuse, checked before a run is spent."""
+    if not 3 <= replicates <= 100:
+        raise InputError("--replicates", f"{replicates}", "3..100 (a noise floor and its leave-one-out check)")
+    if not 1 <= signature_seeds <= replicates:
+        raise InputError("--signature-seeds", f"{signature_seeds}", f"1..{replicates} (the baseline's seeds)")
+    if quantities:
+        bad = sorted(set(quantities) - set(measurements.QUANTITIES))
+        if bad:
+            raise InputError("--quantities", f"{bad[0]!r} is unknown", ", ".join(measurements.QUANTITIES))
+        if table[table["quantity"].isin(quantities)].empty:
+            raise InputError("--quantities", "none of them is measured", ", ".join(sorted(set(table["quantity"]))))
+
+
 def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLICATES, work_dir=None,
-             np: int = 1, workers: int | None = None, series=None, quantities=None) -> Diagnosis:
-    """Run the baseline replicates and the candidates, and attribute the residual.
+             np: int = 1, workers: int | None = None, series=None, quantities=None,
+             signature_seeds: int = SIGNATURE_SEEDS, pairs: bool = True) -> Diagnosis:
+    """Run the baseline replicates and the candidates, and weigh the models.
 
     Parameters
     ----------
@@ -207,49 +279,33 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
     effects : list of str, optional
         Candidate effects (default: every effect in the library the case lacks).
     replicates : int
-        Baseline seeds (>= 2) for the noise floor.
+        Baseline seeds (>= 3) for the noise model and its leave-one-out check.
     work_dir : path, optional
         Where the runs go and are reused from (default ``runs/diagnose-<case>``).
     np, workers : int
         MPI ranks per run, runs at a time.
     series, quantities : list of str, optional
         Restrict the measured series and quantities.
+    signature_seeds : int
+        Specimens each candidate's signature is measured on.
+    pairs : bool
+        Weigh pairs of effects acting together too.
     """
     table = measurements.load(meas_csv)
     spec = load_spec(case_path)
-    if replicates < 2:
-        raise InputError("--replicates", f"{replicates}", ">= 2 (the noise floor needs a spread)")
-    if quantities:
-        bad = sorted(set(quantities) - set(measurements.QUANTITIES))
-        if bad:
-            raise InputError("--quantities", f"{bad[0]!r} is unknown", ", ".join(measurements.QUANTITIES))
+    check_request(table, spec, replicates, signature_seeds, quantities)
     default_candidates = [e for e in effect_library.available() if e not in spec.effects]
     names = check_candidates(spec, effects or default_candidates)
+    table = select_series(table, spec, series)
     base = baseline_variants(spec, replicates)
-    designs = {name: candidate_variants(spec, name) for name in names}
+    seeds = [v.seed for v in base[:signature_seeds]]
+    designs = {name: candidate_variants(spec, name, seeds) for name in names}
     variants = base + [v for vs in designs.values() for v in vs]
     runs = run_all(spec, variants, work_dir or work_dir_for(spec), np=np, workers=workers)
     first = runs[base[0].label]
     if not first.ok:
         raise RuntimeError(f"the baseline run failed: {first.reason} ({first.run_dir})")
-    table = select_series(table, first.run_dir, series)
-    evidence = gather(table, runs, [v.label for v in base], quantities)
-    sampled = {name: [v for v in vs if v.label in evidence.values] for name, vs in designs.items()}
-    sampled = {name: vs for name, vs in sampled.items() if vs}
-    return Diagnosis(attribute(evidence, sampled), evidence, runs, tuple(names), sampled)
-
-
-def attribute(evidence: Evidence, sampled: dict) -> attribution.Attribution:
-    """Residual and signatures (one row per sampled run of each candidate) to the ranking.
-
-    The residual is measured against the mean of the replicates; a signature is a candidate run
-    minus the replicate at its own seed (the case's, the first): the same prepared specimen with
-    and without the effect, so the specimen's own deviation from the mean is not taken for part of
-    the effect (it was: a run of an effect that does nothing, scaled up, fitted specimen noise).
-    """
-    baseline = evidence.baseline.mean(axis=0)
-    same_specimen = evidence.baseline[0]
-    signatures = {name: np.array([evidence.values[v.label] - same_specimen for v in vs])
-                  for name, vs in sampled.items()}
-    return attribution.attribute(evidence.points.value - baseline, signatures, evidence.sigma,
-                                 replicates=evidence.baseline.shape[0])
+    evidence = gather(table, runs, base, quantities)
+    found = signatures(evidence, designs)
+    result = attribution.attribute(evidence.points, evidence.points.value, evidence.baseline, found, pairs=pairs)
+    return Diagnosis(result, evidence, runs, tuple(names), found)

@@ -1,87 +1,163 @@
-"""post.attribution on vectors whose answer is known in closed form."""
+"""post.attribution on vectors whose answer is known: Gaussian draws from a known covariance."""
+import math
+
 import numpy as np
 import pandas as pd
 import pytest
 
 from post import attribution
-from post.attribution import Points
+from post.attribution import NoiseModel, Points, Signature
+
+CYCLES = np.arange(1, 21, dtype=float)
+QUANTITIES = ("plastic_axial_strain", "resilient_axial_strain")
 
 
-def points(n_per_quantity=4, quantities=("plastic_axial_strain", "resilient_axial_strain")):
-    q = np.repeat(quantities, n_per_quantity)
-    cycle = np.tile(np.arange(1, n_per_quantity + 1, dtype=float), len(quantities))
+def points(cycles=CYCLES, quantities=QUANTITIES):
+    q = np.repeat(quantities, len(cycles))
+    cycle = np.tile(cycles, len(quantities))
     return Points(np.array(["s"] * len(q)), q, cycle, np.zeros(len(q)), np.zeros(len(q)))
 
 
-def test_one_signature_explains_its_own_multiple_exactly():
-    rng = np.random.default_rng(1)
-    s = rng.normal(size=12)
-    result = attribution.attribute(2.5 * s, {"a": s, "b": rng.normal(size=12)}, np.full(12, 0.2), replicates=3)
-    top = result.ranking[0]
-    assert top.effect == "a"
-    assert top.scale == pytest.approx(2.5)
-    assert top.explained_fraction == pytest.approx(1.0)
-    assert result.missing_effect == "a"
+def correlated(pts, sd, length, size, rng):
+    """``size`` draws (size, n): per quantity exp(-|ln N_i - ln N_j| / length) correlation, sd per point."""
+    out = np.zeros((size, len(pts)))
+    for idx in pts.blocks():
+        x = np.log(pts.cycle[idx])
+        cov = np.outer(sd[idx], sd[idx]) * np.exp(-np.abs(x[:, None] - x[None, :]) / length)
+        out[:, idx] = rng.multivariate_normal(np.zeros(len(idx)), cov, size=size)
+    return out
 
 
-def test_best_scale_minimises_the_t_deviance_like_a_brute_force_search():
-    rng = np.random.default_rng(2)
-    s = rng.normal(size=20)
-    r = 1.7 * s + rng.standard_t(2, size=20)
-    a = attribution.best_scale(r, s, dof=2.0)
-    grid = np.linspace(0, 5, 50001)
-    brute = grid[np.argmin([attribution.deviance(r - g * s, 2.0) for g in grid])]
-    assert a == pytest.approx(brute, abs=2e-4)
-    c = attribution.attribute(r, {"x": s}, np.ones(20), replicates=3).ranking[0]
-    scale = np.sqrt(1 + 1 / 3)      # one specimen against the mean of three
-    a_w = attribution.best_scale(r / scale, s / scale, dof=2.0)
-    d0 = attribution.deviance(r / scale, 2.0)
-    assert c.scale == pytest.approx(a_w)
-    assert c.explained_fraction == pytest.approx((d0 - attribution.deviance((r - a_w * s) / scale, 2.0)) / d0)
+def signature(effect, pts, shape, nodes=(0.1, 0.2, 0.4), neutral=0.0, seeds=2, noise=0.0, rng=None):
+    """A signature linear in its parameter: value(theta) = theta * shape (per point)."""
+    values = {t: np.array([t * shape + (noise * rng.normal(size=len(pts)) if noise else 0.0) for _ in range(seeds)])
+              for t in nodes}
+    paired = {t: np.zeros((seeds, len(pts))) for t in nodes}
+    return Signature.from_runs(effect, "theta", pts, values, paired, neutral, np.full(len(pts), 1e-12))
 
 
-def test_one_collapsed_point_does_not_outweigh_a_consistent_signal():
-    """A specimen event 40 noise units off at one point, on top of an effect that shifts
-    eight points by 6 units: the effect that explains the eight points ranks first, the one that
-    only chases the outlier does not (a normal law would rank them the other way)."""
-    n = 12
-    r = np.zeros(n)
-    r[:8] = -6.0
-    r[10] = 40.0
-    steady = np.zeros(n)
-    steady[:8] = -6.0
-    chaser = np.zeros(n)
-    chaser[10] = 40.0
-    result = attribution.attribute(r * np.sqrt(1 + 1 / 3), {"steady": steady * np.sqrt(1 + 1 / 3),
-                                                            "chaser": chaser * np.sqrt(1 + 1 / 3)},
-                                   np.ones(n), replicates=3)
-    assert result.ranking[0].effect == "steady"
-    assert (r[:8] ** 2).sum() < r[10] ** 2      # by chi-square the chaser would win
-
-
-def test_an_effect_pointing_the_wrong_way_explains_nothing():
-    s = np.ones(8)
-    c = attribution.attribute(-3 * s, {"x": s}, np.ones(8), replicates=3).ranking[0]
-    assert c.scale == 0.0 and c.explained_fraction == 0.0 and not c.significant
-
-
-def test_pure_noise_is_not_above_the_noise_floor():
+def test_the_correlation_length_of_the_replicates_is_recovered():
     rng = np.random.default_rng(3)
-    n, k = 30, 3
-    sigma = np.full(n, 2e-4)
-    # one specimen against the mean of k others: variance sigma^2 (1 + 1/k)
-    residual = rng.normal(size=n) * sigma * np.sqrt(1 + 1 / k)
-    result = attribution.attribute(residual, {"x": rng.normal(size=n) * sigma * 10}, sigma, replicates=k)
-    assert not result.above_noise and result.missing_effect is None
-    assert result.chi2 == pytest.approx(float(((residual / (sigma * np.sqrt(1 + 1 / k))) ** 2).sum()))
-
-
-def test_specimen_noise_pools_the_replicate_variance_per_quantity():
     pts = points()
+    for length in (0.3, 2.0, 10.0):
+        replicates = correlated(pts, np.full(len(pts), 1.0), length, 40, rng)
+        model = NoiseModel.from_replicates(pts, replicates)
+        for fitted in model.length.values():
+            assert length / 2 <= fitted <= 2 * length, (length, model.length)
+        np.testing.assert_allclose(model.sd, 1.0, rtol=0.35)
+
+
+def test_a_signature_is_linear_between_its_nodes_zero_at_neutral_and_never_extrapolated():
+    pts = points()
+    shape = np.linspace(1.0, 2.0, len(pts))
+    sig = signature("a", pts, shape)
+    np.testing.assert_allclose(sig.nodes, [0.0, 0.1, 0.2, 0.4])
+    np.testing.assert_allclose(sig.at(0.0)[0], 0.0)
+    np.testing.assert_allclose(sig.at(0.05)[0], 0.05 * shape)
+    np.testing.assert_allclose(sig.at(0.3)[0], 0.3 * shape)
+    np.testing.assert_allclose(sig.at(4.0)[0], 0.4 * shape)           # clipped at the outermost run
+    grid = sig.grid(7)                                                 # two grid steps per segment
+    np.testing.assert_allclose(grid, [0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4])
+
+
+def test_a_signature_measured_on_two_specimens_carries_the_variance_of_their_mean():
+    rng = np.random.default_rng(5)
+    pts = points()
+    sig = signature("a", pts, np.ones(len(pts)), seeds=2, noise=0.5, rng=rng)
+    # the variance of the mean of two differences: about 0.25 / 2 after smoothing along the curve
+    assert 0.02 < float(np.median(sig.variance[1:])) < 0.4
+    assert np.all(sig.variance[0] == 0)                                # the neutral node is exact
+
+
+# two effects of different shapes: one grows along both curves, one shifts the second curve only
+SHAPES = {"a": np.tile(np.linspace(4.0, 12.0, len(CYCLES)), 2),
+          "b": np.concatenate([np.zeros(len(CYCLES)), np.full(len(CYCLES), 15.0)])}
+
+
+def _case(rng, pts, hidden, theta, k=4, sd=1.0, length=2.0):
+    sigs = tuple(signature(e, pts, shape) for e, shape in SHAPES.items())
+    sds = np.full(len(pts), sd)
+    replicates = correlated(pts, sds, length, k, rng)
+    truth = correlated(pts, sds, length, 1, rng)[0]
+    if hidden:
+        truth = truth + theta * SHAPES[hidden]
+    return attribution.attribute(pts, truth, replicates, sigs)
+
+
+def test_a_hidden_effect_inside_its_range_is_named_with_its_parameter():
+    """Eight draws (replicates, measured specimen) per hidden effect: nearly always named, its
+    parameter near the truth, with a confidence that is not a guess."""
+    rng = np.random.default_rng(11)
+    pts = points()
+    for hidden, theta in (("a", 0.3), ("b", 0.35)):
+        results = [_case(rng, pts, hidden, theta) for _ in range(8)]
+        right = [r for r in results if r.missing_effect == hidden]
+        assert len(right) >= 7, [[(m.name, round(m.posterior, 2)) for m in r.models[:2]] for r in results]
+        for r in right:
+            top = next(c for c in r.ranking if c.effect == hidden)
+            assert abs(top.value - theta) <= 0.15 and top.resolvable and top.significant
+        assert np.mean([r.confidence for r in right]) > 0.7
+
+
+def test_noise_alone_is_rarely_taken_for_an_effect():
+    """Forty null cases drawn from the noise model itself: the baseline wins nearly always,
+    and never with a confident wrong claim."""
+    rng = np.random.default_rng(12)
+    pts = points()
+    claims = [_case(rng, pts, None, 0.0) for _ in range(40)]
+    wrong = [r for r in claims if r.missing_effects]
+    assert len(wrong) <= 4
+    assert all(r.confidence < 0.9 for r in wrong)
+
+
+def test_two_effects_together_are_found_as_a_pair():
+    rng = np.random.default_rng(13)
+    pts = points()
+    sigs = tuple(signature(e, pts, shape) for e, shape in SHAPES.items())
+    found = []
+    for _ in range(6):
+        replicates = correlated(pts, np.ones(len(pts)), 2.0, 4, rng)
+        truth = correlated(pts, np.ones(len(pts)), 2.0, 1, rng)[0] + 0.3 * SHAPES["a"] + 0.3 * SHAPES["b"]
+        result = attribution.attribute(pts, truth, replicates, sigs)
+        found.append(set(result.missing_effects) == {"a", "b"} and result.missing_effect in ("a", "b"))
+    assert sum(found) >= 4            # the issue's bar for two effects: both found in 2 of 3
+
+
+def test_points_of_one_curve_are_not_counted_as_independent():
+    """A whole curve shifted by one specimen sd is one sd of evidence when the curve is one rigid
+    mode (long correlation), twenty when its points are independent."""
+    rng = np.random.default_rng(14)
+    pts = points(quantities=("plastic_axial_strain",))
+    shift = np.ones(len(pts))
+    rigid = NoiseModel.from_replicates(pts, correlated(pts, np.ones(len(pts)), 50.0, 60, rng))
+    loose = NoiseModel.from_replicates(pts, correlated(pts, np.ones(len(pts)), 0.05, 60, rng))
+    assert rigid.whitened_norm2(shift) < 3.0
+    assert loose.whitened_norm2(shift) > 10.0
+
+
+def test_overconfidence_the_noise_model_misses_is_measured_by_leaving_replicates_out():
+    """Replicates whose four quantities move together (a correlation the per-curve model ignores, so
+    it counts one specimen's shift four times) along a candidate's signature make the leave-one-out
+    ratios large: misspecification well above 1, and above that of honest replicates."""
+    rng = np.random.default_rng(15)
+    pts = points(quantities=("plastic_axial_strain", "resilient_axial_strain", "volumetric_strain", "porosity"))
+    shape = np.ones(len(pts))
+    sigs = (signature("a", pts, shape, nodes=(1.0, 2.0, 4.0, 8.0)),)
+    common = 2.0 * np.where(np.arange(8) % 2, 1.0, -1.0)[:, None] * shape     # +-2 sd, all curves at once
+    replicates = common + 0.05 * rng.normal(size=(8, len(pts)))
+    temper = attribution.tempering(pts, replicates, sigs)
+    assert len(temper.loo_statistics) == 8
+    assert temper.misspecification > 1.5
+    honest = correlated(pts, np.ones(len(pts)), 50.0, 8, rng)
+    assert attribution.tempering(pts, honest, sigs).misspecification < temper.misspecification
+
+
+def test_specimen_noise_smooths_the_replicate_variance_along_each_curve():
+    pts = points(cycles=np.array([1.0, 1.0, 1.0, 1.0]))        # one cycle: the smoothing averages all
     replicates = np.array([[0, 0, 0, 0, 1, 1, 1, 1], [2, 2, 2, 2, 1, 3, 1, 3]], dtype=float)
     sigma = attribution.specimen_noise(pts, replicates)
     # plastic: every point varies by 2 (variance 2), resilient: half vary by 0, half by 2 (mean variance 1)
-    np.testing.assert_allclose(sigma, [np.sqrt(2)] * 4 + [1.0] * 4)
+    np.testing.assert_allclose(sigma, [math.sqrt(2)] * 4 + [1.0] * 4)
 
 
 def test_simulated_values_interpolate_in_n_and_stop_at_the_runs_range():

@@ -14,7 +14,11 @@ from srmgen.calibrate import Sample, propose
 
 N_POINTS = 4
 SIGMA = np.full(N_POINTS, 0.01)
-DOF = 2.0
+
+
+def misfit(residuals):
+    """Independent points of noise SIGMA: the squared residual in noise units, per column."""
+    return np.sum((residuals / SIGMA[:, None]) ** 2, axis=0)
 
 
 def sample(value, truth, ok=True):
@@ -22,12 +26,12 @@ def sample(value, truth, ok=True):
         return Sample(value, f"v{value}", Path("."), None, math.inf, math.inf)
     z = (np.full(N_POINTS, value) - truth) / SIGMA
     return Sample(value, f"v{value}", Path("."), np.full(N_POINTS, value), float(np.sqrt(np.mean(z ** 2))),
-                  float((DOF + 1) * np.log1p(z ** 2 / DOF).sum()))
+                  float(np.sum(z ** 2)))
 
 
 def step(values, truth, failed=()):
     samples = [sample(v, truth) for v in values] + [sample(v, truth, ok=False) for v in failed]
-    return propose(samples, np.full(N_POINTS, truth), SIGMA, DOF, 0.0, 0.8, False, 0.05)
+    return propose(samples, np.full(N_POINTS, truth), misfit, 0.0, 0.8, False, 0.05)
 
 
 def test_inside_the_sampled_range_it_goes_to_the_interpolated_minimum():

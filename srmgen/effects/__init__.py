@@ -47,6 +47,7 @@ class Parameter:
     unit: str
     doc: str
     log: bool = False          # calibration searches log(value): the value spans decades
+    neutral: float | None = None   # the value at which the effect is absent (the baseline), if any
 
     def search_bounds(self) -> tuple[float, float]:
         """Bounds a calibration searches in; a log parameter bounded by 0 starts at default / 100."""

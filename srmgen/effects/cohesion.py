@@ -14,7 +14,8 @@ cohesion acts from the start of loading (the specimen is prepared dry), so
 runs with and without it load the same packing.
 """
 PARAMETERS = (
-    Parameter("energy_density_j_m3", 3e5, 0.0, 1e8, "J/m^3", "cohesion energy density of soil-soil contacts", log=True),
+    Parameter("energy_density_j_m3", 3e5, 0.0, 1e8, "J/m^3", "cohesion energy density of soil-soil contacts", log=True,
+              neutral=0.0),
 )
 
 

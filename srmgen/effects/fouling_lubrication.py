@@ -16,7 +16,7 @@ the dry friction, so runs with and without the effect load the same packing.
 """
 PARAMETERS = (
     Parameter("friction_loss", 0.2, 0.0, 0.7, "-", "fraction of the dry friction coefficient that fouled grain-grain "
-              "contacts lose"),
+              "contacts lose", neutral=0.0),
 )
 
 

@@ -18,7 +18,8 @@ prepared with the baseline damping, so runs with and without the effect load
 the same packing.
 """
 PARAMETERS = (
-    Parameter("factor", 2.0, 0.05, 3.3, "-", "multiplier on gamma_n and gamma_t (3.3 x 0.3 is critical)", log=True),
+    Parameter("factor", 2.0, 0.05, 3.3, "-", "multiplier on gamma_n and gamma_t (3.3 x 0.3 is critical)", log=True,
+              neutral=1.0),
 )
 
 

@@ -15,7 +15,7 @@ the specimen is prepared without it (mu_r = 0), so runs with and without the
 effect load the same packing.
 """
 PARAMETERS = (
-    Parameter("coefficient", 0.1, 0.0, 1.0, "-", "rolling friction coefficient mu_r of every pair"),
+    Parameter("coefficient", 0.1, 0.0, 1.0, "-", "rolling friction coefficient mu_r of every pair", neutral=0.0),
 )
 
 

@@ -22,7 +22,8 @@ at the start of loading instead, the settlement came as a jump the servos
 could not follow (sigma3 lost by 19 % at a loss of 0.3).
 """
 PARAMETERS = (
-    Parameter("stiffness_loss", 0.25, 0.0, 0.6, "-", "fraction of kn and kt that contacts with a soil grain lose"),
+    Parameter("stiffness_loss", 0.25, 0.0, 0.6, "-", "fraction of kn and kt that contacts with a soil grain lose",
+              neutral=0.0),
 )
 
 

@@ -183,12 +183,13 @@ def propose(samples, measured, misfit, lo: float, hi: float, log: bool, rtol: fl
 def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, work_dir=None, np: int = 1,
               workers: int | None = None, replicates: int = diagnose.DEFAULT_REPLICATES,
               max_runs: int = DEFAULT_MAX_RUNS, rtol: float = 0.05, out=None, series=None,
-              quantities=None) -> Calibration:
+              quantities=None, initial: float | None = None) -> Calibration:
     """Fit ``parameter`` of ``effect`` (default: its first) and write the calibrated case.
 
-    The baseline replicates and the default-parameter run are the ones
+    The baseline replicates and the design runs are the ones
     :func:`srmgen.diagnose.diagnose` makes, so after a diagnosis in the same
-    ``work_dir`` they are reused.
+    ``work_dir`` they are reused. ``initial``: a value to run first as well
+    (the diagnosis' most likely one), within the search bounds.
     """
     spec = load_spec(case_path)
     library = effect_library.available()
@@ -213,7 +214,10 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
     chosen = diagnose.select_series(measurements.load(meas_csv), spec, series)     # before any run
 
     base = diagnose.baseline_variants(spec, replicates)
-    first = [diagnose.effect_variant(spec, effect, parameter, v) for v in p.design_values()]
+    values = list(p.design_values())
+    if initial is not None and lo <= initial <= hi and not any(abs(initial - v) <= rtol * abs(v) for v in values):
+        values.append(initial)
+    first = [diagnose.effect_variant(spec, effect, parameter, v) for v in values]
     runs = run_all(spec, base + first, work, np=np, workers=workers)
     if not runs[base[0].label].ok:
         raise RuntimeError(f"the baseline run failed: {runs[base[0].label].reason}")

@@ -344,6 +344,8 @@ def _run_options(p) -> None:
 def cmd_diagnose(args) -> int:
     from .diagnose import diagnose
 
+    if args.max_effects != 1:
+        return _diagnose_loop(args)
     try:
         result = diagnose(args.measurements, args.case, effects=_names(args.effects), replicates=args.replicates,
                           work_dir=args.work_dir, np=args.np, workers=args.workers, series=_names(args.series),
@@ -363,6 +365,27 @@ def cmd_diagnose(args) -> int:
                      f"{c['signal_to_noise']:6.1f} {100 * c['confidence']:9.0f}%  {span}")
     lines += ["", f"verdict: {' + '.join(data['verdicts']) or 'none'} (confidence {100 * data['confidence']:.0f} %)",
               data["statement"]]
+    _emit(data, args.json, lines)
+    return 0
+
+
+def _diagnose_loop(args) -> int:
+    from .loop import diagnose_loop
+
+    try:
+        result = diagnose_loop(args.measurements, args.case, max_effects=args.max_effects, effects=_names(args.effects),
+                               work_dir=args.work_dir, replicates=args.replicates, np=args.np, workers=args.workers,
+                               series=_names(args.series), quantities=_names(args.quantities),
+                               signature_seeds=args.signature_seeds, pairs=not args.no_pairs)
+    except RuntimeError as exc:
+        print(f"srmgen: diagnosis failed: {exc}", file=sys.stderr)
+        return 1
+    data = result.to_json()
+    lines = [f"round {k}: {r['diagnosis']['verdict']} (confidence {100 * r['diagnosis']['confidence']:.0f} %)"
+             + (f" -> {r['calibration']['parameter']} = {r['calibration']['value']:.4g}" if r["calibration"] else "")
+             for k, r in enumerate(data["rounds"], start=1)]
+    lines += [f"effects added: {', '.join(f['effect'] for f in data['found']) or 'none'}",
+              f"final case: {data['case_file']}"]
     _emit(data, args.json, lines)
     return 0
 
@@ -519,6 +542,8 @@ def build_parser() -> Parser:
     p.add_argument("--signature-seeds", type=int, default=2,
                    help="specimens each candidate's signature is measured on (default 2)")
     p.add_argument("--no-pairs", action="store_true", help="weigh single effects only, not pairs acting together")
+    p.add_argument("--max-effects", type=int, default=1,
+                   help="rounds of diagnose, add the winner, calibrate it, diagnose again (default 1: diagnose only)")
     _run_options(p)
     p.set_defaults(func=cmd_diagnose)
 

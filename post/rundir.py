@@ -190,6 +190,10 @@ class CycleState:
         Particle-wall contacts (``wall=True`` table).
     z_bottom_m, z_top_m : float
         Platen planes from the mesh dump.
+    period, origin : numpy.ndarray or None
+        Box lengths along periodic axes (0 along the others) and the box's
+        lower corner of a periodic cell, for minimum-image branch vectors,
+        unwrapped displacements and periodic images; None for the cylinder.
     """
 
     cycle: int
@@ -199,6 +203,8 @@ class CycleState:
     walls: pd.DataFrame
     z_bottom_m: float
     z_top_m: float
+    period: np.ndarray | None = None
+    origin: np.ndarray | None = None      # the periodic cell's lower corner
 
 
 def read_cycle(cycle: int, files: dict) -> CycleState:
@@ -214,7 +220,8 @@ def read_cycle(cycle: int, files: dict) -> CycleState:
                          "dumps of one cycle written at the same step")
     z_bottom, z_top = platen_planes(files["mesh"])
     return CycleState(cycle, particles.timestep, particles.data, contact_table(pairs),
-                      contact_table(walls, wall=True), z_bottom, z_top)
+                      contact_table(walls, wall=True), z_bottom, z_top,
+                      *((particles.period, particles.bounds[:, 0]) if particles.periodic.any() else (None, None)))
 
 
 def platen_planes(mesh_path) -> tuple[float, float]:
@@ -250,7 +257,7 @@ def solid_volume(state: CycleState) -> tuple[float, float]:
     """
     ids = state.particles["id"].to_numpy()
     radius = state.particles["radius"].to_numpy(dtype=float)
-    lenses, _ = overlap_lenses(state.contacts, ids, radius) if len(state.contacts) else (np.zeros(0), None)
+    lenses, _ = overlap_lenses(state.contacts, ids, radius, state.period) if len(state.contacts) else (np.zeros(0), None)
     deepest = state.walls.groupby(["mesh_id", "particle_id"], sort=False)["delta"].max()
     particle = deepest.index.get_level_values("particle_id").to_numpy()
     caps = cap_volume(radius[index_of(ids, particle)], np.clip(deepest.to_numpy(), 0.0, None))
@@ -267,8 +274,8 @@ def network_metrics(state: CycleState) -> dict:
            "mechanical_coordination_number": z_mech, "rattlers": rattlers}
     if not len(contacts):
         return out
-    normals = contact_normals(contacts)
-    force = normal_force_magnitude(contacts)
+    normals = contact_normals(contacts, state.period)
+    force = normal_force_magnitude(contacts, state.period)
     fabric, weighted = satake_fabric(normals), force_weighted_fabric(normals, force)
     eigen, weighted_eigen = principal(fabric)[0], principal(weighted)[0]
     split = strong_weak_split(normals, force)
@@ -290,7 +297,7 @@ def stress_metrics(state: CycleState, volume_m3: float, wall: dict) -> dict:
     ``sig_lateral_pa`` (panel forces / panel areas) at the dump step. The
     lateral Love-Weber stress is the mean of its xx and yy components.
     """
-    sigma = love_weber_stress(state.contacts, volume_m3, state.walls)
+    sigma = love_weber_stress(state.contacts, volume_m3, state.walls, state.period)
     axial, lateral = float(sigma[2, 2]), float(0.5 * (sigma[0, 0] + sigma[1, 1]))
     return {
         "love_weber_stress_pa": sigma, "love_weber_axial_pa": axial, "love_weber_lateral_pa": lateral,
@@ -429,7 +436,7 @@ def analyse(run: RunFolder) -> Analysis:
             states.append({"step": state.step, "z_top_m": state.z_top_m, "z_bottom_m": state.z_bottom_m,
                            "sig_axial_pa": row["platen_axial_stress_pa"]})
         if k in wanted:
-            step_maps[k] = displacements(previous.particles, state.particles)
+            step_maps[k] = displacements(previous.particles, state.particles, state.period)
         first = state if first is None else first
         previous = state
         rows.append(row)
@@ -591,10 +598,12 @@ def porosity_maps(run: RunFolder, first: CycleState, last: CycleState, areas_m2:
     radius = probe_radius(run.specimen_radius_m)
     maps = []
     for state in (first, last) if last.cycle != first.cycle else (first,):
-        cell_r = math.sqrt(areas_m2[state.cycle] / math.pi)
+        # the equivalent cylinder's radius; a periodic cell's square half side
+        cell_r = math.sqrt(areas_m2[state.cycle] / math.pi) if state.period is None else 0.5 * state.period[0]
         bounds = (-cell_r, cell_r, -cell_r, cell_r, state.z_bottom_m, state.z_top_m)
         centres, (h, v) = section_grid(bounds, probe_radius=radius, plane="xz", offset=0.0)
-        maps.append((state, h, v, local_porosity(state.particles, centres, radius, state.contacts)))
+        maps.append((state, h, v, local_porosity(state.particles, centres, radius, state.contacts, state.period,
+                                                    state.origin)))
     low = min(float(np.nanmin(m[3])) for m in maps)
     high = max(float(np.nanmax(m[3])) for m in maps)
     scaled = (f"the study's 9 mm scaled to {PROBE_RADIUS_FRACTION:g} of the {1e3 * run.specimen_radius_m:g} mm "
@@ -618,7 +627,7 @@ def _with_radius(moved: pd.DataFrame, particles: pd.DataFrame) -> pd.DataFrame:
 def displacement_maps(first: CycleState, last: CycleState, steps: dict, out_dir: Path) -> list[dict]:
     """Displacement maps on the xz section: cycle 0 to the last cycle, then selected single cycles."""
     out = []
-    total = _with_radius(displacements(first.particles, last.particles), last.particles)
+    total = _with_radius(displacements(first.particles, last.particles, last.period), last.particles)
     path = plots.displacement_map(total, out_dir / f"displacement_c{first.cycle}_c{last.cycle}.png", plane="xz",
                                   offset_m=0.0, title=f"Displacement, N = {first.cycle} to {last.cycle}")
     out.append(_entry(path, out_dir, f"Displacement, cycles {first.cycle} to {last.cycle}",
@@ -645,8 +654,8 @@ def contact_roses(first: CycleState, last: CycleState, out_dir: Path) -> list[di
     for state in (first, last):
         if not len(state.contacts):
             continue
-        normals = contact_normals(state.contacts)
-        force = normal_force_magnitude(state.contacts)
+        normals = contact_normals(state.contacts, state.period)
+        force = normal_force_magnitude(state.contacts, state.period)
         edges, mean = orientation_rose(normals, "xz", ROSE_BINS, weights=force, statistic="mean")
         path = plots.contact_rose(edges, mean, out_dir / f"rose_c{state.cycle}.png",
                                   title=f"Mean normal contact force, N = {state.cycle}")
@@ -727,7 +736,7 @@ def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:
     root = out_dir.parent
     files = []
     for state in (first, last) if last.cycle != first.cycle else (first,):
-        moved = displacements(first.particles, state.particles)
+        moved = displacements(first.particles, state.particles, state.period)
         path = vtk.write_particles(state.particles, out_dir / f"particles_c{state.cycle}.vtu", displacement=moved)
         files.append(_entry(path, root, f"Particles, N = {state.cycle}",
                             f"{len(state.particles)} particles at the end of cycle {state.cycle}: radius, type, "

@@ -218,6 +218,7 @@ class DeckInputs:
     insertion_packing_fraction: float = 0.30
     timestep_safety: float = 0.5
     coordination: float = 6.0
+    cell: str = "cylinder"                  # "periodic": srmgen.periodic (no lateral walls)
 
     def __post_init__(self) -> None:
         if not self.name or any(c.isspace() for c in self.name):
@@ -259,6 +260,8 @@ class DeckInputs:
             raise ValueError("n_panels must be >= 3")
         if not self.prep_friction_scales or self.prep_friction_scales[0] != 1.0:
             raise ValueError("prep_friction_scales must start at 1.0")
+        if self.cell not in ("cylinder", "periodic"):
+            raise ValueError(f"cell must be 'cylinder' or 'periodic', got {self.cell!r}")
 
     def pair(self, i: int, j: int) -> ContactPair:
         return self.contact[(i, j)] if (i, j) in self.contact else self.contact[(j, i)]
@@ -548,9 +551,8 @@ def render_bare(inputs: DeckInputs, restart: str, steps: int) -> str:
                                                  steps=steps, **_contact_context(inputs))
 
 
-def render(inputs: DeckInputs) -> tuple[str, Plan]:
-    """The deck text and its derived numbers."""
-    p = plan(inputs)
+def render_context(inputs: DeckInputs, p: Plan) -> dict:
+    """Template variables of a cell deck: contact tables, classes, panels, hooks."""
     seeds = _seed_stream(inputs.seed)
     # Stones first, then soil: the soil fills the voids between stones.
     ordered = sorted(inputs.particle_classes, key=lambda pc: (pc.phase != "stone",))
@@ -569,7 +571,7 @@ def render(inputs: DeckInputs) -> tuple[str, Plan]:
             "cos": 0.0 if abs(c) < 1e-15 else c, "sin": 0.0 if abs(s) < 1e-15 else s,
             "com": (g.radius_m * c, g.radius_m * s, g.panel_z_mid_m),
         })
-    ctx = {
+    return {
         **_contact_context(inputs),
         "inp": inputs, "plan": p, "classes": classes, "panels": panels,
         "pairs": [(i, j) for i in range(1, n + 1) for j in range(1, n + 1)],
@@ -579,7 +581,12 @@ def render(inputs: DeckInputs) -> tuple[str, Plan]:
         "hist": history_columns(g.n_panels),
         "dump_cycle_condition": " || ".join(f"${{c}} == {c}" for c in sorted(set(inputs.dump_cycles))),
     }
-    text = environment().get_template("in.triaxial.j2").render(**ctx)
+
+
+def render(inputs: DeckInputs) -> tuple[str, Plan]:
+    """The deck text and its derived numbers (the cylinder cell)."""
+    p = plan(inputs)
+    text = environment().get_template("in.triaxial.j2").render(**render_context(inputs, p))
     return text, p
 
 
@@ -588,14 +595,24 @@ def write_deck(inputs: DeckInputs, out_dir: str | Path) -> list[Path]:
 
     Returns the written paths (deck first).  Only ``out_dir`` is touched;
     the output folders the run fills (``dumps/``, ``restart/``) are made by
-    the deck itself.
+    the deck itself.  A periodic cell (``inputs.cell``) is written by
+    :func:`srmgen.periodic.write_deck`.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if inputs.cell == "periodic":
+        from . import periodic
+        return periodic.write_deck(inputs, out)
     text, p = render(inputs)
     deck = out / DECK_NAME
     deck.write_text(text, encoding="ascii")
     paths = [deck] + walls.write_cell(p.geometry, out / "meshes")
+    return paths + write_extra_files(inputs, out)
+
+
+def write_extra_files(inputs: DeckInputs, out: Path) -> list[Path]:
+    """The data files the particle kinds need (e.g. clump sphere lists) under ``out``."""
+    paths = []
     for pc in inputs.particle_classes:
         for rel, content in PARTICLE_KINDS[pc.kind].extra_files(pc).items():
             path = out / rel

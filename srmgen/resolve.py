@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from . import contact, deck, effects, specimen, timestep
+from . import contact, deck, effects, periodic, specimen, timestep
 from .spec import CaseSpec
 
 DAMPING_RATIO = 0.3
@@ -64,4 +64,6 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     # Effects act before the packing is built: LIGGGHTS cannot switch to a
     # contact model with other history on a restart.
     inputs = effects.apply_all(inputs, spec.effects, spec.effect_parameters)
+    if spec.cell == "periodic":      # after the effects: they may turn stones into clumps
+        inputs = periodic.configure(inputs)
     return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deck.plan(inputs).timestep)

@@ -82,6 +82,7 @@ class CaseSpec:
     dump_cycles: tuple[int, ...] = ()
     effects: tuple[str, ...] = ()
     effect_parameters: dict = field(default_factory=dict)
+    cell: str = "cylinder"     # "periodic": x, y periodic, no lateral wall (srmgen.periodic)
 
     def to_dict(self) -> dict:
         """Fully resolved spec as plain data (TOML/JSON writable), defaults filled in."""
@@ -98,7 +99,8 @@ TOP_KEYS = {"name", "seed", "cycles", "effects", "material", "loading", "specime
 MATERIAL_KEYS = {"gradation", "rock_content_percent", "n0", "density_kg_m3", "max_size_mm"}
 LOADING_KEYS = {"mode", "frequency_hz", "sigma1_kpa", "sigma3_kpa", "confining_kpa", "axial_amplitude_kpa",
                 "sigma1_min_kpa"}
-SPECIMEN_KEYS = {"diameter_mm", "height_mm"}
+SPECIMEN_KEYS = {"diameter_mm", "height_mm", "cell"}
+CELLS = ("cylinder", "periodic")
 RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s"}
 OUTPUT_KEYS = {"dump_cycles"}
 
@@ -161,6 +163,9 @@ def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:
     specimen = _check_keys(data.get("specimen", {}), SPECIMEN_KEYS, "specimen")
     diameter = _num("specimen.diameter_mm", specimen.get("diameter_mm", 100.0), 10, 1000)
     height = _num("specimen.height_mm", specimen.get("height_mm", 200.0), 10, 2000)
+    cell = specimen.get("cell", "cylinder")
+    if cell not in CELLS:
+        raise InputError("specimen.cell", f"{cell!r} is not a cell type", ", ".join(CELLS))
     if max_size > diameter / 2:
         raise InputError("material.max_size_mm", f"{max_size:g} mm is more than half the specimen diameter",
                          f"<= {diameter / 2:g} mm")
@@ -183,6 +188,7 @@ def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:
         max_size_mm=max_size, gradation=grad, gradation_source=source,
         loading=_loading(data.get("loading", {})), diameter_mm=diameter, height_mm=height,
         resolution=resolution, dump_cycles=dump_cycles, effects=tuple(effects), effect_parameters=params,
+        cell=cell,
     )
 
 
@@ -291,6 +297,9 @@ def to_input_dict(spec: CaseSpec) -> dict:
     res = {k: v for k, v in asdict(spec.resolution).items() if v is not None and k != "preset"}
     res["preset"] = "custom"
     load = spec.loading
+    specimen = {"diameter_mm": spec.diameter_mm, "height_mm": spec.height_mm}
+    if spec.cell != "cylinder":      # written only when set: cylinder folders' resolved specs stay as they were
+        specimen["cell"] = spec.cell
     return {
         "name": spec.name, "seed": spec.seed, "cycles": spec.cycles, "effects": list(spec.effects),
         "effect_parameters": spec.effect_parameters,
@@ -298,7 +307,7 @@ def to_input_dict(spec: CaseSpec) -> dict:
                      "n0": spec.n0, "density_kg_m3": spec.density_kg_m3, "max_size_mm": spec.max_size_mm},
         "loading": {"frequency_hz": load.frequency_hz, "sigma3_kpa": load.sigma3_kpa,
                     "sigma1_kpa": load.sigma1_max_kpa, "sigma1_min_kpa": load.sigma1_min_kpa},
-        "specimen": {"diameter_mm": spec.diameter_mm, "height_mm": spec.height_mm},
+        "specimen": specimen,
         "resolution": res,
         "output": {"dump_cycles": list(spec.dump_cycles)},
     }

@@ -1,0 +1,222 @@
+"""The laterally periodic cell: ``[specimen] cell = "periodic"``.
+
+The cylinder cell confines the specimen by eight servo panels; at the
+diagnosis scale (400 particles) four fifths of its time go to the ten meshes'
+contact tracking (docs/liggghts-notes.md).  This cell has no lateral wall:
+the box is periodic in x and y, z is bounded by the two platens of the
+cylinder deck (bottom fixed at z = 0, top the axial stress servo with the
+same sinusoidal command and per-cycle harmonic correction), and sigma3 is
+held by ``fix deform`` on x and y driven by a stress servo on the specimen's
+lateral stresses measured from the contact virial — the stress-controlled
+periodic element test of YADE's PeriTriaxController.
+
+It is other physics than the cylinder (no membrane, no wall friction at the
+sides, a square cross-section whose sides stay straight), so results are
+compared with the cylinder over seeds, never claimed equal
+(docs/periodic.md).  This module only computes numbers; the LIGGGHTS syntax
+is in ``templates/triaxial/in.periodic.j2``.
+
+Numbers
+-------
+* Cross-section: a square of side ``W = sqrt(pi) R``, the area of the
+  cylinder of diameter ``2 R``, so particle counts and porosity targets carry
+  over unchanged.
+* Lateral servo: the box strains along x at ``rate = g (sigma_xx - sigma3)``
+  (1/s), likewise y, evaluated every ``deform_every`` steps.  Under the
+  affine remap of ``fix deform ... remap x`` an increment of strain ``de``
+  raises the stress at once by ``M de``, ``M`` the affine (Voigt) modulus of
+  the contact network, so one update feeds back ``g M N dt`` of the error;
+  ``g`` is chosen so that the closed loop's time constant is
+  ``LATERAL_TIME_CONSTANT_S`` at the stiffest contact (the real packing is
+  softer, so the loop is slower and stays stable).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from . import deck, walls
+from .errors import InputError
+from .templating import environment
+
+CELLS = ("cylinder", "periodic")
+TEMPLATE = "in.periodic.j2"
+
+#: Time-step margin of the periodic cell (dt = safety * criterion limit):
+#: justified by the dt / dt/2 convergence check of docs/periodic.md.
+TIMESTEP_SAFETY = 0.5
+#: Box update (and virial) interval in steps.
+DEFORM_EVERY = 10
+#: Fraction of the lateral stress error one box update corrects at the affine
+#: modulus (the loop's gain per update; below 1 it cannot overshoot).
+LATERAL_LOOP_GAIN = 0.25
+#: Friction scales the preparation starts with, before the case's own
+#: (which start at 1): without walls the packing is denser at equal friction.
+PREP_FRICTION_SCALES_ABOVE: tuple[float, ...] = ()
+#: Largest lateral strain rate the servo commands (1/s): a loose packing at a
+#: large error is squeezed no faster than this (inertial number ~1e-3).
+MAX_STRAIN_RATE_PER_S = 20.0
+#: Squares per side of each platen mesh.
+PLATEN_SQUARES = 4
+#: Relative drift of the box side from the top platen's side at which the
+#: platen is made anew at a cycle end (the platen overlaps its periodic image,
+#: or leaves a gap, along strips of that width).
+REFIT_TOLERANCE = 0.005
+#: Samples of the cycle's first harmonic every this many steps.
+FOURIER_EVERY = 10
+
+
+@dataclass(frozen=True)
+class PeriodicPlan:
+    """Derived numbers of a periodic-cell deck.
+
+    ``base`` holds what the cell shares with the cylinder deck (time step,
+    steps per cycle, preparation chunks, axial servo gains, radii, skin,
+    platen height).  Lengths in m, stresses in Pa.
+    """
+
+    base: deck.Plan
+    width_m: float                       # initial box side (x and y)
+    box: tuple[float, float, float, float, float, float]
+    insertion_block: tuple[float, float, float, float, float, float]
+    deform_every: int                    # box servo interval (steps)
+    affine_modulus_pa: float             # M of the stiffest contact (upper bound)
+    lateral_gain_per_pa_s: float         # strain rate per Pa of lateral stress error
+    max_strain_rate_per_s: float
+    history_every: int                   # a multiple of deform_every
+    prep_friction_scales: tuple[float, ...]
+    refit_tolerance: float
+    fourier_every: int
+    thermo_every: int
+    prep_print_every: int
+
+
+def check(inputs: deck.DeckInputs) -> None:
+    """Refuse what this build cannot run in a periodic cell.
+
+    Raises
+    ------
+    InputError
+        On ``specimen.cell`` when a particle class is made of multisphere
+        clumps: LIGGGHTS 3.8.0 stops any run with both fixes ("fix deform and
+        fix multisphere are incompatible", fix_deform.cpp, whatever the
+        remap option).
+    """
+    clumps = [pc.name for pc in inputs.particle_classes if pc.kind == "multisphere"]
+    if clumps:
+        raise InputError("specimen.cell", f"'periodic' with multisphere clumps (class {clumps[0]}): this LIGGGHTS "
+                         "build refuses fix deform together with fix multisphere",
+                         "'cylinder' for clump particle kinds (effects real_shape, breakage)")
+
+
+def configure(inputs: deck.DeckInputs) -> deck.DeckInputs:
+    """``inputs`` for the periodic cell: the cell flag and its time-step margin; checked."""
+    periodic = replace(inputs, cell="periodic", timestep_safety=TIMESTEP_SAFETY)
+    check(periodic)
+    return periodic
+
+
+def affine_modulus_pa(inputs: deck.DeckInputs) -> float:
+    """Upper bound of the stress raised per unit affine strain along one axis.
+
+    Affine strain ``e`` along x shortens a contact of branch length ``d`` and
+    normal ``n`` by ``e d n_x^2``; summed over ``Z/2`` contacts per particle
+    with ``<n_x^4> = 1/5`` and ``6 phi/(pi d^3)`` particles per volume this
+    gives ``M = 3 Z phi kn / (5 pi d)``, here with the stiffest contact, the
+    smallest diameter and ``phi = 1 - target porosity``.
+    """
+    n = inputs.n_types
+    particle_types = {t for pc in inputs.particle_classes for t in pc.atom_types}
+    kn = max(inputs.contact_pair(i, j).kn_n_per_m for i in range(1, n + 1) for j in range(i, n + 1)
+             if i in particle_types and j in particle_types)
+    d_min = 2.0 * min(min(pc.radii_m) for pc in inputs.particle_classes)
+    phi = 1.0 - inputs.target_porosity
+    return 3.0 * inputs.coordination * phi * kn / (5.0 * math.pi * d_min)
+
+
+def plan(inputs: deck.DeckInputs) -> PeriodicPlan:
+    base = deck.plan(inputs)
+    width = math.sqrt(math.pi) * 0.5 * inputs.diameter_m
+    half = 0.5 * width
+    r_max, r_min = base.r_max_m, base.r_min_m
+    # the cylinder deck's z range: room below the bottom platen and above the
+    # top one, whose starting height base.geometry.top_z_m is the cylinder's
+    top_z = base.geometry.top_z_m
+    box = (-half, half, -half, half, -8 * r_max, top_z + 12 * r_max)
+    # insertion block: inset so that no two particles overlap across the
+    # periodic boundary; as tall as the cylinder's insertion region
+    inset = 0.05 * r_min
+    area_ins = (width - 2 * inset) ** 2
+    ins_top = max(base.solid_volume_m3 / (inputs.insertion_packing_fraction * area_ins), inputs.height_m) + 2 * r_max
+    ins_top = min(ins_top, base.insertion_top_m)
+    block = (-half + inset, half - inset, -half + inset, half - inset, 0.0, ins_top)
+    every = DEFORM_EVERY
+    m_aff = affine_modulus_pa(inputs)
+    gain = LATERAL_LOOP_GAIN / (m_aff * every * base.dt_s)
+    history_every = max(every, every * (base.history_every // every))
+    spc = base.steps_per_cycle
+    thermo = max(every, every * ((spc // 4) // every))
+    prep_print = max(every, every * ((base.prep_chunk_steps // 5) // every))
+    return PeriodicPlan(
+        base=base, width_m=width, box=box, insertion_block=block, deform_every=every,
+        affine_modulus_pa=m_aff, lateral_gain_per_pa_s=gain, max_strain_rate_per_s=MAX_STRAIN_RATE_PER_S,
+        history_every=history_every, thermo_every=thermo, prep_print_every=prep_print,
+        prep_friction_scales=PREP_FRICTION_SCALES_ABOVE + tuple(inputs.prep_friction_scales),
+        refit_tolerance=REFIT_TOLERANCE, fourier_every=FOURIER_EVERY,
+    )
+
+
+def history_columns() -> list[tuple[str, str]]:
+    """``(column name, deck variable)`` of a periodic run's ``history.txt``.
+
+    The cylinder's columns without the panels', plus the box side lengths and
+    the two lateral stresses; ``sig_lateral_pa`` is their mean.
+    """
+    cols = [c for c in deck.history_columns(0)]
+    return cols + [("lx_m", "lx_now"), ("ly_m", "ly_now"), ("sig_xx_pa", "sig_xx"), ("sig_yy_pa", "sig_yy")]
+
+
+def platen_mesh(width_m: float, z_m: float, normal_up: bool, squares: int = PLATEN_SQUARES):
+    """Square platen spanning the box cross-section ``[-W/2, W/2]^2`` at height ``z_m``.
+
+    The box is periodic in x and y, so the platen must tile it exactly: a
+    larger mesh would meet its own periodic images (LIGGGHTS wraps every
+    triangle whose centre leaves the box), a smaller one leave a gap.
+    ``squares`` x ``squares`` squares of two triangles, normal +z or -z.
+    """
+    edges = np.linspace(-0.5 * width_m, 0.5 * width_m, squares + 1)
+    vertices = np.array([(x, y, z_m) for y in edges for x in edges])
+    faces = []
+    n = squares + 1
+    for j in range(squares):
+        for i in range(squares):
+            a, b, c, d = j * n + i, j * n + i + 1, (j + 1) * n + i, (j + 1) * n + i + 1
+            faces += [(a, b, d), (a, d, c)] if normal_up else [(a, d, b), (a, c, d)]
+    return walls._mesh(vertices, np.array(faces, dtype=np.int64))
+
+
+def render(inputs: deck.DeckInputs) -> tuple[str, PeriodicPlan]:
+    """The deck text of the periodic cell and its derived numbers."""
+    p = plan(inputs)
+    ctx = deck.render_context(inputs, p.base)
+    ctx.update(plan=p, hist=history_columns())
+    return environment().get_template(TEMPLATE).render(**ctx), p
+
+
+def write_deck(inputs: deck.DeckInputs, out_dir: str | Path) -> list[Path]:
+    """Write ``in.triaxial`` (the periodic deck) and the two platen meshes under ``out_dir``."""
+    check(inputs)
+    out = Path(out_dir)
+    text, p = render(inputs)
+    (out / "meshes").mkdir(parents=True, exist_ok=True)
+    deck_path = out / deck.DECK_NAME
+    deck_path.write_text(text, encoding="ascii")
+    paths = [deck_path]
+    for name, z, up in (("bottom", 0.0, True), ("top", p.base.geometry.top_z_m, False)):
+        path = out / "meshes" / f"{name}.stl"
+        path.write_text(walls.stl_text(platen_mesh(p.width_m, z, up), name), encoding="ascii")
+        paths.append(path)
+    return paths + deck.write_extra_files(inputs, out)

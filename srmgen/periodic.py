@@ -21,14 +21,26 @@ Numbers
 * Cross-section: a square of side ``W = sqrt(pi) R``, the area of the
   cylinder of diameter ``2 R``, so particle counts and porosity targets carry
   over unchanged.
-* Lateral servo: the box strains along x at ``rate = g (sigma_xx - sigma3)``
-  (1/s), likewise y, evaluated every ``deform_every`` steps.  Under the
-  affine remap of ``fix deform ... remap x`` an increment of strain ``de``
-  raises the stress at once by ``M de``, ``M`` the affine (Voigt) modulus of
-  the contact network, so one update feeds back ``g M N dt`` of the error;
-  ``g`` is chosen so that the closed loop's time constant is
-  ``LATERAL_TIME_CONSTANT_S`` at the stiffest contact (the real packing is
-  softer, so the loop is slower and stays stable).
+* Lateral servo: the box strains along x and y alike (it stays square) at
+  ``rate = g (sigma_lat - sigma3)`` (1/s), ``sigma_lat`` the mean of the
+  specimen's xx and yy stresses, evaluated every ``deform_every`` steps
+  (``DEFORM_INTERVAL_S``, whatever the time step).  Under the affine remap of
+  ``fix deform ... remap x`` an increment of strain ``de`` raises the stress
+  at once by ``M de``, ``M`` the affine (Voigt) modulus of the contact
+  network, so one update corrects ``g M N dt`` of the error; ``g`` makes that
+  ``LATERAL_LOOP_GAIN`` at the stiffest contact (the real packing is softer:
+  the loop is slower, never unstable).
+* Time step: ``TIMESTEP_SAFETY`` times the criterion of
+  :mod:`srmgen.timestep` (the cylinder keeps its 0.5), justified by the
+  response at dt and dt/2 (docs/periodic.md).
+* Top platen: a square mesh must tile the periodic box exactly (LIGGGHTS
+  wraps every triangle whose centre leaves the box, so a larger mesh meets its
+  own images and a smaller one leaves a gap), and a mesh cannot follow the
+  box.  The deck makes the platen anew at the box's side after the
+  preparation and at any cycle end where the side drifted by more than
+  ``REFIT_TOLERANCE``, by starting over from that cycle's restart (``clear``,
+  as a resumed run does; a wall contact compute cannot be made after the
+  first run, so the walls cannot simply be replaced in place).
 """
 from __future__ import annotations
 
@@ -47,15 +59,13 @@ TEMPLATE = "in.periodic.j2"
 
 #: Time-step margin of the periodic cell (dt = safety * criterion limit):
 #: justified by the dt / dt/2 convergence check of docs/periodic.md.
-TIMESTEP_SAFETY = 0.5
-#: Box update (and virial) interval in steps.
-DEFORM_EVERY = 10
+TIMESTEP_SAFETY = 1.0
+#: Box update (and virial) interval: a time, so the servo's bandwidth does not
+#: depend on the time step (5 steps at the diagnosis specimen's 7.1 us).
+DEFORM_INTERVAL_S = 3.6e-5
 #: Fraction of the lateral stress error one box update corrects at the affine
 #: modulus (the loop's gain per update; below 1 it cannot overshoot).
 LATERAL_LOOP_GAIN = 0.25
-#: Friction scales the preparation starts with, before the case's own
-#: (which start at 1): without walls the packing is denser at equal friction.
-PREP_FRICTION_SCALES_ABOVE: tuple[float, ...] = ()
 #: Largest lateral strain rate the servo commands (1/s): a loose packing at a
 #: large error is squeezed no faster than this (inertial number ~1e-3).
 MAX_STRAIN_RATE_PER_S = 20.0
@@ -153,7 +163,7 @@ def plan(inputs: deck.DeckInputs) -> PeriodicPlan:
     ins_top = max(base.solid_volume_m3 / (inputs.insertion_packing_fraction * area_ins), inputs.height_m) + 2 * r_max
     ins_top = min(ins_top, base.insertion_top_m)
     block = (-half + inset, half - inset, -half + inset, half - inset, 0.0, ins_top)
-    every = DEFORM_EVERY
+    every = max(1, round(DEFORM_INTERVAL_S / base.dt_s))
     m_aff = affine_modulus_pa(inputs)
     gain = LATERAL_LOOP_GAIN / (m_aff * every * base.dt_s)
     history_every = max(every, every * (base.history_every // every))
@@ -164,7 +174,7 @@ def plan(inputs: deck.DeckInputs) -> PeriodicPlan:
         base=base, width_m=width, box=box, insertion_block=block, deform_every=every,
         affine_modulus_pa=m_aff, lateral_gain_per_pa_s=gain, max_strain_rate_per_s=MAX_STRAIN_RATE_PER_S,
         history_every=history_every, thermo_every=thermo, prep_print_every=prep_print,
-        prep_friction_scales=PREP_FRICTION_SCALES_ABOVE + tuple(inputs.prep_friction_scales),
+        prep_friction_scales=tuple(inputs.prep_friction_scales),
         refit_tolerance=REFIT_TOLERANCE, fourier_every=FOURIER_EVERY,
     )
 
@@ -175,17 +185,15 @@ def history_columns() -> list[tuple[str, str]]:
     The cylinder's columns without the panels', plus the box side lengths and
     the two lateral stresses; ``sig_lateral_pa`` is their mean.
     """
-    cols = [c for c in deck.history_columns(0)]
+    cols = deck.history_columns(0)
     return cols + [("lx_m", "lx_now"), ("ly_m", "ly_now"), ("sig_xx_pa", "sig_xx"), ("sig_yy_pa", "sig_yy")]
 
 
 def platen_mesh(width_m: float, z_m: float, normal_up: bool, squares: int = PLATEN_SQUARES):
     """Square platen spanning the box cross-section ``[-W/2, W/2]^2`` at height ``z_m``.
 
-    The box is periodic in x and y, so the platen must tile it exactly: a
-    larger mesh would meet its own periodic images (LIGGGHTS wraps every
-    triangle whose centre leaves the box), a smaller one leave a gap.
-    ``squares`` x ``squares`` squares of two triangles, normal +z or -z.
+    ``squares`` x ``squares`` squares of two triangles, normal +z or -z.  The
+    deck scales it about the axis to the box side when it makes the platen.
     """
     edges = np.linspace(-0.5 * width_m, 0.5 * width_m, squares + 1)
     vertices = np.array([(x, y, z_m) for y in edges for x in edges])

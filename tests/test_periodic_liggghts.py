@@ -1,0 +1,106 @@
+"""The periodic cell on the real binary: a diagnosis-scale run that completes with sigma3 held, its
+folder post-processed and reported, and a resume from a cycle restart."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+
+from post.rundir import compute
+from srmgen import runfolder
+from srmgen.assess import TOLERANCE, read_history
+from srmgen.run import resume, run
+
+REPO = Path(__file__).resolve().parent.parent
+CYCLES = 2
+
+pytestmark = pytest.mark.liggghts
+
+
+@pytest.fixture(scope="module")
+def periodic_run(tmp_path_factory) -> Path:
+    """decks/diagnose_smoke.toml in the periodic cell, two cycles on one rank."""
+    root = tmp_path_factory.mktemp("periodic")
+    data = tomllib.loads((REPO / "decks" / "diagnose_smoke.toml").read_text())
+    data.update(name="periodic_smoke", cycles=CYCLES)
+    data["material"]["gradation"] = str(REPO / "decks" / data["material"]["gradation"])
+    data["specimen"]["cell"] = "periodic"
+    case = root / "periodic_smoke.toml"
+    case.write_text(tomli_w.dumps(data))
+    return run(case, np=1, out=root / "run", show_progress=False, timeout_s=600)
+
+
+def test_periodic_run_completes_with_sigma3_held(periodic_run):
+    summary = json.loads((periodic_run / "summary.json").read_text())
+    assert summary["status"] == "complete", summary["failure"]
+    assert summary["cycles_done"] == CYCLES and summary["errors"] == []
+    # the lateral servo holds well inside the runner's 5 % (measured 0.2-0.7 %)
+    assert summary["sigma3_error_max"] < 0.4 * TOLERANCE
+    assert summary["axial_amplitude_error_max"] < TOLERANCE
+    # no panels: the per-panel figure falls back to the specimen's lateral stress
+    assert summary["panel_stress_error_max"] == summary["sigma3_error_max"]
+    history = read_history(periodic_run / "history.txt")
+    loading = history[history["cycle"] >= 1]
+    assert set(loading["cycle"]) == set(range(1, CYCLES + 1))
+    # the box stays square (one servo for x and y) and its area is the history's
+    assert np.allclose(loading["lx_m"], loading["ly_m"], rtol=1e-9)
+    assert np.allclose(loading["area_m2"], loading["lx_m"] * loading["ly_m"], rtol=1e-9)
+    # axial force balance: the bottom plane carries the top platen's force plus the weight
+    weight = 9.81 * 2650 * json.loads((periodic_run / "manifest.json").read_text())["design"]["solid_volume_m3"]
+    assert np.median(loading["F_bottom_n"] - loading["F_top_n"]) == pytest.approx(weight, rel=0.5)
+    screen = (periodic_run / "screen.txt").read_text()
+    assert "SRMGEN refit cycle 0" in screen        # the platen was made to the consolidated box
+    for k in range(CYCLES + 1):
+        for kind in ("particles", "contacts", "wallcontacts"):
+            assert (periodic_run / "dumps" / f"{kind}_c{k}.txt").is_file()
+        assert (periodic_run / "restart" / f"cycle_{k}.restart").is_file()
+
+
+def test_post_and_report_of_a_periodic_folder(periodic_run, tmp_path):
+    metrics = compute(periodic_run)
+    rows = metrics["cycles"]
+    assert [r["cycle"] for r in rows] == list(range(CYCLES + 1))
+    last = rows[-1]
+    # the deck's lateral stress (contact virial over the box, scaled to the platen gap) is the
+    # Love-Weber stress of the dumped contacts with minimum-image branch vectors
+    assert last["lateral_stress_rel_diff"] == pytest.approx(0.0, abs=0.01)
+    assert last["resilient_axial_strain"] > 0
+    assert abs(last["plastic_axial_strain"]) < 0.01
+    assert 0.3 < last["porosity"] < 0.45
+    copy = tmp_path / "copy"
+    shutil.copytree(periodic_run, copy)
+    done = subprocess.run([sys.executable, "-m", "srmgen.cli", "report", str(copy)], capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert (copy / "report" / "index.html").is_file()
+    # particles crossing the periodic sides are unwrapped: no displacement near a box side
+    figures = json.loads((copy / "report" / "figures.json").read_text())["figures"]
+    caption = next(f["caption"] for f in figures if f["title"].startswith("Displacement, cycles"))
+    side = np.sqrt(last["area_m2"])
+    assert float(caption.split("max ")[1].split(" mm")[0]) < 0.25 * 1e3 * side
+
+
+def test_resume_of_a_periodic_run_from_a_cycle_restart(periodic_run, tmp_path):
+    folder = tmp_path / "killed"
+    shutil.copytree(periodic_run, folder)
+    # as if the run had died in the last cycle
+    for path in [*(folder / "restart").glob(f"cycle_{CYCLES}.*"), *(folder / "dumps").glob(f"*_c{CYCLES}*")]:
+        path.unlink()
+    runfolder.set_status(folder, "failed", reason="killed")
+    resume(folder, np=1, show_progress=False, timeout_s=600)
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["status"] == "complete", summary["failure"]
+    history = read_history(folder / "history.txt")
+    assert history["step"].is_unique and history["step"].is_monotonic_increasing
+    assert set(history["cycle"]) >= set(range(1, CYCLES + 1))
+    screen = (folder / "screen.resume1.txt").read_text()
+    assert f"SRMGEN cycle {CYCLES}/{CYCLES}" in screen and f"SRMGEN cycle {CYCLES - 1}/{CYCLES}" not in screen
+    assert (folder / "restart" / f"cycle_{CYCLES}.restart").is_file()
+    assert summary["sigma3_error_max"] < TOLERANCE

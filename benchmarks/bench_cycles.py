@@ -20,7 +20,10 @@ spread over the seeds, cylinder against periodic.  The two cells are different
 physics (no membrane, no lateral wall friction, a square section): the
 differences are reported, not claimed to vanish.
 
-Part 3, time step (``--dt-check CELL``): the same response at dt and dt/2.
+Part 3, time step (``--dt-check CELL``): the same response at dt and dt/2,
+(a) from full runs (each prepares its own packing, so the seed's specimen
+differs too) and (b) paired: the packing prepared at dt/2 loaded at dt (its
+cycle-0 restart resumed with the dt deck), against its own loading at dt/2.
 
     .venv/bin/python benchmarks/bench_cycles.py [--out DIR] [--repeats 3] [--seeds 1 2 3]
         [--cycles 20] [--dt-check periodic] [--workers 2] [--skip-cost] [--skip-response] [--json FILE]
@@ -52,7 +55,7 @@ sys.path.insert(0, str(ROOT))
 from post.rundir import write_metrics  # noqa: E402
 from srmgen import deck, liggghts, runfolder  # noqa: E402
 from srmgen.resolve import resolve  # noqa: E402
-from srmgen.run import run_in_child  # noqa: E402
+from srmgen.run import resume, run_in_child  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
 
 CASE = ROOT / "decks" / "diagnose_smoke.toml"
@@ -220,26 +223,68 @@ def response_runs(out: Path, plans: list[tuple[str, int, float | None]], cycles:
         name = run_name(cell, seed, plan.timestep.margin)
         jobs.append((name, case_file, out / "runs" / name))
 
-    def one(job):
+    def run_one(job):
         name, case_file, folder = job
-        if not (folder / "metrics.json").is_file():
+        finished = runfolder.status(folder).get("status") in ("complete", "failed") if folder.is_dir() else False
+        if not finished:
             shutil.rmtree(folder, ignore_errors=True)
-            error = run_in_child(case_file, folder, 1)
-            if runfolder.status(folder).get("status") not in ("complete", "failed"):
-                return name, {"error": error or "did not finish"}
+            run_in_child(case_file, folder, 1)
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:       # LIGGGHTS in child processes
+        list(pool.map(run_one, jobs))
+    found = {}
+    for name, _, folder in jobs:             # post-processing here, one at a time (numba compiles once)
+        if runfolder.status(folder).get("status") not in ("complete", "failed"):
+            found[name] = {"error": "did not finish"}
+            continue
+        if not (folder / "metrics.json").is_file():
             write_metrics(folder)
         metrics = json.loads((folder / "metrics.json").read_text())
         summary = json.loads((folder / "summary.json").read_text())
         last = metrics["cycles"][-1]
-        return name, {"status": summary["status"], "failure": summary.get("failure", ""),
-                      "cycle": last["cycle"], "wall_time_s": summary.get("wall_time_s"),
-                      "sigma3_error_max": summary.get("sigma3_error_max"),
-                      "axial_amplitude_error_max": summary.get("axial_amplitude_error_max"),
-                      "achieved_porosity": summary.get("achieved_porosity"),
-                      **{k: last.get(k) for k in RESPONSE_KEYS}}
+        found[name] = {"status": summary["status"], "failure": summary.get("failure", ""),
+                       "cycle": last["cycle"], "wall_time_s": summary.get("wall_time_s"),
+                       "sigma3_error_max": summary.get("sigma3_error_max"),
+                       "axial_amplitude_error_max": summary.get("axial_amplitude_error_max"),
+                       "achieved_porosity": summary.get("achieved_porosity"),
+                       **{k: last.get(k) for k in RESPONSE_KEYS}}
+    return found
 
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        return dict(pool.map(one, jobs))
+
+def paired_runs(out: Path, cell: str, seeds: list[int], cycles: int, margins: tuple[float, float]) -> dict:
+    """The loading at dt (margin ``margins[0]``) of each packing prepared at dt/2 (``margins[1]``).
+
+    A copy of the dt run folder's deck and meshes gets the dt/2 run's cycle-0
+    restart, dumps and screen (its probe line gives the first command) and is
+    resumed from cycle 0.
+    """
+    found = {}
+    for seed in seeds:
+        fine, coarse = (out / "runs" / run_name(cell, seed, m) for m in (margins[1], margins[0]))
+        name = f"{run_name(cell, seed, margins[1])}_loaded_m{round(margins[0], 2):g}"
+        folder = out / "runs" / name
+        if not (folder / "metrics.json").is_file():
+            shutil.rmtree(folder, ignore_errors=True)
+            (folder / "restart").mkdir(parents=True)
+            (folder / "dumps").mkdir()
+            for f in ("in.triaxial", "case.toml", "case.resolved.toml", "manifest.json"):
+                shutil.copy(coarse / f, folder)
+            shutil.copytree(coarse / "meshes", folder / "meshes")
+            zero = "0" * len(str(cycles))
+            for f in [*(fine / "restart").glob(f"cycle_{zero}.*"), *(fine / "dumps").glob(f"*_c{zero}.txt"),
+                      *(fine / "dumps").glob(f"mesh_c{zero}_*.stl")]:
+                shutil.copy(f, folder / f.parent.name)
+            shutil.copy(fine / "screen.txt", folder)
+            # the title line: a cylinder deck resumed from cycle 0 appends to history.txt
+            (folder / "history.txt").write_text((fine / "history.txt").read_text().splitlines()[0] + "\n")
+            runfolder.set_status(folder, "failed", reason="paired loading: resumed from another run's packing")
+            resume(folder, np=1, show_progress=False, timeout_s=7200)
+            write_metrics(folder)
+        metrics = json.loads((folder / "metrics.json").read_text())
+        last = metrics["cycles"][-1]
+        found[name] = {"status": json.loads((folder / "summary.json").read_text())["status"],
+                       **{k: last.get(k) for k in RESPONSE_KEYS}}
+    return found
 
 
 def spread(values: list[float]) -> dict:
@@ -306,16 +351,28 @@ def main(argv=None) -> int:
                   f" sigma3 error {r.get('sigma3_error_max')} amplitude error {r.get('axial_amplitude_error_max')}"
                   f" wall {r.get('wall_time_s')}")
         default = {cell: [run_name(cell, seed, margins[cell]) for seed in args.seeds] for cell in CELLS}
-        names = {cell: [n for n in runs if n.startswith(cell[:3] + "_")] for cell in CELLS}
         table = compare(runs, default["cylinder"], default["periodic"])
         report["cylinder_vs_periodic"] = table
         print_compare("\nCylinder against periodic cell (each at its own time step; b - a)", "cylinder (a)",
                       "periodic (b)", table)
         for cell in args.dt_check:
-            halved = [n for n in names[cell] if n not in default[cell]]
+            halved = [run_name(cell, seed, 2 * margins[cell]) for seed in args.seeds]
             table = compare(runs, default[cell], halved)
             report[f"dt_check_{cell}"] = table
-            print_compare(f"\n{cell}: time step dt against dt/2 (b - a)", "dt (a)", "dt/2 (b)", table)
+            print_compare(f"\n{cell}: time step dt against dt/2, full runs (b - a)", "dt (a)", "dt/2 (b)", table)
+            loaded = paired_runs(out, cell, args.seeds, args.cycles, (margins[cell], 2 * margins[cell]))
+            runs.update(loaded)
+            table = compare(runs, halved, list(loaded))
+            for key, row in table.items():
+                diffs = [runs[b][key] - runs[a][key] for a, b in zip(halved, loaded)]
+                row["paired_difference"] = spread(diffs)
+            report[f"dt_check_paired_{cell}"] = table
+            print_compare(f"\n{cell}: the packings prepared at dt/2, loaded at dt/2 (a) and at dt (b)", "dt/2 (a)",
+                          "dt (b)", table)
+            for key, row in table.items():
+                d = row["paired_difference"]
+                in_sd = d["mean"] / max(row["a"]["sd"], 1e-12)
+                print(f"  paired {key}: {d['mean']:+.3g} (sd {d['sd']:.2g}) = {in_sd:+.2f} seed sd")
     report["loadavg_after"] = os.getloadavg()
     print(f"\nload average before {report['loadavg_before']}, after {report['loadavg_after']}"
           f" ({report['cpus']} cores)")

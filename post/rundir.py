@@ -257,7 +257,8 @@ def solid_volume(state: CycleState) -> tuple[float, float]:
     """
     ids = state.particles["id"].to_numpy()
     radius = state.particles["radius"].to_numpy(dtype=float)
-    lenses, _ = overlap_lenses(state.contacts, ids, radius, state.period) if len(state.contacts) else (np.zeros(0), None)
+    lenses, _ = (overlap_lenses(state.contacts, ids, radius, state.period) if len(state.contacts)
+                 else (np.zeros(0), None))
     deepest = state.walls.groupby(["mesh_id", "particle_id"], sort=False)["delta"].max()
     particle = deepest.index.get_level_values("particle_id").to_numpy()
     caps = cap_volume(radius[index_of(ids, particle)], np.clip(deepest.to_numpy(), 0.0, None))

@@ -3,12 +3,13 @@
 The cylinder cell confines the specimen by eight servo panels; at the
 diagnosis scale (400 particles) four fifths of its time go to the ten meshes'
 contact tracking (docs/liggghts-notes.md).  This cell has no lateral wall:
-the box is periodic in x and y, z is bounded by the two platens of the
-cylinder deck (bottom fixed at z = 0, top the axial stress servo with the
-same sinusoidal command and per-cycle harmonic correction), and sigma3 is
-held by ``fix deform`` on x and y driven by a stress servo on the specimen's
-lateral stresses measured from the contact virial — the stress-controlled
-periodic element test of YADE's PeriTriaxController.
+the box is periodic in x and y, z is bounded by a fixed bottom plane at z = 0
+(a primitive wall: infinite, so it fits the box whatever its side) and the
+cylinder deck's top platen (the axial stress servo with the same sinusoidal
+command and per-cycle harmonic correction), and sigma3 is held by ``fix
+deform`` on x and y driven by a stress servo on the specimen's lateral stress
+measured from the contact virial: the stress-controlled periodic element test
+of YADE's PeriTriaxController, with a platen for the axial load.
 
 It is other physics than the cylinder (no membrane, no wall friction at the
 sides, a square cross-section whose sides stay straight), so results are
@@ -66,8 +67,8 @@ DEFORM_INTERVAL_S = 3.6e-5
 #: Fraction of the lateral stress error one box update corrects at the affine
 #: modulus (the loop's gain per update; below 1 it cannot overshoot).
 LATERAL_LOOP_GAIN = 0.25
-#: Largest lateral strain rate the servo commands (1/s): a loose packing at a
-#: large error is squeezed no faster than this (inertial number ~1e-3).
+#: Largest lateral strain rate the servo commands (1/s): a loose packing far
+#: from sigma3 (the start of the consolidation) is squeezed no faster.
 MAX_STRAIN_RATE_PER_S = 20.0
 #: Squares per side of each platen mesh.
 PLATEN_SQUARES = 4

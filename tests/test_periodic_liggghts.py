@@ -14,7 +14,7 @@ import pytest
 import tomli_w
 
 from post.rundir import compute
-from srmgen import runfolder
+from srmgen import periodic, runfolder
 from srmgen.assess import TOLERANCE, read_history
 from srmgen.run import resume, run
 
@@ -24,17 +24,21 @@ CYCLES = 2
 pytestmark = pytest.mark.liggghts
 
 
+def periodic_case(root: Path, name: str = "periodic_smoke") -> Path:
+    data = tomllib.loads((REPO / "decks" / "diagnose_smoke.toml").read_text())
+    data.update(name=name, cycles=CYCLES)
+    data["material"]["gradation"] = str(REPO / "decks" / data["material"]["gradation"])
+    data["specimen"]["cell"] = "periodic"
+    case = root / f"{name}.toml"
+    case.write_text(tomli_w.dumps(data))
+    return case
+
+
 @pytest.fixture(scope="module")
 def periodic_run(tmp_path_factory) -> Path:
     """decks/diagnose_smoke.toml in the periodic cell, two cycles on one rank."""
     root = tmp_path_factory.mktemp("periodic")
-    data = tomllib.loads((REPO / "decks" / "diagnose_smoke.toml").read_text())
-    data.update(name="periodic_smoke", cycles=CYCLES)
-    data["material"]["gradation"] = str(REPO / "decks" / data["material"]["gradation"])
-    data["specimen"]["cell"] = "periodic"
-    case = root / "periodic_smoke.toml"
-    case.write_text(tomli_w.dumps(data))
-    return run(case, np=1, out=root / "run", show_progress=False, timeout_s=600)
+    return run(periodic_case(root), np=1, out=root / "run", show_progress=False, timeout_s=600)
 
 
 def test_periodic_run_completes_with_sigma3_held(periodic_run):
@@ -104,3 +108,21 @@ def test_resume_of_a_periodic_run_from_a_cycle_restart(periodic_run, tmp_path):
     assert f"SRMGEN cycle {CYCLES}/{CYCLES}" in screen and f"SRMGEN cycle {CYCLES - 1}/{CYCLES}" not in screen
     assert (folder / "restart" / f"cycle_{CYCLES}.restart").is_file()
     assert summary["sigma3_error_max"] < TOLERANCE
+
+
+def test_platen_made_anew_after_a_cycle_keeps_the_run_going(tmp_path, monkeypatch):
+    """With no drift allowed the platen is made anew after cycle 1 as well (a restart within the run)."""
+    monkeypatch.setattr(periodic, "REFIT_TOLERANCE", 0.0)
+    folder = run(periodic_case(tmp_path, "refit"), np=1, out=tmp_path / "run", show_progress=False, timeout_s=600)
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["status"] == "complete", summary["failure"]
+    screen = (folder / "screen.txt").read_text()
+    assert "SRMGEN refit cycle 0" in screen and "SRMGEN refit cycle 1 " in screen
+    assert f"SRMGEN refit cycle {CYCLES} " not in screen          # nothing follows the last cycle
+    history = read_history(folder / "history.txt")
+    assert history["step"].is_unique and history["step"].is_monotonic_increasing
+    assert set(history["cycle"]) == set(range(0, CYCLES + 1))
+    # the learned axial command went through the restart: cycle 2 follows its target
+    assert summary["axial_amplitude_error_max"] < TOLERANCE
+    lines = [line for line in screen.splitlines() if line.startswith("SRMGEN cycle")]
+    assert [line.split()[2] for line in lines] == [f"{k}/{CYCLES}" for k in range(1, CYCLES + 1)]

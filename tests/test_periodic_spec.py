@@ -147,3 +147,20 @@ def test_parse_keeps_the_cell_through_the_input_dict():
     assert spec.parse_spec(spec.to_input_dict(parsed), base_dir=REPO / "decks").cell == "periodic"
     del data["specimen"]["cell"]
     assert spec.parse_spec(data, base_dir=REPO / "decks").cell == "cylinder"
+
+
+def test_loading_errors_of_a_history_without_panels():
+    import pandas as pd
+
+    from srmgen.assess import loading_errors
+
+    names = [c for c, _ in periodic.history_columns()]
+    t = np.linspace(0.0, 0.2, 101)
+    rows = {n: np.zeros_like(t) for n in names}
+    rows.update(cycle=np.where(t > 0, np.ceil(t / 0.1), 0), time_s=t,
+                sig_axial_pa=260e3 - 60e3 * np.cos(2 * np.pi * 10 * t),
+                sig_lateral_pa=200e3 + 4e3 * np.sin(2 * np.pi * 10 * t))
+    errors = loading_errors(pd.DataFrame(rows), 200e3, 200e3, 320e3)
+    assert errors["sigma3_error_max"] == pytest.approx(0.02, rel=0.01)
+    assert errors["panel_stress_error_max"] == errors["sigma3_error_max"]
+    assert errors["axial_amplitude_error_max"] < 1e-3 and errors["cycles_carried"] == 2

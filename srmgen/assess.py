@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import re
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +18,6 @@ import pandas as pd
 
 from . import runfolder
 
-HISTORY_FILE = "history.txt"
 TOLERANCE = 0.05                 # sigma3 and axial amplitude must stay within 5 %
 PANEL_TOLERANCE = 0.15           # and each lateral panel alone within 15 %
 CARRY_FRACTION = 0.9             # a cycle whose axial peak stays below 90 % of target was not carried
@@ -28,22 +26,6 @@ LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (
 POROSITY_RE = re.compile(r"^SRMGEN prepared porosity (\S+)", re.MULTILINE)
 CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+)", re.MULTILINE)
 INSERTED_RE = re.compile(r"^SRMGEN inserted (\d+) of (\d+)", re.MULTILINE)
-
-
-def screen_files(folder: Path) -> list[Path]:
-    """The screen outputs of a run folder in the order they were written (first run, then resumes)."""
-    folder = Path(folder)
-    first = [folder / "screen.txt"] if (folder / "screen.txt").is_file() else []
-    resumes = sorted(folder.glob("screen.resume*.txt"), key=lambda p: int(p.name[len("screen.resume"):-4]))
-    return first + resumes
-
-
-def read_history(path: Path) -> pd.DataFrame:
-    """The deck's history file (whitespace separated, one title line) as a DataFrame."""
-    with Path(path).open() as handle:
-        names = handle.readline().lstrip("#").split()
-    # '#' lines: fix print writes its own header again when a resumed run appends
-    return pd.read_csv(path, sep=r"\s+", skiprows=1, names=names, engine="c", comment="#")
 
 
 def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float, sigma1_max_pa: float) -> dict:
@@ -126,14 +108,29 @@ def rock_content_from_dump(path: Path, atom_types: list[dict]) -> float | None:
     return float(100.0 * volume[stone[index]].sum() / volume.sum())
 
 
+def throughput(folder: Path, executions: list[dict]) -> tuple[float, float | None]:
+    """Wall time (s) over all of a run's executions (the first and each resume) and the
+    particle-steps per second they achieved together.
+
+    ``executions``: ``{"screen": file name, "wall_time_s": s}`` each, as the
+    runner records them in the manifest; an execution's particle-steps are
+    read from its own screen file, so a resume is not credited with the
+    steps of the execution before it.
+    """
+    wall = sum(e["wall_time_s"] for e in executions)
+    steps = sum(screen_facts((folder / e["screen"]).read_text(errors="replace"))["particle_steps"]
+                for e in executions if (folder / e["screen"]).is_file())
+    return wall, (steps / wall if wall > 0 else None)
+
+
 def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[str], nan_lines: list[str],
-               interrupted: str | None, wall_time_s: float) -> dict:
-    """The ``summary.json`` of a run folder."""
+               interrupted: str | None, executions: list[dict]) -> dict:
+    """The ``summary.json`` of a run folder (``executions`` as for :func:`throughput`)."""
     folder = Path(folder)
-    screen = "".join(p.read_text(errors="replace") for p in screen_files(folder))
+    screen = "".join(p.read_text(errors="replace") for p in runfolder.screen_files(folder))
     facts = screen_facts(screen)
-    resolved = tomllib.loads((folder / "case.resolved.toml").read_text())
-    load = resolved["loading"]
+    wall_time_s, particle_steps_per_s = throughput(folder, executions)
+    load = runfolder.read_spec(folder).loading
     manifest = _read_manifest(folder)
     summary = {
         "status": "failed",
@@ -146,20 +143,20 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
         "cycles_done": facts["cycles_done"],
         "wall_time_s": wall_time_s,
         "loop_time_s": facts["loop_time_s"],
-        "particle_steps_per_s": facts["particle_steps"] / wall_time_s if wall_time_s > 0 else None,
+        "particle_steps_per_s": particle_steps_per_s,
         "returncode": returncode,
         "errors": errors,
         "sigma3_error_max": None,
         "panel_stress_error_max": None,
         "axial_amplitude_error_max": None,
     }
-    summary["achieved_rock_content"] = rock_content_from_dump(folder / "dumps" / "particles_c0.txt",
+    summary["achieved_rock_content"] = rock_content_from_dump(folder / runfolder.DUMPS_DIR / "particles_c0.txt",
                                                                sorted(manifest.get("atom_types", []),
                                                                       key=lambda t: t["atom_type"]))
-    if (folder / HISTORY_FILE).is_file():
-        history = read_history(folder / HISTORY_FILE)
-        summary.update(loading_errors(history, load["sigma3_kpa"] * 1e3, load["sigma1_min_kpa"] * 1e3,
-                                      load["sigma1_kpa"] * 1e3))
+    if (folder / runfolder.HISTORY_FILE).is_file():
+        history = runfolder.read_history(folder / runfolder.HISTORY_FILE)
+        summary.update(loading_errors(history, load.sigma3_kpa * 1e3, load.sigma1_min_kpa * 1e3,
+                                      load.sigma1_max_kpa * 1e3))
         if not np.isfinite(history.select_dtypes("number").to_numpy()).all():
             nan_lines = nan_lines + ["history.txt holds NaN or inf"]
     summary["failure"] = _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted)

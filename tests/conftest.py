@@ -1,18 +1,26 @@
-"""Shared fixtures: the study's numbers and the repository paths."""
+"""Shared fixtures: the study's numbers and the repository paths; the fast tier's guard."""
 from __future__ import annotations
 
+import os
 import tomllib
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-PAPER_TOML = REPO.parent / "shared" / "reference" / "paper.toml"
+PAPER_TOML = REPO / "tests" / "data" / "paper.toml"   # a copy of shared/reference/paper.toml (tests/data/README.md)
+
+
+def pytest_configure(config):
+    # The fast tier (-m "not liggghts") must not start LIGGGHTS: with the binary hidden, a test
+    # that needs it and lacks the mark fails at once instead of quietly taking minutes.
+    if "not liggghts" in (config.getoption("markexpr") or ""):
+        os.environ["SRMGEN_LIGGGHTS"] = "/nonexistent/liggghts-is-not-run-in-the-fast-tier"
 
 
 @pytest.fixture(scope="session")
 def paper() -> dict:
-    """The study's tables (external reference; must exist beside the repository)."""
+    """The study's tables (external reference, kept in tests/data with its provenance)."""
     assert PAPER_TOML.is_file(), f"reference numbers missing: {PAPER_TOML}"
     return tomllib.loads(PAPER_TOML.read_text())
 

@@ -15,7 +15,8 @@ import tomli_w
 
 from post.rundir import compute
 from srmgen import periodic, runfolder
-from srmgen.assess import TOLERANCE, read_history
+from srmgen.assess import TOLERANCE
+from srmgen.runfolder import read_history
 from srmgen.run import resume, run
 
 REPO = Path(__file__).resolve().parent.parent

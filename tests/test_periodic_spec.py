@@ -13,8 +13,9 @@ import tomli_w
 
 from srmgen import deck, periodic, spec, walls
 from srmgen.errors import InputError
-from srmgen.generate import RESOLVED_SPEC, generate
+from srmgen.generate import generate
 from srmgen.resolve import resolve
+from srmgen.runfolder import RESOLVED_SPEC
 
 REPO = Path(__file__).resolve().parent.parent
 BASE = REPO / "decks" / "diagnose_smoke.toml"

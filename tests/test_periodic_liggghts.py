@@ -122,7 +122,7 @@ def test_platen_made_anew_after_a_cycle_keeps_the_run_going(tmp_path, monkeypatc
     assert f"SRMGEN refit cycle {CYCLES} " not in screen          # nothing follows the last cycle
     history = read_history(folder / "history.txt")
     assert history["step"].is_unique and history["step"].is_monotonic_increasing
-    assert set(history["cycle"]) == set(range(0, CYCLES + 1))
+    assert set(history["cycle"]) == set(range(1, CYCLES + 1))        # (no ramp: sigma1_min = sigma3)
     # the learned axial command went through the restart: cycle 2 follows its target
     assert summary["axial_amplitude_error_max"] < TOLERANCE
     lines = [line for line in screen.splitlines() if line.startswith("SRMGEN cycle")]

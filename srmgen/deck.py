@@ -590,6 +590,14 @@ def render(inputs: DeckInputs) -> tuple[str, Plan]:
     return text, p
 
 
+def deck_text(inputs: DeckInputs) -> str:
+    """The deck ``write_deck`` writes for ``inputs``, whatever the cell."""
+    if inputs.cell == "periodic":
+        from . import periodic
+        return periodic.render(inputs)[0]
+    return render(inputs)[0]
+
+
 def write_deck(inputs: DeckInputs, out_dir: str | Path) -> list[Path]:
     """Write ``in.triaxial`` and ``meshes/*.stl`` under ``out_dir``.
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import tomli_w
 
 from . import runfolder
-from .deck import render
+from .deck import deck_text
 from .errors import InputError
 from .resolve import resolve
 from .run import default_workers, run_in_child
@@ -85,8 +85,7 @@ def run_key(data: dict, np: int) -> str:
     """Key of a run of the input spec ``data`` on ``np`` ranks: the spec, the deck this version of
     srmgen writes for it (a run made by another generator is not reused) and the ranks (np = 1 and
     np = 2 are different realisations). Raises InputError for a bad spec."""
-    deck_text, _ = render(resolve(parse_spec(data)).inputs)
-    return case_key({"case": data, "deck": deck_text, "np": np})
+    return case_key({"case": data, "deck": deck_text(resolve(parse_spec(data)).inputs), "np": np})
 
 
 def _outcome(variant: Variant, case_file: Path, run_dir: Path, error: str = "") -> Outcome:

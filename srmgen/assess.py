@@ -84,13 +84,13 @@ def screen_facts(text: str) -> dict:
     }
 
 
-def rock_content_from_dump(path: Path, atom_types: list[dict]) -> float | None:
+def rock_content_from_dump(path: Path | None, atom_types: list[dict]) -> float | None:
     """Mass percent of stone in a particle dump (one grain density).
 
     ``atom_types`` are the manifest's entries: each type's phase and the
     solid volume per sphere volume (below 1 for clumps of overlapping spheres).
     """
-    if not path.is_file() or not atom_types:
+    if path is None or not path.is_file() or not atom_types:
         return None
     with path.open() as handle:
         for line in handle:
@@ -150,7 +150,8 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
         "panel_stress_error_max": None,
         "axial_amplitude_error_max": None,
     }
-    summary["achieved_rock_content"] = rock_content_from_dump(folder / runfolder.DUMPS_DIR / "particles_c0.txt",
+    prepared = runfolder.cycle_dumps(folder).get(0, {}).get("particles")     # the tag is padded past 9 cycles
+    summary["achieved_rock_content"] = rock_content_from_dump(prepared,
                                                                sorted(manifest.get("atom_types", []),
                                                                       key=lambda t: t["atom_type"]))
     if (folder / runfolder.HISTORY_FILE).is_file():

@@ -1,0 +1,173 @@
+"""Accuracy of srmgen diagnose on twin cases it has not seen: confusion matrix, null claims, calibration.
+
+A campaign of hidden-effect twin cases drawn at random: the truth is none, one candidate effect
+or two of them, each at a strength drawn in the range the diagnosis calls resolvable (from the
+model's own runs, before any laboratory run is spent); every "laboratory" specimen has its own
+random seed and 2-3 % measurement noise with its own noise seed. Each case is diagnosed against
+the model runs, which all cases share (baseline replicates, candidates at their design values on
+two specimens). Prints the confusion matrix, the accuracy, the false claims on null cases, the
+confident wrong verdicts, a reliability table (stated confidence against hit rate), the
+two-effect results and the cost; writes everything to ``<work>/accuracy.json``.
+
+Usage: ``.venv/bin/python benchmarks/bench_diagnose_accuracy.py [--case decks/diagnose_periodic.toml]
+[--cases 24] [--seed 2026] [--workers 2] [--work DIR] [--effects a b ...]``
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from post import compare  # noqa: E402
+from srmgen import diagnose, ensemble  # noqa: E402
+from srmgen.spec import load_spec  # noqa: E402
+
+CANDIDATES = ("rolling_resistance", "contact_plasticity", "rate_damping", "cohesion", "fouling_lubrication",
+              "soil_softening")
+KINDS = (("none", 0.2), ("single", 0.65), ("pair", 0.15))
+BINS = (0.0, 0.5, 0.75, 0.9, 0.97, 1.0001)
+
+
+def draw_strength(rng, span, nodes) -> float:
+    """Uniform in the node coordinate (as the diagnosis' prior) within the resolvable span."""
+    grid = np.asarray(nodes, float)
+    lo, hi = (np.interp(v, grid, np.arange(len(grid))) for v in span)
+    return float(np.interp(rng.uniform(lo, hi), np.arange(len(grid)), grid))
+
+
+def draw_cases(rng, count: int, resolvable: dict, nodes: dict) -> list[dict]:
+    names = sorted(resolvable)
+    cases = []
+    for i in range(count):
+        kind = rng.choice([k for k, _ in KINDS], p=[p for _, p in KINDS])
+        if kind == "pair" and len(names) < 2:
+            kind = "single"
+        chosen = [] if kind == "none" else list(rng.choice(names, size=1 if kind == "single" else 2, replace=False))
+        cases.append({"case": i, "truth": sorted(chosen),
+                      "parameters": {e: draw_strength(rng, resolvable[e], nodes[e]) for e in chosen},
+                      "lab_seed": int(rng.integers(1000, 2**30)), "noise": float(rng.uniform(0.02, 0.03)),
+                      "noise_seed": int(rng.integers(1, 2**30))})
+    return cases
+
+
+def lab_variant(case: dict) -> ensemble.Variant:
+    params = {e: {diagnose.first_parameter(e).name: v} for e, v in case["parameters"].items()}
+    return ensemble.Variant(f"lab{case['case']:02d}", case["lab_seed"], tuple(case["truth"]), params)
+
+
+def reliability(rows: list[dict]) -> list[dict]:
+    out = []
+    for lo, hi in zip(BINS[:-1], BINS[1:]):
+        inside = [r for r in rows if lo <= r["confidence"] < hi]
+        if inside:
+            out.append({"bin": f"{lo:.2f}-{min(hi, 1):.2f}", "verdicts": len(inside),
+                        "stated": float(np.mean([r["confidence"] for r in inside])),
+                        "hit_rate": float(np.mean([r["right"] for r in inside]))})
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", default=str(ROOT / "decks" / "diagnose_periodic.toml"))
+    parser.add_argument("--cases", type=int, default=24)
+    parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--work", default=str(ROOT / "scratch" / "diagnose_accuracy"))
+    parser.add_argument("--effects", nargs="+", default=list(CANDIDATES))
+    args = parser.parse_args()
+    started = time.monotonic()
+    case_path, work = Path(args.case), Path(args.work)
+    spec = load_spec(case_path)
+    rng = np.random.default_rng(args.seed)
+
+    # 1. the model's runs (shared by every case) and, from them and one null specimen, the resolvable ranges
+    null = {"case": -1, "truth": [], "parameters": {}, "lab_seed": int(rng.integers(1000, 2**30)), "noise": 0.025,
+            "noise_seed": int(rng.integers(1, 2**30))}
+    base = diagnose.baseline_variants(spec, diagnose.DEFAULT_REPLICATES)
+    seeds = [v.seed for v in base[:diagnose.SIGNATURE_SEEDS]]
+    model = base + [v for e in args.effects for v in diagnose.candidate_variants(spec, e, seeds)]
+    runs = ensemble.run_all(spec, model + [lab_variant(null)], work, np=1, workers=args.workers)
+    model_minutes = (time.monotonic() - started) / 60
+    measured = {}
+
+    def measurements(case: dict) -> Path:
+        path = work / f"measured-{case['case']:02d}.csv"
+        if case["case"] not in measured:
+            label = lab_variant(case).label
+            compare.synthetic_measurements(runs[label].run_dir, label, case["noise"],
+                                           case["noise_seed"]).to_csv(path, index=False)
+            measured[case["case"]] = path
+        return path
+
+    first = diagnose.diagnose(measurements(null), case_path, effects=args.effects, work_dir=work,
+                              workers=args.workers)
+    resolvable = {c.effect: c.resolvable_range for c in first.attribution.ranking if c.resolvable}
+    nodes = {s.effect: s.nodes for s in first.signatures}
+    print(f"model: {len(model)} runs ({sum(runs[v.label].ok for v in model)} complete) in {model_minutes:.1f} min; "
+          f"tempering phi {first.attribution.phi:.2f}", flush=True)
+    for c in first.attribution.ranking:
+        span = "not resolvable" if c.resolvable_range is None else f"{c.resolvable_range[0]:.3g}..{c.resolvable_range[1]:.3g}"
+        print(f"  {c.effect:22s} {c.parameter} resolvable {span}  (S/N {c.signal_to_noise:.1f})")
+
+    # 2. the cases, their laboratory runs, their diagnoses
+    cases = [null] + draw_cases(rng, args.cases - 1, resolvable, nodes)
+    labs = ensemble.run_all(spec, [lab_variant(c) for c in cases[1:]], work, np=1, workers=args.workers)
+    runs.update(labs)
+    rows = []
+    for case in cases:
+        lab = runs[lab_variant(case).label]
+        if not lab.ok:
+            print(f"case {case['case']}: laboratory run failed ({lab.reason}); left out", flush=True)
+            continue
+        result = first if case is null else diagnose.diagnose(measurements(case), case_path, effects=args.effects,
+                                                               work_dir=work, workers=args.workers)
+        found = sorted(result.attribution.missing_effects)
+        row = {**case, "verdicts": found, "verdict": result.verdict, "confidence": result.attribution.confidence,
+               "right": found == case["truth"], "phi": result.attribution.phi,
+               "fitted": {c.effect: c.value for c in result.attribution.ranking if c.effect in found}}
+        rows.append(row)
+        print(f"case {case['case']:2d}: truth {'+'.join(case['truth']) or 'none':40s} "
+              f"{json.dumps({k: round(v, 4) for k, v in case['parameters'].items()})}  verdict "
+              f"{'+'.join(found) or 'none':40s} confidence {100 * row['confidence']:3.0f} %  "
+              f"{'right' if row['right'] else 'WRONG'}", flush=True)
+
+    # 3. the tables
+    label = lambda names: "+".join(names) or "none"  # noqa: E731
+    confusion = Counter((label(r["truth"]), label(r["verdicts"])) for r in rows)
+    nulls = [r for r in rows if not r["truth"]]
+    pairs = [r for r in rows if len(r["truth"]) == 2]
+    summary = {
+        "cases": len(rows), "right": sum(r["right"] for r in rows),
+        "accuracy": float(np.mean([r["right"] for r in rows])) if rows else None,
+        "null_cases": len(nulls), "null_claims": sum(bool(r["verdicts"]) for r in nulls),
+        "confident_wrong": sum((not r["right"]) and r["confidence"] >= 0.9 for r in rows),
+        "pairs": len(pairs), "pairs_both_found": sum(r["right"] for r in pairs),
+        "pairs_one_found": sum(bool(set(r["verdicts"]) & set(r["truth"])) and not r["right"] for r in pairs),
+        "reliability": reliability(rows),
+        "runs": len(model) + len(cases), "minutes": (time.monotonic() - started) / 60,
+        "confusion": [{"truth": t, "verdict": v, "count": n} for (t, v), n in sorted(confusion.items())],
+        "resolvable": {e: list(r) for e, r in resolvable.items()},
+    }
+    print("\nconfusion (truth -> verdict):")
+    for item in summary["confusion"]:
+        print(f"  {item['truth']:45s} -> {item['verdict']:45s} {item['count']}")
+    print(f"\naccuracy {summary['right']}/{summary['cases']} = {100 * summary['accuracy']:.0f} %; null claims "
+          f"{summary['null_claims']}/{summary['null_cases']}; wrong with confidence >= 0.9: {summary['confident_wrong']}; "
+          f"two effects: both found {summary['pairs_both_found']}/{summary['pairs']}, one {summary['pairs_one_found']}")
+    print("reliability (stated confidence vs hit rate):")
+    for b in summary["reliability"]:
+        print(f"  {b['bin']}: {b['verdicts']:3d} verdicts, stated {100 * b['stated']:3.0f} %, right {100 * b['hit_rate']:3.0f} %")
+    print(f"cost: {summary['runs']} runs, {summary['minutes']:.0f} min ({args.workers} at a time, 1 rank each)")
+    (work / "accuracy.json").write_text(json.dumps({"summary": summary, "rows": rows}, indent=2, default=str))
+
+
+if __name__ == "__main__":
+    main()

@@ -289,18 +289,22 @@ class Analysis:
     step_displacements: dict      # cycle K -> displacements from K-1 to K (selected K)
 
 
-def step_map_cycles(last_cycle: int) -> set[int]:
-    """Cycles whose displacement from the previous cycle is drawn (at most STEP_MAPS, last included)."""
-    if last_cycle < 2:
+def step_map_cycles(cycles) -> set[int]:
+    """Dumped cycles K whose displacement from cycle K - 1 (dumped too) is drawn: at most STEP_MAPS,
+    spread evenly, the last such one included."""
+    dumped = sorted(set(cycles))
+    pairs = [k for k in dumped if k >= 1 and k - 1 in set(dumped)]
+    if not pairs or dumped[-1] < 2:
         return set()
-    return {int(k) for k in np.unique(np.linspace(1, last_cycle, min(last_cycle, STEP_MAPS)).round())}
+    picks = np.unique(np.linspace(0, len(pairs) - 1, min(len(pairs), STEP_MAPS)).round().astype(int))
+    return {pairs[i] for i in picks}
 
 
 def analyse(run: RunFolder) -> Analysis:
     """Read every cycle's dumps once; per-cycle metrics plus what the pictures need."""
     cycles = sorted(run.dumps)
     rows, states, first, previous, step_maps = [], [], None, None, {}
-    wanted = step_map_cycles(cycles[-1] if cycles else 0)
+    wanted = step_map_cycles(cycles)
     # Strains, volumes and wall stresses need the history (two samples at least for the load clock).
     usable_history = run.history is not None and len(run.history) >= 2
     state = None

@@ -179,7 +179,8 @@ class DeckInputs:
     overrides the criterion (the step is then shortened to a whole number of
     steps per cycle, as is the criterion's); servo gains default to
     :func:`auto_servo_gains`.  ``dump_cycles``: cycles that also get
-    ``frames_per_dump_cycle - 1`` in-cycle particle dumps.  ``effects``: verbatim
+    ``frames_per_dump_cycle - 1`` in-cycle particle dumps; ``snapshot_cycles``:
+    the cycle ends with full dumps (restarts are written at every one).  ``effects``: verbatim
     fragments at the :data:`HOOKS`.  The ``prep_*`` fields steer the
     preparation (docs/deck.md).
     """
@@ -200,6 +201,7 @@ class DeckInputs:
     seed: int = 5489
     dump_cycles: tuple[int, ...] = ()        # cycles with extra in-cycle particle dumps
     frames_per_dump_cycle: int = 8
+    snapshot_cycles: tuple[int, ...] | None = None   # cycle ends with full dumps (None: every one)
     n_panels: int = 8
     axial_servo: ServoGains | None = None    # None: auto_servo_gains()
     lateral_servo: ServoGains | None = None
@@ -256,6 +258,9 @@ class DeckInputs:
             raise ValueError("frequency_hz > 0 and cycles >= 1 required")
         if any(c < 1 or c > self.cycles for c in self.dump_cycles):
             raise ValueError("dump_cycles must lie in 1..cycles")
+        if self.snapshot_cycles is not None and (0 not in self.snapshot_cycles or self.cycles not in self.snapshot_cycles
+                                                 or any(c < 0 or c > self.cycles for c in self.snapshot_cycles)):
+            raise ValueError("snapshot_cycles must lie in 0..cycles and hold 0 and the last cycle")
         if self.n_panels < 3:
             raise ValueError("n_panels must be >= 3")
         if not self.prep_friction_scales or self.prep_friction_scales[0] != 1.0:
@@ -580,7 +585,15 @@ def render_context(inputs: DeckInputs, p: Plan) -> dict:
         "sector_area_factor": math.pi / g.n_panels,
         "hist": history_columns(g.n_panels),
         "dump_cycle_condition": " || ".join(f"${{c}} == {c}" for c in sorted(set(inputs.dump_cycles))),
+        "snapshot_condition": snapshot_condition(inputs),
     }
+
+
+def snapshot_condition(inputs: DeckInputs) -> str:
+    """The deck's test for a cycle end with full dumps (on the output tag ``co``); '' for every one."""
+    if inputs.snapshot_cycles is None or set(inputs.snapshot_cycles) >= set(range(inputs.cycles + 1)):
+        return ""
+    return " || ".join(f"${{co}} == {c}" for c in sorted(set(inputs.snapshot_cycles)))
 
 
 def render(inputs: DeckInputs) -> tuple[str, Plan]:

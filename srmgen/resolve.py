@@ -60,6 +60,7 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
         sigma3_pa=load.sigma3_kpa * 1e3, sigma1_min_pa=load.sigma1_min_kpa * 1e3,
         sigma1_max_pa=load.sigma1_max_kpa * 1e3, frequency_hz=load.frequency_hz, cycles=spec.cycles,
         timestep_s=spec.resolution.timestep_s, seed=spec.seed, dump_cycles=spec.dump_cycles,
+        snapshot_cycles=spec.snapshot_cycles(),
     )
     # Effects act before the packing is built: LIGGGHTS cannot switch to a
     # contact model with other history on a restart.

@@ -163,7 +163,6 @@ def run_in_child(case_file: str | Path, run_dir: str | Path, np: int) -> str:
     return lines[-1] if lines else f"srmgen run exited with status {done.returncode}"
 
 
-RESTART_RE = re.compile(r"cycle_(\d+)\.restart$")
 # The axial command the deck had learned at a cycle boundary: after cycle k
 # from its cycle line, after preparation (tag 0) from the stiffness probe.
 COMMAND_RE = re.compile(r"^SRMGEN cycle (\d+)/\d+ .* cmd_p (\S+) cmd_q (\S+)", re.MULTILINE)
@@ -225,13 +224,12 @@ def _last_readable_restart(folder: Path) -> tuple[int, str]:
     A restart cut short (full disk, a kill during the write) is skipped for
     the one before it.
     """
-    tags = sorted(((int(m.group(1)), m.group(1)) for p in (folder / runfolder.RESTART_DIR).glob("cycle_*.restart")
-                   if (m := RESTART_RE.search(p.name))), reverse=True)
-    for cycle, tag in tags:
-        if liggghts.restart_readable(folder / runfolder.RESTART_DIR / f"cycle_{tag}.restart"):
-            return cycle, tag
-    found = f"only unreadable restart files ({len(tags)})" if tags else "no restart file"
-    raise InputError("--resume", f"{folder} has {found}: it stopped before the specimen was prepared",
+    found = sorted(runfolder.restarts(folder).items(), reverse=True)
+    for cycle, path in found:
+        if liggghts.restart_readable(path):
+            return cycle, path.name[len("cycle_"):-len(".restart")]
+    what = f"only unreadable restart files ({len(found)})" if found else "no restart file"
+    raise InputError("--resume", f"{folder} has {what}: it stopped before the specimen was prepared",
                      "a run that reached a cycle boundary; rerun it with srmgen generate")
 
 
@@ -278,7 +276,10 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
             try:
                 for line in proc.stdout:
                     screen.write(line)
+                    done = progress.cycle
                     progress.feed(line)
+                    if progress.cycle > done:
+                        runfolder.prune_restarts(folder, progress.cycle - 1)
                     if timeout_s is not None and time.monotonic() - t0 > timeout_s:
                         raise Interrupted(f"timeout after {timeout_s:g} s")
                 returncode = proc.wait()

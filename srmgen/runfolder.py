@@ -312,17 +312,35 @@ _MESH_RE = re.compile(r"^mesh_c(\d+)_(\d+)\.stl$")
 _FOLDER_ALLOWED = "a folder made by srmgen run whose status is complete or failed"
 
 
+_RESTART_RE = re.compile(r"^cycle_(\d+)\.restart$")
+
+
+def restarts(run_dir: Path) -> dict[int, Path]:
+    """The finished restart files of a run folder by cycle (0: the prepared specimen)."""
+    folder = Path(run_dir) / RESTART_DIR
+    found = ((_RESTART_RE.match(p.name), p) for p in (folder.iterdir() if folder.is_dir() else ()))
+    return {int(m.group(1)): p for m, p in found if m}
+
+
+def prune_restarts(run_dir: Path, before_cycle: int) -> None:
+    """Delete the restarts of cycles 1 .. before_cycle - 1: a long run keeps the prepared specimen's
+    and its last two, enough to resume from (the newest may be cut short by a kill)."""
+    for cycle, path in restarts(run_dir).items():
+        if 0 < cycle < before_cycle:
+            path.unlink(missing_ok=True)
+
+
 def mesh_step(path: Path) -> int:
     """The timestep in a mesh dump's name (``mesh_c<cycle>_<step>.stl``)."""
     return int(_MESH_RE.match(Path(path).name).group(2))
 
 
-def cycle_dumps(folder: Path, cycles_required: int | None = None) -> dict[int, dict[str, Path]]:
+def cycle_dumps(folder: Path, cycles_required=None) -> dict[int, dict[str, Path]]:
     """Dump paths per cycle of ``folder``'s ``dumps/``, found by pattern (the tag may be zero-padded).
 
-    With ``cycles_required`` (a complete run) every cycle 0..N must have all
-    four dumps (:data:`DUMP_KINDS`), else InputError names the first missing
-    one; otherwise the leading run of cycles that have them all is returned.
+    Only cycles with all four dumps (:data:`DUMP_KINDS`) are returned, in order. With
+    ``cycles_required`` (a complete run: its snapshot cycles) each of those must have them all,
+    else InputError names the first missing file.
     """
     folder = Path(folder) / DUMPS_DIR
     found: dict[int, dict[str, Path]] = {}
@@ -332,18 +350,12 @@ def cycle_dumps(folder: Path, cycles_required: int | None = None) -> dict[int, d
             found.setdefault(int(dump.group(2)), {})[dump.group(1)] = file
         elif mesh:
             found.setdefault(int(mesh.group(1)), {})["mesh"] = file
-    cycles = {}
-    last = cycles_required if cycles_required is not None else max(found, default=-1)
-    for k in range(last + 1):
-        files = found.get(k, {})
-        missing = [kind for kind in DUMP_KINDS if kind not in files]
-        if missing and cycles_required is not None:
+    for k in sorted(cycles_required or ()):
+        missing = [kind for kind in DUMP_KINDS if kind not in found.get(k, {})]
+        if missing:
             name = f"mesh_c{k}_<step>.stl" if missing[0] == "mesh" else f"{missing[0]}_c{k}.txt"
             raise InputError("run folder", f"{folder / name} is missing from a complete run", _FOLDER_ALLOWED)
-        if missing:
-            break
-        cycles[k] = files
-    return cycles
+    return {k: found[k] for k in sorted(found) if all(kind in found[k] for kind in DUMP_KINDS)}
 
 
 @dataclass(frozen=True)
@@ -364,8 +376,8 @@ class RunFolder:
     history : pandas.DataFrame or None
         ``history.txt`` (columns of :func:`srmgen.deck.history_columns`).
     dumps : dict of int to dict of str to Path
-        Per cycle K, the paths of its :data:`DUMP_KINDS` dumps; only cycles
-        0..K that have all four, in order.
+        Per snapshot cycle K (:meth:`srmgen.spec.CaseSpec.snapshot_cycles`), the paths of its
+        :data:`DUMP_KINDS` dumps; only cycles that have all four, in order.
     roller_mode : str or None
         The roller mode the user named in ``case.toml`` (the resolved spec
         holds its stresses instead).
@@ -412,7 +424,7 @@ class RunFolder:
         return cls(path=path, status=state, spec=spec, manifest=_optional_json(path / MANIFEST_FILE),
                    summary=_optional_json(path / SUMMARY_FILE),
                    history=read_history(history_path) if history_path.is_file() else None,
-                   dumps=cycle_dumps(path, spec.cycles if complete else None), roller_mode=mode)
+                   dumps=cycle_dumps(path, spec.snapshot_cycles() if complete else None), roller_mode=mode)
 
     @property
     def name(self) -> str:

@@ -83,6 +83,21 @@ class CaseSpec:
     effects: tuple[str, ...] = ()
     effect_parameters: dict = field(default_factory=dict)
     cell: str = "cylinder"     # "periodic": x, y periodic, no lateral wall (srmgen.periodic)
+    snapshots: str | tuple[int, ...] = "auto"   # cycles with full dumps: "auto", "all", "log" or a list
+
+    def snapshot_cycles(self) -> tuple[int, ...]:
+        """The cycles whose end gets full particle, contact, wall and mesh dumps: always 0 (the
+        prepared specimen) and the last; in between every cycle (``"all"``, and ``"auto"`` up to
+        :data:`ALL_SNAPSHOTS_UP_TO` cycles), 1-2-5 per decade (``"log"``, ``"auto"`` beyond), or
+        the listed ones. The per-cycle history is written every cycle whatever this says."""
+        n = self.cycles
+        if isinstance(self.snapshots, tuple):
+            chosen = set(self.snapshots)
+        elif self.snapshots == "all" or (self.snapshots == "auto" and n <= ALL_SNAPSHOTS_UP_TO):
+            chosen = set(range(1, n + 1))
+        else:
+            chosen = {m * 10 ** e for e in range(len(str(n))) for m in (1, 2, 5)}
+        return tuple(sorted({0, n} | {c for c in chosen if 1 <= c <= n}))
 
     def to_dict(self) -> dict:
         """Fully resolved spec as plain data (TOML/JSON writable), defaults filled in."""
@@ -91,6 +106,7 @@ class CaseSpec:
         data["resolution"] = {k: v for k, v in asdict(self.resolution).items() if v is not None}
         data["dump_cycles"] = list(self.dump_cycles)
         data["effects"] = list(self.effects)
+        data["snapshots"] = self.snapshots if isinstance(self.snapshots, str) else list(self.snapshots)
         return data
 
 
@@ -102,7 +118,10 @@ LOADING_KEYS = {"mode", "frequency_hz", "sigma1_kpa", "sigma3_kpa", "confining_k
 SPECIMEN_KEYS = {"diameter_mm", "height_mm", "cell"}
 CELLS = ("cylinder", "periodic")
 RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s"}
-OUTPUT_KEYS = {"dump_cycles"}
+OUTPUT_KEYS = {"dump_cycles", "snapshot_cycles"}
+SNAPSHOT_STYLES = ("auto", "all", "log")
+#: "auto" snapshots every cycle up to this many cycles, 1-2-5 per decade beyond.
+ALL_SNAPSHOTS_UP_TO = 20
 
 
 def _check_keys(table, allowed: set[str], where: str) -> dict:
@@ -183,6 +202,7 @@ def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:
     if not isinstance(dump_cycles, list):
         raise InputError("output.dump_cycles", f"{dump_cycles!r} is not a list", f"cycle numbers in [1, {cycles}]")
     dump_cycles = tuple(sorted({_int("output.dump_cycles", c, 1, cycles) for c in dump_cycles}))
+    snapshots = _snapshots(output.get("snapshot_cycles", "auto"), cycles)
 
     effects = data.get("effects", [])
     if not isinstance(effects, list) or not all(isinstance(e, str) for e in effects):
@@ -196,8 +216,19 @@ def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:
         max_size_mm=max_size, gradation=grad, gradation_source=source,
         loading=_loading(data.get("loading", {})), diameter_mm=diameter, height_mm=height,
         resolution=resolution, dump_cycles=dump_cycles, effects=tuple(effects), effect_parameters=params,
-        cell=cell,
+        cell=cell, snapshots=snapshots,
     )
+
+
+def _snapshots(value, cycles: int) -> str | tuple[int, ...]:
+    allowed = f"one of {', '.join(SNAPSHOT_STYLES)}, or a list of cycle numbers in [1, {cycles}]"
+    if isinstance(value, str):
+        if value not in SNAPSHOT_STYLES:
+            raise InputError("output.snapshot_cycles", f"{value!r} is not a snapshot style", allowed)
+        return value
+    if not isinstance(value, list):
+        raise InputError("output.snapshot_cycles", f"{value!r} is neither a style nor a list", allowed)
+    return tuple(sorted({_int("output.snapshot_cycles", c, 1, cycles) for c in value}))
 
 
 def _gradation(value, base_dir: Path) -> tuple[gradation.Gradation, str]:
@@ -308,6 +339,9 @@ def to_input_dict(spec: CaseSpec) -> dict:
     specimen = {"diameter_mm": spec.diameter_mm, "height_mm": spec.height_mm}
     if spec.cell != "cylinder":      # written only when set: cylinder folders' resolved specs stay as they were
         specimen["cell"] = spec.cell
+    output = {"dump_cycles": list(spec.dump_cycles)}
+    if spec.snapshots != "auto":     # likewise
+        output["snapshot_cycles"] = spec.snapshots if isinstance(spec.snapshots, str) else list(spec.snapshots)
     return {
         "name": spec.name, "seed": spec.seed, "cycles": spec.cycles, "effects": list(spec.effects),
         "effect_parameters": spec.effect_parameters,
@@ -317,5 +351,5 @@ def to_input_dict(spec: CaseSpec) -> dict:
                     "sigma1_kpa": load.sigma1_max_kpa, "sigma1_min_kpa": load.sigma1_min_kpa},
         "specimen": specimen,
         "resolution": res,
-        "output": {"dump_cycles": list(spec.dump_cycles)},
+        "output": output,
     }

@@ -21,10 +21,8 @@ docs/compare.md.
 from __future__ import annotations
 
 import functools
-import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass, replace
 from dataclasses import field as dataclass_field
 from pathlib import Path
@@ -38,8 +36,9 @@ import pandas as pd  # noqa: E402
 
 from post import measurements  # noqa: E402
 from post.rundir import METRICS_FILE, RESOLVED_SPEC, compute, to_json  # noqa: E402
-from srmgen import runfolder  # noqa: E402
+from srmgen import inputfiles, runfolder  # noqa: E402
 from srmgen.errors import InputError, require_range  # noqa: E402
+from srmgen.spec import load_resolved  # noqa: E402
 
 QUANTITIES = measurements.QUANTITIES
 #: Conditions that decide a default match (the specimen size is not one: DEM specimens are scaled down).
@@ -112,7 +111,7 @@ def simulation(run_dir) -> Simulation:
     if not (path / RESOLVED_SPEC).is_file():
         raise InputError(_RUN_FIELD, f"{path / RESOLVED_SPEC} is missing", _RUN_ALLOWED)
     metrics = _metrics(str(path.resolve()), (path / runfolder.STATUS_FILE).stat().st_mtime_ns)
-    rows = [{"cycle": row["cycle"], **{q: row.get(q) for q in QUANTITIES}} for row in metrics["cycles"]]
+    rows = [{"cycle": row["cycle"], **{q: row.get(q) for q in QUANTITIES}} for row in _cycles(metrics, path)]
     if not rows:
         raise InputError(_RUN_FIELD, f"{path} has no processed cycle", _RUN_ALLOWED)
     return Simulation(path, path.name, run_conditions(path), pd.DataFrame(rows).astype(float))
@@ -122,15 +121,30 @@ def simulation(run_dir) -> Simulation:
 def _metrics(path: str, status_mtime_ns: int) -> dict:
     # Keyed on the status file's time too, so a resumed (rewritten) folder is read afresh.
     metrics_path = Path(path) / METRICS_FILE
-    return json.loads(metrics_path.read_text()) if metrics_path.is_file() else compute(path)
+    return runfolder.read_json(metrics_path) if metrics_path.exists() else compute(path)
+
+
+def _cycles(metrics: dict, path: Path) -> list[dict]:
+    """``metrics.json``'s per-cycle rows, each with its cycle number and numbers (or null) for the quantities."""
+    rows = metrics.get("cycles")
+    number = (int, float)
+    good = isinstance(rows, list) and all(
+        isinstance(row, dict) and isinstance(row.get("cycle"), number) and not isinstance(row.get("cycle"), bool)
+        and all(row.get(q) is None or isinstance(row.get(q), number) for q in QUANTITIES) for row in rows)
+    if not good:
+        raise InputError(METRICS_FILE, f"{path / METRICS_FILE}: cycles is not a list of rows with a cycle number",
+                         "cycles = [{cycle: N, porosity: ..., ...}], as srmgen post writes it")
+    return rows
 
 
 def run_conditions(path: Path) -> dict:
     """A run's test conditions from ``case.resolved.toml`` (the roller mode from ``case.toml``)."""
-    spec = tomllib.loads((path / RESOLVED_SPEC).read_text())
+    spec = load_resolved(path / RESOLVED_SPEC)
     load, material, specimen = (spec.get(k, {}) for k in ("loading", "material", "specimen"))
     case_path = path / "case.toml"
-    written = tomllib.loads(case_path.read_text()).get("loading", {}) if case_path.is_file() else {}
+    written = inputfiles.read_toml(case_path, "case.toml", "the case file srmgen generate copied") \
+        if case_path.exists() else {}
+    written = written.get("loading", {}) if isinstance(written.get("loading"), dict) else {}
     values = {"frequency_hz": load.get("frequency_hz"), "sigma3_kpa": load.get("sigma3_kpa"),
               "sigma1_min_kpa": load.get("sigma1_min_kpa"), "sigma1_max_kpa": load.get("sigma1_kpa"),
               "mode": written.get("mode"), "rock_content_percent": material.get("rock_content_percent"),

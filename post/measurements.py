@@ -16,12 +16,15 @@ stresses may be empty when ``mode`` is given). Empty condition cells mean
 """
 from __future__ import annotations
 
+import io
+import re
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from srmgen.errors import InputError
+from srmgen import inputfiles
+from srmgen.errors import InputError, plain
 
 QUANTITIES = ("plastic_axial_strain", "resilient_axial_strain", "volumetric_strain", "porosity")
 UNITS = {"fraction": 1.0, "percent": 0.01}
@@ -30,6 +33,13 @@ CONDITIONS = ("frequency_hz", "sigma3_kpa", "sigma1_min_kpa", "sigma1_max_kpa", 
               "n0", "diameter_mm", "height_mm")
 OPTIONAL = ("uncertainty", *CONDITIONS)
 NUMERIC_CONDITIONS = tuple(c for c in CONDITIONS if c != "mode")
+MODES = ("strong", "weak")
+#: What a value can be, as a fraction, per quantity: (lo, hi, lo_open, hi_open). Plastic and
+#: volumetric strain may be negative (extension, dilation); a resilient strain is an amplitude;
+#: no strain reaches 100 % and a porosity lies strictly between 0 and 1.
+VALUE_RANGES = {"plastic_axial_strain": (-1.0, 1.0, True, True), "volumetric_strain": (-1.0, 1.0, True, True),
+                "resilient_axial_strain": (0.0, 1.0, False, True), "porosity": (0.0, 1.0, True, True)}
+_TOKENIZING = re.compile(r"Expected (\d+) fields in line (\d+), saw (\d+)")
 
 
 def load(path: str | Path) -> pd.DataFrame:
@@ -41,13 +51,23 @@ def load(path: str | Path) -> pd.DataFrame:
         Naming the column (and the first bad row) of any problem.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError("measurements", f"{str(path)!r} does not exist", "an existing CSV file")
+    text = inputfiles.read_text(path, "measurements", "an existing CSV file")
     try:
-        table = pd.read_csv(path, comment="#", dtype={"series_id": str, "quantity": str, "unit": str, "mode": str})
-    except (pd.errors.ParserError, UnicodeDecodeError, pd.errors.EmptyDataError) as exc:
-        raise InputError("measurements", f"{path} is not a readable CSV: {exc}", "CSV with a header row") from None
+        table = pd.read_csv(io.StringIO(text), comment="#",
+                            dtype={"series_id": str, "quantity": str, "unit": str, "mode": str})
+    except (pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise InputError("measurements", f"{path} is not a readable CSV: {_parser_problem(exc)}",
+                         "CSV with a header row, every row as many fields as the header") from None
     return validate(table)
+
+
+def _parser_problem(exc: Exception) -> str:
+    """pandas' tokenizer message, said as an editor would (lines count comments too)."""
+    found = _TOKENIZING.search(str(exc))
+    if found:
+        want, line, saw = found.groups()
+        return f"line {line} has {saw} fields, the header {want}"
+    return str(exc)
 
 
 def validate(table: pd.DataFrame) -> pd.DataFrame:
@@ -64,8 +84,12 @@ def validate(table: pd.DataFrame) -> pd.DataFrame:
     for column in OPTIONAL:
         if column not in out.columns:
             out[column] = np.nan if column != "mode" else None
+    if out["series_id"].isna().any():
+        raise InputError("measurements.series_id", f"row {_first(out['series_id'].isna())} has no series id",
+                         "a name per row")
     _check_category(out, "quantity", QUANTITIES)
     _check_category(out, "unit", tuple(UNITS))
+    _check_category(out, "mode", MODES, allow_empty=True)
     for column in ("cycle", "value", "uncertainty", *NUMERIC_CONDITIONS):
         out[column] = _numeric(out, column)
     _check_positive(out, "cycle", allow_nan=False)
@@ -75,6 +99,7 @@ def validate(table: pd.DataFrame) -> pd.DataFrame:
     out["value"] = out["value"] * scale
     out["uncertainty"] = out["uncertainty"] * scale
     out["unit"] = "fraction"
+    _check_values(out)
     if (out["uncertainty"] < 0).any():
         raise InputError("measurements.uncertainty", f"row {_first(out['uncertainty'] < 0)} is negative", ">= 0")
     for column in ("frequency_hz", "sigma3_kpa", "diameter_mm", "height_mm"):
@@ -107,19 +132,26 @@ def _first(mask: pd.Series) -> int:
     return int(np.flatnonzero(mask.to_numpy())[0]) + 2
 
 
-def _check_category(table: pd.DataFrame, column: str, allowed: tuple[str, ...]) -> None:
+def _check_category(table: pd.DataFrame, column: str, allowed: tuple[str, ...], allow_empty: bool = False) -> None:
     bad = ~table[column].isin(allowed)
+    if allow_empty:
+        bad &= table[column].notna()
     if bad.any():
-        raise InputError(f"measurements.{column}", f"row {_first(bad)} has {table[column][bad].iloc[0]!r}",
-                         ", ".join(allowed))
+        raise InputError(f"measurements.{column}", f"row {_first(bad)} has {plain(table[column][bad].iloc[0])}",
+                         ", ".join(allowed) + (", or empty" if allow_empty else ""))
 
 
 def _numeric(table: pd.DataFrame, column: str) -> pd.Series:
+    """A column as numbers: empty cells are NaN ("not reported"); text and infinities are refused."""
     values = pd.to_numeric(table[column], errors="coerce")
     bad = values.isna() & table[column].notna()
     if bad.any():
-        raise InputError(f"measurements.{column}", f"row {_first(bad)} is not a number: {table[column][bad].iloc[0]!r}",
-                         "a number")
+        raise InputError(f"measurements.{column}", f"row {_first(bad)} is not a number: "
+                         f"{plain(table[column][bad].iloc[0])}", "a finite number")
+    infinite = np.isinf(values.to_numpy(dtype=float))
+    if infinite.any():
+        row = int(np.flatnonzero(infinite)[0])
+        raise InputError(f"measurements.{column}", f"row {row + 2} is {plain(values.iloc[row])}", "a finite number")
     return values
 
 
@@ -127,4 +159,17 @@ def _check_positive(table: pd.DataFrame, column: str, allow_nan: bool) -> None:
     values = table[column]
     bad = (values <= 0) | (values.isna() & (not allow_nan))
     if bad.any():
-        raise InputError(f"measurements.{column}", f"row {_first(bad)} is {values[bad].iloc[0]!r}", "> 0")
+        raise InputError(f"measurements.{column}", f"row {_first(bad)} is {plain(values[bad].iloc[0])}", "> 0")
+
+
+def _check_values(table: pd.DataFrame) -> None:
+    """Each value (a fraction by now) within what its quantity can be (:data:`VALUE_RANGES`)."""
+    for quantity, (lo, hi, lo_open, hi_open) in VALUE_RANGES.items():
+        rows = table["quantity"] == quantity
+        value = table["value"]
+        outside = rows & ((value <= lo if lo_open else value < lo) | (value >= hi if hi_open else value > hi))
+        if outside.any():
+            row = _first(outside)
+            raise InputError("measurements.value", f"row {row} gives {quantity} {plain(value[outside].iloc[0])} "
+                             "(as a fraction)", f"{quantity} in {'(' if lo_open else '['}{plain(lo)}, "
+                             f"{plain(hi)}{')' if hi_open else ']'} as a fraction")

@@ -9,9 +9,13 @@ from post.fabric import (contact_normals, coordination_number, find_contacts, fo
                          mechanical_coordination, normal_force_magnitude, principal, satake_fabric,
                          strong_weak_split, vertical_force_share)
 from post.macro import box_porosity
-from post.readers import contact_table, last_snapshot
+from post.readers import Snapshot, contact_table, last_snapshot
+from srmgen.errors import InputError, plain
 
 REQUIRED_COLUMNS = ("id", "x", "y", "z", "radius")
+DUMP_ALLOWED = "a LIGGGHTS dump custom file with id x y z radius, at least one atom"
+CONTACTS_ALLOWED = "a LIGGGHTS dump local of compute pair/gran/local at the particle dump's last step"
+BOX_ALLOWED = "six finite numbers XLO XHI YLO YHI ZLO ZHI with each LO < HI"
 
 
 def _json_safe(value):
@@ -57,27 +61,23 @@ def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = N
         :func:`post.fabric.vertical_force_share`), ``mean_normal_force``,
         ``strong_contact_share``, ``strong_force_share``.
     """
-    snap = last_snapshot(dump_path)
-    missing = [c for c in REQUIRED_COLUMNS if c not in snap.data.columns]
-    if missing:
-        raise ValueError(f"{dump_path}: dump lacks columns {missing}; dump custom needs id x y z radius")
-    particles = snap.data
+    snap = _read("--dump", dump_path, DUMP_ALLOWED)
+    particles = _checked_particles(snap, dump_path)
     period = snap.period
+    bounds = _checked_box(box) if box is not None else _checked_bounds(snap, dump_path)
     if contacts_path is not None:
-        contact_snap = last_snapshot(contacts_path)
-        if contact_snap.timestep != snap.timestep:
-            raise ValueError(f"last snapshots differ: {dump_path} is at step {snap.timestep}, "
-                             f"{contacts_path} at step {contact_snap.timestep}; dump both at the same interval")
-        contacts = contact_table(contact_snap, keywords=contact_keywords)
+        contacts = _contacts(contacts_path, snap, contact_keywords)
         source = "dump"
     else:
         contacts = find_contacts(particles, period=period, origin=snap.bounds[:, 0])
         source = "geometry"
-    bounds = np.asarray(box, dtype=float).reshape(3, 2) if box is not None else snap.bounds
     normals = contact_normals(contacts, period) if len(contacts) else np.zeros((0, 3))
     fabric = satake_fabric(normals) if len(contacts) else np.full((3, 3), np.nan)
     eigenvalues, _ = principal(fabric) if len(contacts) else (np.full(3, np.nan), None)
-    z_mech, rattlers = mechanical_coordination(particles["id"], contacts["id1"], contacts["id2"])
+    try:
+        z_mech, rattlers = mechanical_coordination(particles["id"], contacts["id1"], contacts["id2"])
+    except ValueError as exc:          # a contact between particles the dump does not hold
+        raise InputError("--contacts", f"{contacts_path}: {exc}", CONTACTS_ALLOWED) from None
     out = {
         "timestep": snap.timestep,
         "particles": len(particles),
@@ -109,3 +109,73 @@ def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = N
             "strong_force_share": split["strong"]["force_share"],
         })
     return {key: _json_safe(value) for key, value in out.items()}
+
+
+def _read(flag: str, path, allowed: str) -> Snapshot:
+    """The last snapshot of a dump; an unreadable one is an InputError naming ``flag``."""
+    try:
+        return last_snapshot(path)
+    except (OSError, ValueError) as exc:
+        raise InputError(flag, str(exc), allowed) from None
+
+
+def _checked_particles(snap: Snapshot, path):
+    """The atoms of the last snapshot: the columns needed, one at least, finite, radii > 0, ids unique."""
+    data = snap.data
+    missing = [c for c in REQUIRED_COLUMNS if c not in data.columns]
+    where = f"{path} (step {snap.timestep})"
+    if missing:
+        raise InputError("--dump", f"{where} lacks the column(s) {' '.join(missing)}", DUMP_ALLOWED)
+    if len(data) == 0:
+        raise InputError("--dump", f"{where} holds no atoms", DUMP_ALLOWED)
+    for column in ("x", "y", "z", "radius"):
+        values = data[column].to_numpy(dtype=float)
+        bad = ~np.isfinite(values) | ((values <= 0) if column == "radius" else False)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise InputError("--dump", f"{where}, atom row {row + 1}: {column} {plain(values[row])}",
+                             DUMP_ALLOWED + ", finite coordinates and radii > 0")
+    ids = data["id"].to_numpy()
+    if len(np.unique(ids)) != len(ids):
+        ordered = np.sort(ids)
+        twice = ordered[np.flatnonzero(np.diff(ordered) == 0)[0]]
+        raise InputError("--dump", f"{where}: atom id {plain(twice)} appears twice", DUMP_ALLOWED + ", ids unique")
+    return data
+
+
+def _checked_bounds(snap: Snapshot, path) -> np.ndarray:
+    """The dump's own box bounds, finite and not inverted."""
+    if not np.all(np.isfinite(snap.bounds)) or np.any(snap.bounds[:, 1] <= snap.bounds[:, 0]):
+        raise InputError("--dump", f"{path} (step {snap.timestep}): box bounds "
+                         f"{' '.join(plain(v) for v in snap.bounds.ravel())}", DUMP_ALLOWED + ", box LO < HI")
+    return snap.bounds
+
+
+def _checked_box(box) -> np.ndarray:
+    """``--box`` as a (3, 2) array: six finite numbers, each LO below its HI."""
+    values = np.asarray(box, dtype=float).ravel()
+    if values.size != 6 or not np.all(np.isfinite(values)):
+        raise InputError("--box", f"{' '.join(plain(v) for v in values)}", BOX_ALLOWED)
+    bounds = values.reshape(3, 2)
+    for axis, (lo, hi) in zip("xyz", bounds):
+        if not lo < hi:
+            raise InputError("--box", f"{axis}: LO {plain(lo)} is not below HI {plain(hi)}", BOX_ALLOWED)
+    return bounds
+
+
+def _contacts(path, snap: Snapshot, keywords):
+    """The contact table of a dump local at the particle dump's last step, with finite numbers."""
+    contact_snap = _read("--contacts", path, CONTACTS_ALLOWED)
+    if contact_snap.timestep != snap.timestep:
+        raise InputError("--contacts", f"its last snapshot is at step {contact_snap.timestep}, the particle "
+                         f"dump's at step {snap.timestep}; dump both at the same interval", CONTACTS_ALLOWED)
+    try:
+        contacts = contact_table(contact_snap, keywords=keywords)
+    except ValueError as exc:
+        raise InputError("--contacts", f"{path}: {exc}", CONTACTS_ALLOWED) from None
+    numbers = contacts.select_dtypes("number").to_numpy(dtype=float)
+    if not np.all(np.isfinite(numbers)):
+        row = int(np.flatnonzero(~np.all(np.isfinite(numbers), axis=1))[0])
+        raise InputError("--contacts", f"{path}, entry row {row + 1} holds a value that is not finite",
+                         CONTACTS_ALLOWED + ", finite numbers")
+    return contacts

@@ -152,6 +152,14 @@ class _Stream:
             if not self._fill():
                 return row, False
 
+    def bytes_left(self) -> int:
+        """Bytes not yet consumed: the buffer's unread part and the rest of the file."""
+        try:
+            rest = os.fstat(self._fh.fileno()).st_size - self._fh.tell()
+        except (OSError, AttributeError, io.UnsupportedOperation):
+            return 1 << 62          # not a regular file: no bound known
+        return max(rest, 0) + self._end - self._pos
+
     def rest_of_line(self) -> bytes:
         """The unread text up to the end of the current line (for error messages)."""
         end = self._buf.find(b"\n", self._pos, self._end)
@@ -466,11 +474,13 @@ def _read_snapshot(stream: _Stream) -> Snapshot | None:
         return None
     if not line.startswith(b"ITEM: TIMESTEP"):
         raise ValueError(f"expected 'ITEM: TIMESTEP', got {line[:60]!r}")
-    timestep = int(stream.readline())
+    timestep = _header_int(stream.readline(), "ITEM: TIMESTEP")
     header = stream.readline()
     if not header.startswith(b"ITEM: NUMBER OF"):
         raise ValueError(f"expected 'ITEM: NUMBER OF ...', got {header[:60]!r}")
-    count = int(stream.readline())
+    count = _header_int(stream.readline(), "ITEM: NUMBER OF ...")
+    if count < 0:
+        raise ValueError(f"snapshot at step {timestep}: the header says {count} rows")
     box_header = stream.readline().decode()
     if not box_header.startswith("ITEM: BOX BOUNDS"):
         raise ValueError(f"expected 'ITEM: BOX BOUNDS', got {box_header[:60]!r}")
@@ -481,7 +491,12 @@ def _read_snapshot(stream: _Stream) -> Snapshot | None:
     columns_line = stream.readline().decode()
     if not columns_line.startswith(("ITEM: ATOMS", "ITEM: ENTRIES")):
         raise ValueError(f"expected 'ITEM: ATOMS' or 'ITEM: ENTRIES', got {columns_line[:60]!r}")
-    table = _Table(columns_line.split()[2:], count)
+    names = columns_line.split()[2:]
+    if count * 2 * max(len(names), 1) > stream.bytes_left():
+        # each value takes a digit and a separator: the file cannot hold that many rows
+        raise EOFError(f"snapshot at step {timestep}: the header says {count} rows, more than the rest of the "
+                       "file can hold")
+    table = _Table(names, count)
     got, stopped = stream.read_rows(table) if count else (0, False)
     if got < count:
         if stopped and not stream.rest_of_line().lstrip().startswith(_ITEM):
@@ -493,6 +508,13 @@ def _read_snapshot(stream: _Stream) -> Snapshot | None:
         raise ValueError(f"snapshot at step {timestep} has more rows than its header says ({count})")
     return Snapshot(timestep, rows[:, :2].copy(), boundary, table.frame(),
                     rows[:, 2].copy() if triclinic else None)
+
+
+def _header_int(line: bytes, item: str) -> int:
+    try:
+        return int(line)
+    except ValueError:
+        raise ValueError(f"{item} is followed by {line.strip()[:40]!r}, not an integer") from None
 
 
 def iter_snapshots(path: str | Path) -> Iterator[Snapshot]:
@@ -522,6 +544,7 @@ def last_snapshot(path: str | Path) -> Snapshot:
     writing, or killed), the one before it is returned.
     """
     marker = b"ITEM: TIMESTEP"
+    reason = None          # why the last snapshot could not be read, for the error message
     with open(path, "rb") as fh:
         end = fh.seek(0, os.SEEK_END)
         while end > 0:
@@ -535,13 +558,14 @@ def last_snapshot(path: str | Path) -> Snapshot:
                     fh.seek(start + hit)
                     try:
                         snap = _read_snapshot(_Stream(fh))
-                    except (EOFError, ValueError):
+                    except (EOFError, ValueError) as exc:
                         snap = None
+                        reason = reason or str(exc)
                     if snap is not None:
                         return snap
                 hit = block.rfind(marker, 0, hit)
             end = start
-    raise ValueError(f"{path}: no complete snapshot found")
+    raise ValueError(f"{path}: no complete snapshot found" + (f" (the last one: {reason})" if reason else ""))
 
 
 # --------------------------------------------------------------------------

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 import os
 import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
 from post.rundir import METRICS_FILE, REPORT_DIR, RunFolder, open_run, post_process, read_figures
+from srmgen import runfolder
 
 REPORT_FILE = "index.html"
 
@@ -74,7 +74,7 @@ def write_report(run_dir) -> Path:
     if figures is None or not (run.path / METRICS_FILE).is_file():
         post_process(run.path)
         figures = read_figures(run.path)
-    metrics = json.loads((run.path / METRICS_FILE).read_text())
+    metrics = runfolder.read_json(run.path / METRICS_FILE)
     out_dir = run.path / REPORT_DIR
     out_dir.mkdir(exist_ok=True)
     path = out_dir / REPORT_FILE

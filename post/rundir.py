@@ -18,10 +18,8 @@ compression positive.
 """
 from __future__ import annotations
 
-import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -43,6 +41,7 @@ from post.readers import contact_table, last_snapshot, read_mesh  # noqa: E402
 from srmgen import runfolder  # noqa: E402
 from srmgen.assess import HISTORY_FILE, read_history  # noqa: E402
 from srmgen.errors import InputError  # noqa: E402
+from srmgen.spec import load_resolved  # noqa: E402
 
 METRICS_FILE = "metrics.json"
 REPORT_DIR = "report"
@@ -129,7 +128,7 @@ def open_run(run_dir) -> RunFolder:
     spec_path = path / RESOLVED_SPEC
     if not spec_path.is_file():
         raise InputError(_FOLDER_FIELD, f"{spec_path} is missing", _FOLDER_ALLOWED)
-    spec = tomllib.loads(spec_path.read_text())
+    spec = load_resolved(spec_path)
     complete = status["status"] == "complete"
     history_path = path / HISTORY_FILE
     if complete and not history_path.is_file():
@@ -742,4 +741,4 @@ def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:
 def read_figures(run_dir) -> dict | None:
     """``report/figures.json`` of a post-processed folder, or None."""
     path = Path(run_dir) / REPORT_DIR / FIGURES_FILE
-    return json.loads(path.read_text()) if path.is_file() else None
+    return runfolder.read_json(path) if path.exists() else None

@@ -214,6 +214,7 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
     if out.exists():
         raise InputError("--out", f"{out} exists; a calibrated case is never overwritten", "a new file name")
     table = measurements.load(meas_csv)
+    diagnose.check_series(table, series)
 
     base = diagnose.baseline_variants(spec, replicates)
     first = [diagnose.effect_variant(spec, effect, parameter, v) for v in p.design_values()]

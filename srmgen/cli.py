@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from dataclasses import asdict
 
@@ -19,10 +20,77 @@ EXIT_BAD_INPUT = 2
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error as one line, exit status 2."""
+    """argparse that reports a usage error as one line naming the argument and what it takes, exit status 2.
+
+    argparse's own messages (``argument --n0: invalid float value: 'x'``,
+    ``the following arguments are required: --n0``) are reworded into the
+    :class:`InputError` form ``FIELD: problem (allowed: ...)``: the field
+    is the argument, the allowed part comes from the argument's definition
+    (its choices, its type, its count of values, its help).
+    """
+
+    #: subcommand name -> parser, and the namespace attribute that holds the chosen one (set by build_parser)
+    subcommands: dict | None = None
+    subcommand_dest: str | None = None
+
+    def parse_args(self, args=None, namespace=None):
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:
+            chosen = self._chosen(parsed)
+            options = sorted({o for a in chosen._actions for o in a.option_strings if o.startswith("--")})
+            raise InputError(extras[0], f"unknown argument of {chosen.prog}", ", ".join(options) or "none")
+        return parsed
+
+    def _chosen(self, parsed) -> "Parser":
+        """The innermost (sub)command parser that ``parsed`` went through."""
+        parser = self
+        while parser.subcommands and getattr(parsed, parser.subcommand_dest, None) in parser.subcommands:
+            parser = parser.subcommands[getattr(parsed, parser.subcommand_dest)]
+        return parser
+
+    def _get_values(self, action, arg_strings):
+        # argparse drops a lone "--" value, handing the option [] instead of a number
+        if action.option_strings and action.nargs is None and arg_strings == ["--"]:
+            raise argparse.ArgumentError(action, "expected one argument")
+        return super()._get_values(action, arg_strings)
 
     def error(self, message):
-        raise InputError(self.prog, message, None)
+        required = re.match(r"the following arguments are required: (.*)$", message)
+        if required:
+            names = required.group(1).split(", ")
+            also = f" (also missing: {', '.join(names[1:])})" if len(names) > 1 else ""
+            raise InputError(names[0], "missing" + also, self._allowed(self._action(names[0])))
+        argument = re.match(r"argument ([^:]+): (.*)$", message)
+        if argument:
+            name = max(argument.group(1).split("/"), key=len)
+            raise InputError(name, _reworded(argument.group(2)), self._allowed(self._action(name)))
+        raise InputError(self.prog, message, f"the arguments `{self.prog} --help` lists")
+
+    def _action(self, name: str):
+        for action in self._actions:
+            if name in action.option_strings or name in (action.dest, action.metavar):
+                return action
+        return None
+
+    def _allowed(self, action) -> str:
+        if action is None:
+            return f"the arguments `{self.prog} --help` lists"
+        if action.choices:
+            return ", ".join(map(str, action.choices))
+        kind = {float: "a number", int: "an integer"}.get(action.type, action.help or "a value")
+        if isinstance(action.nargs, int) and isinstance(action.metavar, tuple):
+            return f"{action.nargs} values {' '.join(action.metavar)}, each {kind}"
+        return kind
+
+
+def _reworded(problem: str) -> str:
+    """argparse's wording of a bad value, without the list of choices the allowed part gives."""
+    bad_value = re.match(r"invalid (float|int|choice) value: (.*)$", problem) or \
+        re.match(r"invalid (choice): (.*?)(?: \(choose from .*\))?$", problem)
+    if bad_value:
+        kind, value = bad_value.groups()
+        return f"{value} is not " + {"float": "a number", "int": "an integer", "choice": "one of the choices"}[kind]
+    return problem
 
 
 def _emit(data: dict, as_json: bool, lines: list[str]) -> None:
@@ -80,11 +148,13 @@ def cmd_gradation(args) -> int:
 def cmd_stress(args) -> int:
     if args.mode:
         if args.force_kn is not None or args.frequency_hz is not None:
-            raise InputError("--mode", "give either --mode or --force-kn/--frequency-hz, not both", None)
+            raise InputError("--mode", "cannot be combined with --force-kn/--frequency-hz",
+                             "either --mode strong|weak, or --force-kn with --frequency-hz")
         setting = roller.mode(args.mode)
     else:
         if args.force_kn is None or args.frequency_hz is None:
-            raise InputError("stress", "give --mode strong|weak, or both --force-kn and --frequency-hz", None)
+            raise InputError("stress", "no roller setting given",
+                             "--mode strong|weak, or both --force-kn and --frequency-hz")
         setting = roller.Roller(
             force_kn=args.force_kn, frequency_hz=args.frequency_hz, drum_mass_kg=args.drum_mass_kg,
             drum_width_m=args.drum_width_m, contact_width_m=args.contact_width_m, k0=args.k0,
@@ -208,19 +278,23 @@ def cmd_metrics(args) -> int:
     for flag, path in (("--dump", args.dump), ("--contacts", args.contacts)):
         if path is not None and not Path(path).is_file():
             raise InputError(flag, f"{path!r} does not exist", "an existing LIGGGHTS dump file")
-    try:
-        data = snapshot_metrics(args.dump, args.contacts, box=args.box)
-    except ValueError as exc:
-        raise InputError("--dump", str(exc), "a dump custom file with id x y z radius") from None
+    # snapshot_metrics names the flag of the bad input (--dump, --contacts, --box) itself
+    data = snapshot_metrics(args.dump, args.contacts, box=args.box)
     lines = [f"{args.dump} (timestep {data['timestep']}): {data['particles']} particles, {data['contacts']} contacts "
              f"({data['contact_source']})",
-             f"  porosity {data['porosity']:.4f}   coordination {data['coordination_number']:.3f}   "
-             f"mechanical coordination {data['mechanical_coordination_number']:.3f}",
-             "  fabric " + "  ".join("[" + " ".join(f"{v:+.3f}" for v in row) + "]" for row in data["fabric"])]
+             f"  porosity {_number(data['porosity'], '.4f')}   coordination "
+             f"{_number(data['coordination_number'], '.3f')}   mechanical coordination "
+             f"{_number(data['mechanical_coordination_number'], '.3f')} ({data['rattlers']} rattlers)",
+             "  fabric " + "  ".join("[" + " ".join(_number(v, "+.3f") for v in row) + "]" for row in data["fabric"])]
     if data.get("vertical_force_share") is not None:
         lines.append(f"  vertical force share {data['vertical_force_share']:.3f}")
     _emit(data, args.json, lines)
     return 0
+
+
+def _number(value, spec: str) -> str:
+    """A metric for the text output; "n/a" where it is undefined (None: no contacts, every particle a rattler)."""
+    return "n/a" if value is None else format(value, spec)
 
 
 def cmd_post(args) -> int:
@@ -386,6 +460,7 @@ def cmd_demo(args) -> int:
 def build_parser() -> Parser:
     parser = Parser(prog="srmgen", description="Soil-rock mixture dynamic triaxial tests in LIGGGHTS")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    parser.subcommands, parser.subcommand_dest = sub.choices, "command"
 
     p = sub.add_parser("doctor", help="check LIGGGHTS, MPI and the styles the decks need")
     p.add_argument("--json", action="store_true")
@@ -442,7 +517,7 @@ def build_parser() -> Parser:
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("sweep", help="run every case of a campaign (base case x grid of overrides) and tabulate")
-    p.add_argument("campaign", metavar="CAMPAIGN.toml")
+    p.add_argument("campaign", metavar="CAMPAIGN.toml", help="campaign file (.toml): base case and grid")
     p.add_argument("--executor", choices=["local", "dask"], default="local")
     p.add_argument("--workers", type=int, default=None, help="cases at a time (default: cpu count // np)")
     p.add_argument("--np", type=int, default=1, help="MPI ranks per case (default 1)")
@@ -452,8 +527,8 @@ def build_parser() -> Parser:
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("diff", help="inputs and metrics of two run folders side by side")
-    p.add_argument("a")
-    p.add_argument("b")
+    p.add_argument("a", help="a run folder")
+    p.add_argument("b", help="the run folder to compare it with")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_diff)
 
@@ -465,16 +540,17 @@ def build_parser() -> Parser:
     p.set_defaults(func=cmd_metrics)
 
     p = sub.add_parser("post", help="metrics.json, pictures and VTK files of a finished run folder")
-    p.add_argument("run_dir")
+    p.add_argument("run_dir", help="a finished run folder")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_post)
 
     p = sub.add_parser("report", help="one HTML page with the metrics and pictures of a run folder")
-    p.add_argument("run_dir")
+    p.add_argument("run_dir", help="a finished run folder")
     p.set_defaults(func=cmd_report)
 
     shapes_parser = sub.add_parser("shapes", help="stone templates: show them, import scans")
     shapes_sub = shapes_parser.add_subparsers(dest="shapes_command", required=True, parser_class=Parser)
+    shapes_parser.subcommands, shapes_parser.subcommand_dest = shapes_sub.choices, "shapes_command"
     p = shapes_sub.add_parser("show", help="render the stone templates and their sphere fills to PNG")
     p.add_argument("--out", default="stones.png")
     p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
@@ -493,8 +569,8 @@ def build_parser() -> Parser:
     p.set_defaults(func=cmd_effects)
 
     p = sub.add_parser("compare", help="measured data against run folders: errors, where the model fails, plots")
-    p.add_argument("measurements", metavar="MEAS.csv")
-    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="complete run folders")
     p.add_argument("--tolerance", type=float, default=0.10, help="relative error allowed (default 0.10)")
     p.add_argument("--out", default="compare", help="folder for the plots (default: compare/)")
     p.add_argument("--map", action="append", metavar="SERIES=RUN_DIR",
@@ -503,15 +579,15 @@ def build_parser() -> Parser:
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("diagnose", help="which candidate effect explains the misfit to measurements")
-    p.add_argument("measurements", metavar="MEAS.csv")
-    p.add_argument("case", metavar="CASE.toml")
+    p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
+    p.add_argument("case", metavar="CASE.toml", help="the model case (.toml)")
     p.add_argument("--effects", nargs="+", default=None, help="candidate effects (default: all the case lacks)")
     _run_options(p)
     p.set_defaults(func=cmd_diagnose)
 
     p = sub.add_parser("calibrate", help="fit an effect's parameter to measurements; ledger and plot")
-    p.add_argument("measurements", metavar="MEAS.csv")
-    p.add_argument("case", metavar="CASE.toml")
+    p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
+    p.add_argument("case", metavar="CASE.toml", help="the model case (.toml)")
     p.add_argument("--effect", required=True, help="the effect to add and fit")
     p.add_argument("--parameter", default=None, help="its parameter to fit (default: its first)")
     p.add_argument("--max-runs", type=int, default=6, help="runs of the effect at most (default 6)")

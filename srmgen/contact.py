@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError, require_range
+from .errors import InputError, plain, require_range
 
 PHASES = ("soil", "stone", "wall")
 
@@ -68,18 +68,23 @@ def normal_stiffness(e_mpa, radius_1_m, radius_2_m=None):
     float or ndarray
         kn in N/m, broadcast over the radii.
     """
-    r1 = np.asarray(radius_1_m, dtype=float)
-    if np.any(r1 <= 0):
-        raise InputError("radius_m", "radii must be positive", "> 0")
+    r1 = _radii(radius_1_m)
     if radius_2_m is None:
         r, length = r1, r1
     else:
-        r2 = np.asarray(radius_2_m, dtype=float)
-        if np.any(r2 <= 0):
-            raise InputError("radius_m", "radii must be positive", "> 0")
+        r2 = _radii(radius_2_m)
         r, length = np.minimum(r1, r2), r1 + r2
     kn = math.pi * r**2 * e_mpa * 1e6 / length
     return float(kn) if kn.ndim == 0 else kn
+
+
+def _radii(radius_m) -> np.ndarray:
+    """Radii as an array, every one a finite number above 0 (NaN and inf refused too)."""
+    r = np.asarray(radius_m, dtype=float)
+    bad = ~(np.isfinite(r) & (r > 0))
+    if np.any(bad):
+        raise InputError("radius_m", f"radii must be positive, got {plain(r[bad].ravel()[0])}", "> 0, finite")
+    return r
 
 
 @dataclass(frozen=True)
@@ -123,6 +128,9 @@ def contact_law(kind_1: AtomType, kind_2: AtomType, damping_ratio: float = 0.3,
     key = pair_key(kind_1.phase, kind_2.phase)
     props = table[key]
     balls = [k for k in (kind_1, kind_2) if k.phase != "wall"]
+    for ball in balls:
+        # a mass from a density <= 0 makes the damping sqrt(kn / m) undefined
+        require_range("density_kg_m3", ball.density_kg_m3, 0, None, lo_open=True)
     if len(balls) == 2:
         kn = normal_stiffness(props.e_mpa, balls[0].radius_m, balls[1].radius_m)
         m1 = sphere_mass_kg(balls[0].radius_m, balls[0].density_kg_m3)

@@ -421,6 +421,50 @@ class Plan:
     lateral_servo: ServoGains
 
 
+#: LIGGGHTS refuses ``run N`` for N above its MAXSMALLINT ("Invalid run command N value").
+MAX_RUN_STEPS = 2**31 - 1
+
+
+def _skin_m(inputs: DeckInputs) -> float:
+    return 0.5 * min(min(pc.radii_m) for pc in inputs.particle_classes)
+
+
+def _servos(inputs: DeckInputs) -> tuple[ServoGains, ServoGains]:
+    """Axial and lateral servo gains: as given, else :func:`auto_servo_gains`."""
+    s_min = min(inputs.sigma3_pa, inputs.sigma1_min_pa)
+    axial = inputs.axial_servo or auto_servo_gains(inputs, inputs.wall_atom_type, s_min)
+    lateral = inputs.lateral_servo or auto_servo_gains(inputs, inputs.panel_atom_type, inputs.sigma3_pa)
+    return axial, lateral
+
+
+def _wall_speeds(inputs: DeckInputs, axial: ServoGains, lateral: ServoGains) -> list[tuple[str, float]]:
+    """The top speeds of the walls: the platen's approach and both servos' ``vel_max``, m/s."""
+    return [("prep_approach_speed_m_s", inputs.prep_approach_speed_m_s),
+            ("axial servo vel_max", axial.vel_max_m_s), ("lateral servo vel_max", lateral.vel_max_m_s)]
+
+
+def timestep_range_s(inputs: DeckInputs) -> tuple[float, float, str]:
+    """The time steps this deck can run with: ``(shortest, longest, what limits the longest)``.
+
+    The longest is the smaller of the stability limit of the criterion
+    (:func:`timestep_choice`, ``dt_crit``) and LIGGGHTS' check that no wall
+    moves half the neighbour skin in one step (``vel_max < skin / (2 dt)``);
+    it is exclusive. The shortest keeps every ``run`` of the deck (a whole
+    cycle, a settling stage of four preparation chunks, a millimetre of
+    approach) within :data:`MAX_RUN_STEPS`.
+    """
+    crit = timestep_choice(inputs).dt_crit_s
+    skin = _skin_m(inputs)
+    name, speed = max(_wall_speeds(inputs, *_servos(inputs)), key=lambda item: item[1])
+    by_speed = skin / (2 * speed)
+    longest_run_s = max(1.0 / inputs.frequency_hz, inputs.prep_stage_time_s, 1e-3 / inputs.prep_approach_speed_m_s)
+    # a few steps of margin for the rounding to whole steps per cycle and per chunk
+    shortest = longest_run_s / (MAX_RUN_STEPS - 4)
+    if crit <= by_speed:
+        return shortest, crit, "the stability limit of the time-step criterion"
+    return shortest, by_speed, f"LIGGGHTS' neighbour-skin limit for the {name} of {speed:.4g} m/s"
+
+
 def plan(inputs: DeckInputs) -> Plan:
     ts = timestep_choice(inputs)
     # An integer number of steps per cycle, so that cycle ends fall on steps
@@ -445,19 +489,15 @@ def plan(inputs: DeckInputs) -> Plan:
     )
     half = 1.2 * geom.platen_radius + 2 * r_max
     box = (-half, half, -half, half, -8 * r_max, panel_top + 8 * r_max)
-    skin = 0.5 * r_min
+    skin = _skin_m(inputs)
     ramp = spc // 2 if abs(inputs.sigma1_min_pa - inputs.sigma3_pa) > 1e-9 * inputs.sigma3_pa else 0
     chunk = max(1, round(inputs.prep_stage_time_s / dt / 4))
     approach_chunk = max(1, round(1e-3 / (inputs.prep_approach_speed_m_s * dt)))
-    if inputs.prep_approach_speed_m_s >= skin / (2 * dt):
-        raise ValueError("prep_approach_speed_m_s must stay below skin/(2 dt)")
-    s_min = min(inputs.sigma3_pa, inputs.sigma1_min_pa)
-    axial = inputs.axial_servo or auto_servo_gains(inputs, inputs.wall_atom_type, s_min)
-    lateral = inputs.lateral_servo or auto_servo_gains(inputs, inputs.panel_atom_type, inputs.sigma3_pa)
-    for name, sg in (("axial", axial), ("lateral", lateral)):
-        if sg.vel_max_m_s >= skin / (2 * dt):
-            raise ValueError(f"{name} servo vel_max {sg.vel_max_m_s} m/s must stay below "
-                             f"skin/(2 dt) = {skin / (2 * dt):.4g} m/s (LIGGGHTS check)")
+    axial, lateral = _servos(inputs)
+    for name, speed in _wall_speeds(inputs, axial, lateral):
+        if speed >= skin / (2 * dt):
+            raise ValueError(f"{name} {speed} m/s must stay below skin/(2 dt) = {skin / (2 * dt):.4g} m/s "
+                             "(LIGGGHTS check)")
     return Plan(
         dt_s=dt, timestep=ts, steps_per_cycle=spc, history_every=every, ramp_steps=ramp,
         prep_compaction_chunks=max(4, math.ceil(

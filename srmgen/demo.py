@@ -40,9 +40,10 @@ def main(args) -> int:
     from .generate import generate
     from .run import SUMMARY_FILE, run
 
-    print("\n".join(closed_form_report()))
     case = DECKS / "smoke.toml"
+    # first, so that a refused --out prints nothing but its one-line error
     folder = generate(case, out=args.out) if args.out else generate(case)
+    print("\n".join(closed_form_report()))
     print(f"\nSmoke case {case.name} -> {folder}")
     run(folder, np=2)
     summary = runfolder.read_json(folder / SUMMARY_FILE)

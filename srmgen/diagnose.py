@@ -87,13 +87,18 @@ class Evidence:
     dropped_points: int             # points outside the range every run covers
 
 
+def check_series(table: pd.DataFrame, series: list[str] | None) -> None:
+    """Every series named with ``--series`` is in the measurements."""
+    unknown = sorted(set(series or ()) - set(table["series_id"]))
+    if unknown:
+        raise InputError("--series", f"{unknown[0]!r} is not in the measurements",
+                         ", ".join(sorted(set(table["series_id"]))))
+
+
 def select_series(table: pd.DataFrame, run_dir: Path, series: list[str] | None) -> pd.DataFrame:
     """The measured series of this case: named ones, or those whose conditions match the run."""
     if series:
-        unknown = sorted(set(series) - set(table["series_id"]))
-        if unknown:
-            raise InputError("--series", f"{unknown[0]!r} is not in the measurements",
-                             ", ".join(sorted(set(table["series_id"]))))
+        check_series(table, series)
         return table[table["series_id"].isin(series)]
     matching = compare.match(table, [run_dir])
     if not matching:
@@ -217,6 +222,7 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
     """
     table = measurements.load(meas_csv)
     spec = load_spec(case_path)
+    check_series(table, series)
     if replicates < 2:
         raise InputError("--replicates", f"{replicates}", ">= 2 (the noise floor needs a spread)")
     if quantities:

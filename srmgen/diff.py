@@ -6,14 +6,14 @@ when present, ``metrics.json``: numbers side by side with their difference.
 """
 from __future__ import annotations
 
-import json
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import runfolder
+from . import inputfiles, runfolder
+from .errors import InputError
 
 OUTPUT_FILES = ("summary.json", "metrics.json")
+RESOLVED_SPEC = "case.resolved.toml"
 
 
 def flatten(data, prefix: str = "") -> dict[str, object]:
@@ -51,9 +51,21 @@ def _outputs(folder: Path) -> dict:
     values = {}
     for name in OUTPUT_FILES:
         path = folder / name
-        if path.is_file():
-            values.update(flatten(json.loads(path.read_text()), f"{Path(name).stem}."))
+        if path.exists():
+            values.update(flatten(runfolder.read_json(path), f"{Path(name).stem}."))
     return values
+
+
+def _inputs(folder: Path) -> tuple[dict, dict]:
+    """The flattened resolved spec and the input hashes of a run folder."""
+    if not (folder / RESOLVED_SPEC).exists():
+        raise InputError("run folder", f"{folder / RESOLVED_SPEC} is missing", "a folder made by srmgen generate")
+    spec = inputfiles.read_toml(folder / RESOLVED_SPEC, RESOLVED_SPEC, "the resolved case srmgen generate wrote")
+    hashes = runfolder.read_json(folder / runfolder.MANIFEST_FILE).get("input_hashes", {})
+    if not isinstance(hashes, dict) or not all(isinstance(v, str) for v in hashes.values()):
+        raise InputError(runfolder.MANIFEST_FILE, f"{folder / runfolder.MANIFEST_FILE}: input_hashes is not a "
+                         "table of file hashes", "input_hashes = {file: sha256}, as srmgen generate writes it")
+    return flatten(spec), hashes
 
 
 def diff(a: str | Path, b: str | Path) -> dict[str, list[Difference]]:
@@ -61,10 +73,7 @@ def diff(a: str | Path, b: str | Path) -> dict[str, list[Difference]]:
     a, b = Path(a), Path(b)
     for folder in (a, b):
         runfolder.status(folder)   # raises a clear error for a non-run folder
-    spec_a = flatten(tomllib.loads((a / "case.resolved.toml").read_text()))
-    spec_b = flatten(tomllib.loads((b / "case.resolved.toml").read_text()))
-    hashes_a = runfolder.read_json(a / runfolder.MANIFEST_FILE).get("input_hashes", {})
-    hashes_b = runfolder.read_json(b / runfolder.MANIFEST_FILE).get("input_hashes", {})
+    (spec_a, hashes_a), (spec_b, hashes_b) = _inputs(a), _inputs(b)
     return {
         "inputs": _differences(spec_a, spec_b),
         "files": _differences(hashes_a, hashes_b),

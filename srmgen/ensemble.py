@@ -120,16 +120,19 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
         raise ValueError(f"variant labels must be unique: {labels}")
     if np < 1:
         raise InputError("--np", f"{np} ranks", ">= 1")
+    if workers is not None and workers < 1:
+        raise InputError("--workers", f"{workers} runs at a time", ">= 1")
     work = Path(work_dir)
+    # every variant is checked (a bad one refused) before the work folder is touched
+    keyed = [(v, case_data(base, v)) for v in variants]
+    keyed = [(v, data, run_key(data, np)) for v, data in keyed]
     try:
         (work / CASES_DIR).mkdir(parents=True, exist_ok=True)
         (work / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise runfolder.Unwritable("--work-dir", work, exc) from None
     planned = []
-    for v in variants:
-        data = case_data(base, v)
-        key = run_key(data, np)        # a bad variant is refused here, before anything runs
+    for v, data, key in keyed:
         case_file = work / CASES_DIR / f"{v.label}-{key}.toml"
         if not case_file.exists():
             case_file.write_text(tomli_w.dumps(data))

@@ -8,13 +8,14 @@ works on plain arrays, so it runs the same from a notebook as from the CLI.
 from __future__ import annotations
 
 import csv
-import tomllib
+import numbers
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, require_range
+from . import inputfiles
+from .errors import InputError, plain, require_range
 
 STONE_MM = 5.0          # soil-rock threshold
 LUMPY_MM = 2.5          # morphological threshold: clumps above, spheres below
@@ -54,35 +55,42 @@ def _validate(size: np.ndarray, passing: np.ndarray) -> None:
     if size.size < 2:
         raise InputError("gradation", f"{size.size} point(s) given", ">= 2 points")
     if not np.all(np.isfinite(size)) or np.any(size <= 0):
-        raise InputError("size_mm", f"sizes must be positive, got {size.min():g}", "> 0 mm")
+        bad = size[~(np.isfinite(size) & (size > 0))][0]
+        raise InputError("size_mm", f"sizes must be positive, got {plain(bad)}", "> 0 mm")
     if np.any(np.diff(size) <= 0):
         i = int(np.argmax(np.diff(size) <= 0))
-        raise InputError("size_mm", f"sizes must increase strictly, but {size[i]:g} is followed by "
-                         f"{size[i + 1]:g}", "strictly increasing")
+        raise InputError("size_mm", f"sizes must increase strictly, but {plain(size[i])} is followed by "
+                         f"{plain(size[i + 1])}", "strictly increasing")
     if not np.all(np.isfinite(passing)) or np.any((passing < 0) | (passing > 100)):
         bad = passing[~((passing >= 0) & (passing <= 100))][0]
-        raise InputError("percent_passing", f"{bad:g} is outside 0..100", "0 to 100 percent")
+        raise InputError("percent_passing", f"{plain(bad)} is outside 0..100", "0 to 100 percent")
     if np.any(np.diff(passing) < 0):
         i = int(np.argmax(np.diff(passing) < 0))
-        raise InputError("percent_passing", f"passing must not decrease with size, but {passing[i]:g} % "
-                         f"at {size[i]:g} mm is followed by {passing[i + 1]:g} % at {size[i + 1]:g} mm",
+        raise InputError("percent_passing", f"passing must not decrease with size, but {plain(passing[i])} % "
+                         f"at {plain(size[i])} mm is followed by {plain(passing[i + 1])} % at {plain(size[i + 1])} mm",
                          "non-decreasing")
     if not np.isclose(passing[-1], 100.0):
-        raise InputError("percent_passing", f"the last point passes {passing[-1]:g} %",
+        raise InputError("percent_passing", f"the last point passes {plain(passing[-1])} %",
                          "100 % at the largest size")
 
 
 def from_table(table: dict, field: str = "gradation") -> Gradation:
-    """Gradation from a mapping with ``size_mm`` and ``percent_passing`` lists."""
+    """Gradation from a mapping with ``size_mm`` and ``percent_passing`` lists of numbers."""
+    if not isinstance(table, dict):
+        raise InputError(field, f"{plain(table)} is not a table", "a table with size_mm and percent_passing lists")
     missing = [k for k in ("size_mm", "percent_passing") if k not in table]
     if missing:
         raise InputError(f"{field}.{missing[0]}", "missing", "a list of numbers")
-    try:
-        size = np.asarray(table["size_mm"], dtype=float)
-        passing = np.asarray(table["percent_passing"], dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(field, "size_mm and percent_passing must be lists of numbers", "numbers") from None
-    return Gradation(size, passing)
+    return Gradation(*(_numbers(table[key], field) for key in ("size_mm", "percent_passing")))
+
+
+def _numbers(values, field: str) -> np.ndarray:
+    """A list of real numbers as an array; a string, a bool or a nested list is refused (not converted)."""
+    if not isinstance(values, list) or not all(isinstance(v, numbers.Real) and not isinstance(v, bool)
+                                               for v in values):
+        raise InputError(field, "size_mm and percent_passing must be lists of numbers",
+                         "two lists of >= 2 numbers")
+    return np.asarray(values, dtype=float)
 
 
 def load(path: str | Path) -> Gradation:
@@ -92,18 +100,16 @@ def load(path: str | Path) -> Gradation:
     Points may come in any order; they are sorted by size.
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError("gradation file", f"{str(path)!r} does not exist", "an existing .csv or .toml file")
+    field = "gradation file"
     if path.suffix.lower() == ".toml":
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError("gradation file", f"{path} is not valid TOML: {exc}", "TOML") from None
+        data = inputfiles.read_toml(path, field, "a .toml file with size_mm and percent_passing lists")
         size, passing = _columns(from_table(data.get("gradation", data)))
     elif path.suffix.lower() == ".csv":
         size, passing = _read_csv(path)
+    elif not path.exists():
+        raise InputError(field, f"{str(path)!r} does not exist", "an existing .csv or .toml file")
     else:
-        raise InputError("gradation file", f"unknown file type {path.suffix!r}", ".csv or .toml")
+        raise InputError(field, f"unknown file type {path.suffix!r}", ".csv or .toml")
     order = np.argsort(size)
     return Gradation(size[order], passing[order])
 
@@ -112,19 +118,44 @@ def _columns(grad: Gradation):
     return grad.size_mm, grad.percent_passing
 
 
+CSV_HEADER = ["size_mm", "percent_passing"]
+CSV_ALLOWED = "CSV with columns size_mm,percent_passing, one number in each"
+
+
 def _read_csv(path: Path):
-    with path.open(newline="") as handle:
-        rows = [row for row in csv.reader(handle) if row and not row[0].lstrip().startswith("#")]
-    if not rows or [c.strip() for c in rows[0][:2]] != ["size_mm", "percent_passing"]:
+    """The two columns of a sieve-curve CSV; every row has the header's cell count (trailing empty cells aside)."""
+    text = inputfiles.read_text(path, "gradation file", "an existing .csv or .toml file")
+    numbered = [(n, [c.strip() for c in row]) for n, row in enumerate(csv.reader(text.splitlines()), start=1)]
+    rows = [(n, _trimmed(row)) for n, row in numbered if _trimmed(row) and not row[0].startswith("#")]
+    if not rows or rows[0][1][:2] != CSV_HEADER:
         raise InputError("gradation file", f"{path} must start with the header 'size_mm,percent_passing'",
-                         "CSV with columns size_mm,percent_passing")
+                         CSV_ALLOWED)
+    width = len(rows[0][1])
+    values = []
+    for n, row in rows[1:]:
+        if len(row) != width:
+            raise InputError("gradation file", f"{path} line {n} has {len(row)} value(s), the header {width}",
+                             CSV_ALLOWED)
+        values.append([_cell(path, n, name, cell) for name, cell in zip(CSV_HEADER, row)])
+    if len(values) < 2:
+        raise InputError("gradation", f"{len(values)} point(s) given", ">= 2 points")
+    table = np.array(values, dtype=float)
+    return table[:, 0], table[:, 1]
+
+
+def _trimmed(row: list[str]) -> list[str]:
+    # a spreadsheet's export pads rows with empty cells
+    while row and not row[-1]:
+        row = row[:-1]
+    return row
+
+
+def _cell(path: Path, line: int, column: str, text: str) -> float:
     try:
-        values = np.array([[float(c) for c in row[:2]] for row in rows[1:]], dtype=float)
-    except ValueError as exc:
-        raise InputError("gradation file", f"{path}: {exc}", "numbers in both columns") from None
-    if values.shape[0] < 2:
-        raise InputError("gradation", f"{values.shape[0]} point(s) given", ">= 2 points")
-    return values[:, 0], values[:, 1]
+        return float(text)
+    except ValueError:
+        raise InputError("gradation file", f"{path} line {line}, column {column}: {text!r} is not a number",
+                         CSV_ALLOWED) from None
 
 
 def passing(grad: Gradation, size_mm):
@@ -210,7 +241,7 @@ def substitute_oversize(grad: Gradation, max_mm: float = INSTRUMENT_MAX_MM,
     lower_mm : float
         Lower bound of the substituting coarse fraction, mm.
     """
-    require_range("max_mm", max_mm, lower_mm, None, lo_open=True)
+    require_range("max_size_mm", max_mm, lower_mm, None, lo_open=True)
     if grad.size_mm[-1] <= max_mm or passing(grad, max_mm) >= 100.0:
         return grad
     dense = with_points(grad, [lower_mm, max_mm])

@@ -7,9 +7,11 @@ the stiffest contact and the lightest particle.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from . import contact, deck, effects, specimen, timestep
+from .errors import InputError, plain
 from .spec import CaseSpec
 
 DAMPING_RATIO = 0.3
@@ -64,4 +66,46 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     # Effects act before the packing is built: LIGGGHTS cannot switch to a
     # contact model with other history on a restart.
     inputs = effects.apply_all(inputs, spec.effects, spec.effect_parameters)
+    check_deck_limits(spec, inputs)
     return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deck.plan(inputs).timestep)
+
+
+def check_deck_limits(spec: CaseSpec, inputs: deck.DeckInputs) -> None:
+    """Refuse a case whose values lie in their documented ranges but give no deck LIGGGHTS can run.
+
+    The time step must lie in :func:`srmgen.deck.timestep_range_s` (stable,
+    walls slower than the neighbour skin allows, every ``run`` within
+    LIGGGHTS' step limit); a frequency so low that one cycle needs more
+    steps than a ``run`` takes (``frequency_hz = 1e-300`` asked for
+    ``run 6.69e310``) is named as the frequency.
+
+    Raises
+    ------
+    InputError
+        ``resolution.timestep_s`` or ``loading.frequency_hz``, with the
+        range this case allows.
+    """
+    shortest, longest, why = deck.timestep_range_s(inputs)
+    given = spec.resolution.timestep_s
+    allowed = f"[{_rounded(shortest, math.ceil)}, {_rounded(longest, math.floor)}) s for this case"
+    if given is not None and given >= longest:
+        raise InputError("resolution.timestep_s", f"{plain(given)} s is too long: {why} is "
+                         f"{_rounded(longest, math.floor)} s", allowed)
+    if given is not None and given < shortest:
+        raise InputError("resolution.timestep_s", f"{plain(given)} s is too short: a run would need more than "
+                         f"{deck.MAX_RUN_STEPS} steps, LIGGGHTS' limit", allowed)
+    dt = deck.timestep_choice(inputs).dt_s
+    lowest_hz = 1.0 / (dt * (deck.MAX_RUN_STEPS - 4))
+    if inputs.frequency_hz < lowest_hz:
+        raise InputError("loading.frequency_hz", f"{plain(spec.loading.frequency_hz)} Hz needs more than "
+                         f"{deck.MAX_RUN_STEPS} steps per cycle (LIGGGHTS' limit for one run) at the time step "
+                         f"{_rounded(dt, math.floor)} s", f">= {_rounded(lowest_hz, math.ceil)} Hz for this case")
+
+
+def _rounded(value: float, direction) -> str:
+    """``value`` to 3 significant digits, rounded toward the inside of a range (``math.floor``/``math.ceil``)."""
+    if not value:
+        return "0"
+    exponent = math.floor(math.log10(abs(value))) - 2
+    # via the decimal string, so 7.47e-06 does not come out as 7.4700000000000005e-06
+    return plain(float(f"{direction(value / 10.0**exponent)}e{exponent}"))

@@ -16,6 +16,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from . import inputfiles
 from .errors import InputError
 
 STATUS_FILE = "status.json"
@@ -69,7 +70,8 @@ def write_json_atomic(path: Path, data) -> None:
 
 
 def read_json(path: Path) -> dict:
-    return json.loads(Path(path).read_text())
+    """A run folder's JSON object; a broken one is an InputError naming the file (see srmgen.inputfiles)."""
+    return inputfiles.read_json(path)
 
 
 def set_status(run_dir: Path, status: str, **details) -> None:
@@ -80,10 +82,13 @@ def set_status(run_dir: Path, status: str, **details) -> None:
 
 def status(run_dir: Path) -> dict:
     path = Path(run_dir) / STATUS_FILE
-    if not path.is_file():
+    if not path.exists():
         raise InputError("run folder", f"{run_dir} has no {STATUS_FILE}: not an srmgen run folder",
                          "a folder made by srmgen generate or srmgen run")
-    return read_json(path)
+    data = read_json(path)
+    if data.get("status") not in STATUSES:
+        raise InputError(STATUS_FILE, f"{path} has status {data.get('status', 'missing')!r}", ", ".join(STATUSES))
+    return data
 
 
 def now_iso() -> str:

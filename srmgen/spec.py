@@ -25,12 +25,12 @@ isotropic state, so the platen never pulls).
 """
 from __future__ import annotations
 
-import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from . import gradation, roller
-from .errors import InputError, require_range
+from . import effects as effect_library
+from . import gradation, inputfiles, roller
+from .errors import InputError, plain, require_range
 
 PRESETS = ("smoke", "lab", "custom")
 PRESET_DEFAULTS = {
@@ -101,6 +101,11 @@ LOADING_KEYS = {"mode", "frequency_hz", "sigma1_kpa", "sigma3_kpa", "confining_k
 SPECIMEN_KEYS = {"diameter_mm", "height_mm"}
 RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s"}
 OUTPUT_KEYS = {"dump_cycles"}
+#: Case (and campaign) names become deck, file and folder names: plain ASCII, short enough for
+#: a folder name with its time stamp appended.
+NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.")
+NAME_MAX = 100
+NAME_ALLOWED = f"1 to {NAME_MAX} ASCII letters, digits, '-', '_', '.'"
 
 
 def _check_keys(table, allowed: set[str], where: str) -> dict:
@@ -113,42 +118,65 @@ def _check_keys(table, allowed: set[str], where: str) -> dict:
     return table
 
 
-def _int(name: str, value, lo: int, hi: int) -> int:
+#: Random seeds LIGGGHTS takes (a C int).
+SEED_RANGE = (1, 2**31 - 1)
+
+
+def check_int(name: str, value, lo: int, hi: int) -> int:
+    """An integer (not a float, not a bool) in ``[lo, hi]``."""
     if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError(name, f"{value!r} is not an integer", f"an integer in [{lo}, {hi}]")
+        raise InputError(name, f"{plain(value)} is not an integer", f"an integer in [{plain(lo)}, {plain(hi)}]")
     return int(require_range(name, value, lo, hi))
 
 
 def _num(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(name, f"{value!r} is not a number", "a number")
+    # require_range refuses what is not a real number (a string "0.1", a bool) with the range
     return require_range(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
+
+
+def check_name(field_name: str, value) -> str:
+    """A case or campaign name: ASCII (the deck is written as ASCII), usable in a folder name."""
+    if not isinstance(value, str) or not 0 < len(value) <= NAME_MAX or not set(value) <= NAME_CHARS:
+        raise InputError(field_name, f"{plain(value)} is not a plain name", NAME_ALLOWED)
+    return value
 
 
 def load_spec(path: str | Path) -> CaseSpec:
     """Read and check a case spec file. Relative gradation paths are relative to the file."""
     path = Path(path)
-    if not path.is_file():
-        raise InputError("case", f"{str(path)!r} does not exist", "an existing .toml case file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("case", f"{path} is not valid TOML: {exc}", "TOML") from None
+    data = inputfiles.read_toml(path, "case", "an existing .toml case file")
     data.setdefault("name", path.stem)
     return parse_spec(data, base_dir=path.parent)
+
+
+def load_resolved(path: str | Path, field_name: str | None = None) -> dict:
+    """A run folder's ``case.resolved.toml`` as a mapping, checked to be a case srmgen can read.
+
+    Raises
+    ------
+    InputError
+        Named after the file: unreadable, not TOML, or not a valid case
+        (the case field and its problem are quoted).
+    """
+    path = Path(path)
+    field_name = field_name or path.name
+    data = inputfiles.read_toml(path, field_name, "the resolved case srmgen wrote")
+    try:
+        parse_spec(data, base_dir=path.parent)
+    except InputError as exc:
+        raise InputError(field_name, f"{path}: {exc.field}: {exc.problem}", exc.allowed) from None
+    return data
 
 
 def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:
     """Check a spec given as a mapping (as read from TOML) and fill in defaults."""
     _check_keys(data, TOP_KEYS, "")
-    name = data.get("name", "case")
-    if not isinstance(name, str) or not name or not all(c.isalnum() or c in "-_." for c in name):
-        raise InputError("name", f"{name!r} is not a plain name", "letters, digits, '-', '_', '.'")
+    name = check_name("name", data.get("name", "case"))
 
     resolution = _resolution(data.get("resolution", {}))
     preset = PRESET_DEFAULTS[resolution.preset]
-    cycles = _int("cycles", data.get("cycles", preset.get("cycles", 10)), 1, 100000)
-    seed = _int("seed", data.get("seed", 1), 1, 2**31 - 1)
+    cycles = check_int("cycles", data.get("cycles", preset.get("cycles", 10)), 1, 100000)
+    seed = check_int("seed", data.get("seed", 1), *SEED_RANGE)
 
     material = _check_keys(data.get("material", {}), MATERIAL_KEYS, "material")
     grad, source = _gradation(material.get("gradation", "gradation_jinan.toml"), Path(base_dir))
@@ -162,21 +190,18 @@ def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:
     diameter = _num("specimen.diameter_mm", specimen.get("diameter_mm", 100.0), 10, 1000)
     height = _num("specimen.height_mm", specimen.get("height_mm", 200.0), 10, 2000)
     if max_size > diameter / 2:
-        raise InputError("material.max_size_mm", f"{max_size:g} mm is more than half the specimen diameter",
-                         f"<= {diameter / 2:g} mm")
+        raise InputError("material.max_size_mm", f"{plain(max_size)} mm is more than half the specimen diameter",
+                         f"<= {plain(diameter / 2)} mm")
 
     output = _check_keys(data.get("output", {}), OUTPUT_KEYS, "output")
     dump_cycles = output.get("dump_cycles", [])
     if not isinstance(dump_cycles, list):
-        raise InputError("output.dump_cycles", f"{dump_cycles!r} is not a list", f"cycle numbers in [1, {cycles}]")
-    dump_cycles = tuple(sorted({_int("output.dump_cycles", c, 1, cycles) for c in dump_cycles}))
+        raise InputError("output.dump_cycles", f"{plain(dump_cycles)} is not a list", f"cycle numbers in [1, {cycles}]")
+    dump_cycles = tuple(sorted({check_int("output.dump_cycles", c, 1, cycles) for c in dump_cycles}))
 
     effects = data.get("effects", [])
-    if not isinstance(effects, list) or not all(isinstance(e, str) for e in effects):
-        raise InputError("effects", f"{effects!r} is not a list of names", "a list of effect names")
     params = data.get("effect_parameters", {})
-    if not isinstance(params, dict):
-        raise InputError("effect_parameters", "must be a table", "a table of {effect: {parameter: value}}")
+    effect_library.check(effects, params)
 
     return CaseSpec(
         name=name, seed=seed, cycles=cycles, rock_content_percent=rock, n0=n0, density_kg_m3=density,
@@ -190,7 +215,7 @@ def _gradation(value, base_dir: Path) -> tuple[gradation.Gradation, str]:
     if isinstance(value, dict):
         return gradation.from_table(value, "material.gradation"), "inline"
     if not isinstance(value, str):
-        raise InputError("material.gradation", f"{value!r} is neither a file name nor a table",
+        raise InputError("material.gradation", f"{plain(value)} is neither a file name nor a table",
                          "a .csv/.toml path or an inline table with size_mm and percent_passing")
     candidates = [base_dir / value, Path(__file__).resolve().parent.parent / "decks" / value]
     for candidate in candidates:
@@ -210,7 +235,7 @@ def _loading(table) -> Loading:
         if extra:
             raise InputError(f"loading.{extra[0]}", "cannot be combined with loading.mode", "mode alone")
         if not isinstance(table["mode"], str):
-            raise InputError("loading.mode", f"{table['mode']!r} is not a name", "strong or weak")
+            raise InputError("loading.mode", f"{plain(table['mode'])} is not a name", "strong or weak")
         try:
             stress = roller.stress(roller.mode(table["mode"]))
         except InputError as exc:
@@ -247,8 +272,8 @@ def _loading(table) -> Loading:
     if sigma1_max is None:
         sigma1_max = sigma1_min + 2.0 * amplitude
     if sigma1_max <= sigma1_min:
-        raise InputError("loading.sigma1_min_kpa", f"{sigma1_min:g} kPa is not below the peak {sigma1_max:g} kPa",
-                         f"[{sigma3:g}, {sigma1_max:g})")
+        raise InputError("loading.sigma1_min_kpa", f"{plain(sigma1_min)} kPa is not below the peak {plain(sigma1_max)} kPa",
+                         f"[{plain(sigma3)}, {plain(sigma1_max)})")
     return Loading(frequency, sigma3, sigma1_min, sigma1_max, style)
 
 
@@ -257,7 +282,7 @@ def _resolution(table) -> Resolution:
     explicit = {"target_particles", "coarse_graining", "min_particle_mm"} & set(table)
     preset = table.get("preset", "custom" if explicit else "smoke")
     if preset not in PRESETS:
-        raise InputError("resolution.preset", f"unknown preset {preset!r}", ", ".join(PRESETS))
+        raise InputError("resolution.preset", f"unknown preset {plain(preset)}", ", ".join(PRESETS))
     if preset != "custom" and explicit:
         raise InputError(f"resolution.{sorted(explicit)[0]}", f"cannot be combined with preset {preset!r}",
                          "preset = 'custom' (or no preset) with explicit settings")
@@ -273,7 +298,7 @@ def _resolution(table) -> Resolution:
                          "one of target_particles, coarse_graining")
     return Resolution(
         preset=preset,
-        target_particles=None if target is None else _int("resolution.target_particles", target, 10, 10_000_000),
+        target_particles=None if target is None else check_int("resolution.target_particles", target, 10, 10_000_000),
         coarse_graining=None if cg is None else _num("resolution.coarse_graining", cg, 1, 100),
         min_particle_mm=None if min_mm is None else _num("resolution.min_particle_mm", min_mm, 0.05, 50,
                                                          lo_open=True),

@@ -35,7 +35,6 @@ import os
 import signal
 import sys
 import threading
-import tomllib
 from collections.abc import Callable, Iterator
 from concurrent import futures
 from contextlib import ExitStack, contextmanager
@@ -44,11 +43,11 @@ from pathlib import Path
 
 import tomli_w
 
-from . import runfolder
-from .errors import InputError
+from . import inputfiles, runfolder
+from .errors import InputError, plain
 from .resolve import resolve
 from .run import SUMMARY_FILE, default_workers, run_in_child
-from .spec import parse_spec
+from .spec import SEED_RANGE, check_int, check_name, parse_spec
 
 CAMPAIGNS_ROOT = Path("campaigns")
 CAMPAIGN_FILE = "campaign.toml"
@@ -110,9 +109,7 @@ def load_campaign(path: str | Path) -> Campaign:
     unknown = sorted(set(data) - CAMPAIGN_KEYS)
     if unknown:
         raise InputError(unknown[0], "unknown campaign key", ", ".join(sorted(CAMPAIGN_KEYS)))
-    name = data.get("name", path.stem)
-    if not isinstance(name, str) or not name or not all(c.isalnum() or c in "-_." for c in name):
-        raise InputError("name", f"{name!r} is not a plain name", "letters, digits, '-', '_', '.'")
+    name = check_name("name", data.get("name", path.stem))
     base_path = _base_path(data.get("base"), path.parent)
     base = _read_toml(base_path, "base")
     grid = _grid(data.get("grid"))
@@ -128,12 +125,7 @@ def load_campaign(path: str | Path) -> Campaign:
 
 
 def _read_toml(path: Path, field_name: str) -> dict:
-    if not path.is_file():
-        raise InputError(field_name, f"{str(path)!r} does not exist", "an existing .toml file")
-    try:
-        return tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(field_name, f"{path} is not valid TOML: {exc}", "TOML") from None
+    return inputfiles.read_toml(path, field_name, "an existing .toml file")
 
 
 def _base_path(value, campaign_dir: Path) -> Path:
@@ -151,10 +143,12 @@ def _grid(grid) -> dict[str, list]:
     if not isinstance(grid, dict) or not grid:
         raise InputError("grid", "missing or empty" if not grid else f"{grid!r} is not a table", GRID_ALLOWED)
     for key, values in grid.items():
+        if not all(key.split(".")):
+            raise InputError("grid", f"key {key!r} is not a dotted case key", GRID_ALLOWED)
         if key == "name":
             raise InputError("grid.name", "case names are given by the campaign", "any case key but name")
         if not isinstance(values, list) or not values:
-            raise InputError(f"grid.{key}", f"{values!r} is not a non-empty list", GRID_ALLOWED)
+            raise InputError(f"grid.{key}", f"{plain(values)} is not a non-empty list", GRID_ALLOWED)
     return grid
 
 
@@ -163,8 +157,13 @@ def _seeds(seeds, grid: dict) -> tuple:
         return ()
     if "seed" in grid:
         raise InputError("seeds", "cannot be combined with a grid key 'seed'", "one of seeds, grid.seed")
+    allowed = f"a non-empty list of distinct integers in [{SEED_RANGE[0]}, {SEED_RANGE[1]}]"
     if not isinstance(seeds, list) or not seeds:
-        raise InputError("seeds", f"{seeds!r} is not a non-empty list", "a list of integer seeds")
+        raise InputError("seeds", f"{plain(seeds)} is not a non-empty list", allowed)
+    for seed in seeds:
+        check_int("seeds", seed, *SEED_RANGE)
+    if len(set(seeds)) != len(seeds):
+        raise InputError("seeds", f"{plain(seeds)} repeats a seed (the cases would be the same)", allowed)
     return tuple(seeds)
 
 

@@ -30,7 +30,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Callable
 
-from ..errors import InputError, require_range
+from ..errors import InputError, plain, require_range
 from ..templating import TEMPLATE_DIR, environment
 
 BUILT_IN = ("rolling_resistance", "contact_plasticity", "cohesion", "rate_damping", "fouling_lubrication",
@@ -73,8 +73,20 @@ class Effect:
     source: str
 
     def resolve_parameters(self, given: dict | None) -> dict[str, float]:
-        """Defaults filled in, every value checked against its bounds."""
-        given = dict(given or {})
+        """Defaults filled in, every value checked against its bounds.
+
+        Raises
+        ------
+        InputError
+            ``given`` is not a table, names an unknown parameter, or holds a
+            value that is not a number (a string ``"0.1"`` too) or is out of bounds.
+        """
+        if given is None:
+            given = {}
+        if not isinstance(given, dict):
+            raise InputError(f"effect_parameters.{self.name}", f"{plain(given)} is not a table",
+                             "a table of {parameter = number}: " + (", ".join(p.name for p in self.parameters)
+                                                                     or "none"))
         known = {p.name: p for p in self.parameters}
         unknown = sorted(set(given) - set(known))
         if unknown:
@@ -118,19 +130,51 @@ def available() -> dict[str, Effect]:
     return effects
 
 
-def apply_all(inputs, names, parameters: dict | None = None):
-    """Apply the named effects in order; returns the changed deck inputs."""
-    parameters = parameters or {}
-    library = available()
+def check(names, parameters: dict | None = None) -> dict[str, dict[str, float]]:
+    """Check a case's ``effects`` and ``effect_parameters``; the parameters per effect, defaults filled in.
+
+    Parameters
+    ----------
+    names : list of str
+        The effects, each known and listed once (an effect twice would put
+        its fixes into the deck twice).
+    parameters : dict, optional
+        ``{effect: {parameter: number}}`` for effects among ``names``.
+
+    Raises
+    ------
+    InputError
+        Naming ``effects``, ``effect_parameters`` or the dotted parameter.
+    """
+    return _checked(names, parameters, available())
+
+
+def _checked(names, parameters, library: dict[str, Effect]) -> dict[str, dict[str, float]]:
+    if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+        raise InputError("effects", f"{plain(names)} is not a list of names",
+                         "a list of effect names: " + ", ".join(sorted(library)))
+    for i, name in enumerate(names):
+        if name not in library:
+            raise InputError("effects", f"unknown effect {name!r}", ", ".join(sorted(library)))
+        if name in names[:i]:
+            raise InputError("effects", f"{name!r} is listed twice", "each effect once")
+    parameters = {} if parameters is None else parameters
+    if not isinstance(parameters, dict):
+        raise InputError("effect_parameters", f"{plain(parameters)} is not a table",
+                         "a table of {effect: {parameter = number}}")
     extra = sorted(set(parameters) - set(names))
     if extra:
         raise InputError(f"effect_parameters.{extra[0]}", "parameters for an effect the case does not use",
                          ", ".join(names) or "no effects")
+    return {name: library[name].resolve_parameters(parameters.get(name)) for name in names}
+
+
+def apply_all(inputs, names, parameters: dict | None = None):
+    """Apply the named effects in order (checked by :func:`check`); returns the changed deck inputs."""
+    library = available()      # once: it runs the modules on SRMGEN_EFFECT_PATH
+    resolved = _checked(names, parameters, library)
     for name in names:
-        if name not in library:
-            raise InputError("effects", f"unknown effect {name!r}", ", ".join(sorted(library)))
-        effect = library[name]
-        inputs = effect.apply(inputs, effect.resolve_parameters(parameters.get(name)))
+        inputs = library[name].apply(inputs, resolved[name])
     return inputs
 
 
@@ -163,5 +207,5 @@ def phase_of(inputs, atom_type: int) -> str:
     return next(pc.phase for pc in inputs.particle_classes if atom_type in pc.atom_types)
 
 
-__all__ = ["Parameter", "Effect", "available", "apply_all", "fragment", "with_fragments", "pair_matrix",
+__all__ = ["Parameter", "Effect", "available", "check", "apply_all", "fragment", "with_fragments", "pair_matrix",
            "phase_of", "phases", "TEMPLATE_DIR"]

@@ -1,6 +1,7 @@
 """Shared fixtures: the study's numbers and the repository paths."""
 from __future__ import annotations
 
+import sys
 import tomllib
 from pathlib import Path
 
@@ -29,3 +30,12 @@ def smoke_run(tmp_path_factory) -> Path:
 
     root = tmp_path_factory.mktemp("runs")
     return run(REPO / "decks" / "smoke.toml", np=2, runs_root=root, show_progress=False, timeout_s=1500)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The fuzz harness's counts (inputs, tracebacks, accepted-invalid), when it ran."""
+    fuzz = sys.modules.get("fuzz_inputs")
+    if fuzz is not None and fuzz.SUMMARY:
+        terminalreporter.write_sep("-", "fuzz harness: malformed inputs (issue 17)")
+        for line in fuzz.SUMMARY:
+            terminalreporter.write_line(line)

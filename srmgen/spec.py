@@ -105,7 +105,6 @@ OUTPUT_KEYS = {"dump_cycles"}
 #: a folder name with its time stamp appended.
 NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_.")
 NAME_MAX = 100
-NAME_ALLOWED = f"1 to {NAME_MAX} ASCII letters, digits, '-', '_', '.'"
 
 
 def _check_keys(table, allowed: set[str], where: str) -> dict:
@@ -134,10 +133,11 @@ def _num(name: str, value, lo=None, hi=None, lo_open=False, hi_open=False) -> fl
     return require_range(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
 
 
-def check_name(field_name: str, value) -> str:
+def check_name(field_name: str, value, max_length: int = NAME_MAX) -> str:
     """A case or campaign name: ASCII (the deck is written as ASCII), usable in a folder name."""
-    if not isinstance(value, str) or not 0 < len(value) <= NAME_MAX or not set(value) <= NAME_CHARS:
-        raise InputError(field_name, f"{plain(value)} is not a plain name", NAME_ALLOWED)
+    if not isinstance(value, str) or not 0 < len(value) <= max_length or not set(value) <= NAME_CHARS:
+        raise InputError(field_name, f"{plain(value)} is not a plain name",
+                         f"1 to {max_length} ASCII letters, digits, '-', '_', '.'")
     return value
 
 
@@ -272,7 +272,8 @@ def _loading(table) -> Loading:
     if sigma1_max is None:
         sigma1_max = sigma1_min + 2.0 * amplitude
     if sigma1_max <= sigma1_min:
-        raise InputError("loading.sigma1_min_kpa", f"{plain(sigma1_min)} kPa is not below the peak {plain(sigma1_max)} kPa",
+        raise InputError("loading.sigma1_min_kpa",
+                         f"{plain(sigma1_min)} kPa is not below the peak {plain(sigma1_max)} kPa",
                          f"[{plain(sigma3)}, {plain(sigma1_max)})")
     return Loading(frequency, sigma3, sigma1_min, sigma1_max, style)
 

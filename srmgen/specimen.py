@@ -68,9 +68,9 @@ def _fractions(spec: CaseSpec) -> list[grad_mod.SizeFraction]:
     keep = [f for f in fractions if f.upper_mm > d_min + 1e-12]
     if not keep:
         # the limit depends on the curve, the rock content and max_size_mm together, so it is checked here
-        top = max(f.upper_mm for f in fractions)
+        top = plain(round(max(f.upper_mm for f in fractions), 6))
         raise InputError("resolution.min_particle_mm", f"{plain(d_min)} mm leaves no particle: the model "
-                         f"gradation's largest particles are {plain(round(top, 6))} mm", f"(0.05, {plain(round(top, 6))}) mm")
+                         f"gradation's largest particles are {top} mm", f"(0.05, {top}) mm")
     # a fraction straddling d_min is cut at d_min, its finer part moving with the rest
     keep = [grad_mod.SizeFraction(max(f.lower_mm, d_min), f.upper_mm, f.mass_percent, f.phase) for f in keep]
     receivers = [i for i, f in enumerate(keep) if f.phase != "stone"] or list(range(len(keep)))

@@ -47,7 +47,7 @@ from . import inputfiles, runfolder
 from .errors import InputError, plain
 from .resolve import resolve
 from .run import SUMMARY_FILE, default_workers, run_in_child
-from .spec import SEED_RANGE, check_int, check_name, parse_spec
+from .spec import NAME_MAX, SEED_RANGE, check_int, check_name, parse_spec
 
 CAMPAIGNS_ROOT = Path("campaigns")
 CAMPAIGN_FILE = "campaign.toml"
@@ -109,7 +109,8 @@ def load_campaign(path: str | Path) -> Campaign:
     unknown = sorted(set(data) - CAMPAIGN_KEYS)
     if unknown:
         raise InputError(unknown[0], "unknown campaign key", ", ".join(sorted(CAMPAIGN_KEYS)))
-    name = check_name("name", data.get("name", path.stem))
+    # its cases are named <name>-NN, and a case name is at most NAME_MAX long
+    name = check_name("name", data.get("name", path.stem), NAME_MAX - 10)
     base_path = _base_path(data.get("base"), path.parent)
     base = _read_toml(base_path, "base")
     grid = _grid(data.get("grid"))

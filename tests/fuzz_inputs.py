@@ -406,7 +406,7 @@ def campaign_toml() -> list[Case]:
                           {"c.toml": content, "case.toml": base_bytes}, field_name))
 
     add("unknown key", with_key(CAMPAIGN, "colour", "red"), "colour")
-    for value in ("has space", "smöke", 3, ""):
+    for value in ("has space", "smöke", 3, "", "c" * 95):
         add(f"name = {value!r}", with_key(CAMPAIGN, "name", value), "name")
     add("base missing", without_key(CAMPAIGN, "base"), "base")
     add("base = 3", with_key(CAMPAIGN, "base", 3), "base")
@@ -846,8 +846,64 @@ def _is_number(text: str) -> bool:
     return True
 
 
+def random_cells() -> list[Case]:
+    """Random draws: a random cell of a table or file set to a random bad token, its field known by construction.
+
+    Every token is bad wherever it lands: text where a number belongs, an
+    infinity, NaN where a value must be finite; a JSON object cut anywhere
+    before its closing brace is never valid JSON.
+    """
+    rng = random.Random("random cells")
+    cases = []
+    numeric = ("cycle", "value", "uncertainty", "frequency_hz", "sigma3_kpa")
+    for i in range(12):
+        row, column = rng.randrange(len(MEAS_ROWS)), rng.choice(numeric)
+        token = rng.choice(["inf", "-inf", "1e999", "abc", "0x10", "1,5", "NaNx"])
+        rows = [list(r) for r in MEAS_ROWS]
+        rows[row][MEAS_HEADER.index(column)] = token
+        content = csv_bytes(MEAS_HEADER, rows) if token != "1,5" else csv_bytes(MEAS_HEADER, rows).replace(
+            b"1,5", b'"1,5"')
+        cases.append(Case("compare", "measurement CSV", f"random #{i}: row {row + 2} {column} = {token}",
+                          ("compare", "meas.csv", "run"), {"meas.csv": content, "run": "@run"},
+                          f"measurements.{column}"))
+    atoms, box = _lattice()
+    for i in range(12):
+        row, column = rng.randrange(len(atoms)), rng.choice(["x", "y", "z", "radius"])
+        tokens = ["nan", "inf", "-inf", "1e999", "abc"] + (["-1", "0", "-0.0"] if column == "radius" else [])
+        token = rng.choice(tokens)
+        copy = [list(r) for r in atoms]
+        copy[row][2 + ["x", "y", "z", "radius"].index(column)] = token
+        cases.append(Case("metrics", "LIGGGHTS dump", f"random #{i}: atom {row + 1} {column} = {token}",
+                          ("metrics", "--dump", "d.txt"), {"d.txt": dump_text(copy, box).encode()}, "--dump"))
+    header, *rows = GRADATION_CSV.splitlines()
+    for i in range(10):
+        row, column = rng.randrange(len(rows)), rng.randrange(2)
+        token = rng.choice(["nan", "inf", "abc", "", "1.2.3"])
+        cells = [r.split(",") for r in rows]
+        cells[row][column] = token
+        field_name = {"nan": ("size_mm", "percent_passing"), "inf": ("size_mm", "percent_passing")}.get(
+            token, ("gradation file", "gradation file"))[column]
+        text = "\n".join([header, *(",".join(c) for c in cells)]) + "\n"
+        cases.append(Case("gradation", "gradation CSV", f"random #{i}: line {row + 2} column {column + 1} = {token!r}",
+                          ("gradation", "g.csv"), {"g.csv": text.encode()}, field_name))
+    readers = {"status.json": ("diff", "post", "report", "compare", "run"), "summary.json": ("diff",),
+               "manifest.json": ("diff",), "metrics.json": ("diff", "compare")}
+    argv = {"diff": ("diff", "run", "run2"), "post": ("post", "run"), "report": ("report", "run"),
+            "compare": ("compare", "meas.csv", "run"), "run": ("run", "run", "--quiet")}
+    for i in range(12):
+        name = rng.choice(sorted(readers))
+        command = rng.choice(readers[name])
+        data = (REFERENCE_RUN / name).read_bytes()
+        cut = rng.randrange(1, data.rindex(b"}"))
+        files = {"run": "@run", "run2": "@run", "meas.csv": csv_bytes(MEAS_HEADER, MEAS_ROWS),
+                 f"run/{name}": data[:cut]}
+        cases.append(Case(command, "run-folder file", f"random #{i}: {name} cut at byte {cut}", argv[command], files,
+                          name))
+    return cases
+
+
 GENERATORS = (case_toml, gradation_files, campaign_toml, measurement_csv, dump_files, run_folder_files, stl_files,
-              cli_flags)
+              cli_flags, random_cells)
 
 
 def all_cases() -> list[Case]:

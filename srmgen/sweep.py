@@ -162,7 +162,7 @@ def _seeds(seeds, grid: dict) -> tuple:
     if not isinstance(seeds, list) or not seeds:
         raise InputError("seeds", f"{plain(seeds)} is not a non-empty list", allowed)
     for seed in seeds:
-        check_int("seeds", seed, *SEED_RANGE)
+        check_int("seed", seed, *SEED_RANGE)      # each is a case's seed
     if len(set(seeds)) != len(seeds):
         raise InputError("seeds", f"{plain(seeds)} repeats a seed (the cases would be the same)", allowed)
     return tuple(seeds)

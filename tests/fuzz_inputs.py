@@ -435,8 +435,8 @@ def campaign_toml() -> list[Case]:
     add("grid loading = [3]", with_key(CAMPAIGN, "grid", {"loading": [3]}), "loading")
     add("seeds = 3", with_key(CAMPAIGN, "seeds", 3), "seeds")
     add("seeds empty", with_key(CAMPAIGN, "seeds", []), "seeds")
-    add("seeds of strings", with_key(CAMPAIGN, "seeds", ["a"]), "seeds")
-    add("seeds negative", with_key(CAMPAIGN, "seeds", [-1]), "seeds")
+    add("seeds of strings", with_key(CAMPAIGN, "seeds", ["a"]), "seed")
+    add("seeds negative", with_key(CAMPAIGN, "seeds", [-1]), "seed")
     add("seeds repeat", with_key(CAMPAIGN, "seeds", [1, 1]), "seeds")
     add("seeds with grid seed", with_key(with_key(CAMPAIGN, "seeds", [1]), "grid.seed", [2]), "seeds")
     for i in range(3):

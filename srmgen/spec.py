@@ -22,6 +22,14 @@ Loading styles (all resolve to a frequency, sigma3 and the band
 
 ``sigma1_min_kpa`` may be given in styles 2 and 3 (default: sigma3, the
 isotropic state, so the platen never pulls).
+
+A few limits depend on the whole case and are checked when it is resolved,
+still before anything is written: ``resolution.timestep_s`` and a low
+``loading.frequency_hz`` against what the deck can run
+(:func:`srmgen.resolve.check_deck_limits`), ``resolution.min_particle_mm``
+against the model gradation's largest particle (:mod:`srmgen.specimen`).
+The name is plain ASCII (the deck is written as ASCII) of at most
+:data:`NAME_MAX` characters.
 """
 from __future__ import annotations
 

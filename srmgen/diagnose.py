@@ -36,7 +36,15 @@ def work_dir_for(spec: CaseSpec) -> Path:
     return Path("runs") / f"diagnose-{spec.name}"
 
 
+#: Baseline seeds at most: each is a run, and a hundred already take hours.
+MAX_REPLICATES = 100
+
+
 def baseline_variants(spec: CaseSpec, replicates: int) -> list[Variant]:
+    """The baseline case at ``replicates`` seeds (checked here, for diagnose and calibrate alike)."""
+    if isinstance(replicates, bool) or not 2 <= replicates <= MAX_REPLICATES:
+        raise InputError("--replicates", f"{replicates} replicates",
+                         f"[2, {MAX_REPLICATES}] (the noise floor needs a spread)")
     return [Variant(f"baseline-s{k + 1}", spec.seed + k * SEED_STRIDE) for k in range(replicates)]
 
 
@@ -223,8 +231,6 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
     table = measurements.load(meas_csv)
     spec = load_spec(case_path)
     check_series(table, series)
-    if replicates < 2:
-        raise InputError("--replicates", f"{replicates}", ">= 2 (the noise floor needs a spread)")
     if quantities:
         bad = sorted(set(quantities) - set(measurements.QUANTITIES))
         if bad:

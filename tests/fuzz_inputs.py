@@ -799,11 +799,14 @@ def cli_flags() -> list[Case]:
     add("diagnose", "--series unknown", [*diag, "--series", "ZZ"], "--series", case_files)
     add("diagnose", "--workers 0", [*diag, "--workers", "0"], "--workers", case_files)
     add("diagnose", "--replicates x", [*diag, "--replicates", "x"], "--replicates", case_files)
+    add("diagnose", "--replicates 10**12", [*diag, "--replicates", str(10 ** 12)], "--replicates", case_files)
     cal = ["calibrate", "meas.csv", "case.toml", "--work-dir", "work"]
     add("calibrate", "--effect unknown", [*cal, "--effect", "magic"], "--effect", case_files)
     add("calibrate", "--parameter unknown", [*cal, "--effect", "cohesion", "--parameter", "colour"], "--parameter",
         case_files)
     add("calibrate", "--max-runs 2", [*cal, "--effect", "cohesion", "--max-runs", "2"], "--max-runs", case_files)
+    add("calibrate", "--replicates 1", [*cal, "--effect", "cohesion", "--replicates", "1"], "--replicates",
+        case_files)
     add("calibrate", "--workers 0", [*cal, "--effect", "cohesion", "--workers", "0"], "--workers", case_files)
     add("calibrate", "--out exists", [*cal, "--effect", "cohesion", "--out", "g.csv"], "--out", case_files)
     add("run", "--out with a run folder", ["run", "run", "--out", "x", "--quiet"], "--out", {"run": "@run"})

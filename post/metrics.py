@@ -66,7 +66,7 @@ def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = N
     period = snap.period
     bounds = _checked_box(box) if box is not None else _checked_bounds(snap, dump_path)
     if contacts_path is not None:
-        contacts = _contacts(contacts_path, snap, contact_keywords)
+        contacts = _contacts(contacts_path, snap, contact_keywords, dump_path)
         source = "dump"
     else:
         contacts = find_contacts(particles, period=period, origin=snap.bounds[:, 0])
@@ -163,12 +163,12 @@ def _checked_box(box) -> np.ndarray:
     return bounds
 
 
-def _contacts(path, snap: Snapshot, keywords):
+def _contacts(path, snap: Snapshot, keywords, dump_path):
     """The contact table of a dump local at the particle dump's last step, with finite numbers."""
     contact_snap = _read("--contacts", path, CONTACTS_ALLOWED)
     if contact_snap.timestep != snap.timestep:
-        raise InputError("--contacts", f"its last snapshot is at step {contact_snap.timestep}, the particle "
-                         f"dump's at step {snap.timestep}; dump both at the same interval", CONTACTS_ALLOWED)
+        raise InputError("--contacts", f"last snapshots differ: {dump_path} is at step {snap.timestep}, {path} at "
+                         f"step {contact_snap.timestep}; dump both at the same interval", CONTACTS_ALLOWED)
     try:
         contacts = contact_table(contact_snap, keywords=keywords)
     except ValueError as exc:

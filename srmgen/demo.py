@@ -38,7 +38,7 @@ def main(args) -> int:
 
     from . import runfolder
     from .generate import generate
-    from .run import SUMMARY_FILE, run
+    from .run import run
 
     case = DECKS / "smoke.toml"
     # first, so that a refused --out prints nothing but its one-line error
@@ -46,7 +46,7 @@ def main(args) -> int:
     print("\n".join(closed_form_report()))
     print(f"\nSmoke case {case.name} -> {folder}")
     run(folder, np=2)
-    summary = runfolder.read_json(folder / SUMMARY_FILE)
+    summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
     print(f"status: {summary['status']}" + (f" ({summary['failure']})" if summary["failure"] else ""))
     for key in ("particles", "achieved_porosity", "achieved_rock_content", "sigma3_error_max",
                 "axial_amplitude_error_max", "peak_stress_ratio", "cycles_done", "wall_time_s",

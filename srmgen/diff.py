@@ -9,11 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import inputfiles, runfolder
+from . import runfolder
 from .errors import InputError
 
-OUTPUT_FILES = ("summary.json", "metrics.json")
-RESOLVED_SPEC = "case.resolved.toml"
+OUTPUT_FILES = (runfolder.SUMMARY_FILE, runfolder.METRICS_FILE)
 
 
 def flatten(data, prefix: str = "") -> dict[str, object]:
@@ -51,21 +50,19 @@ def _outputs(folder: Path) -> dict:
     values = {}
     for name in OUTPUT_FILES:
         path = folder / name
-        if path.exists():
+        if path.exists():      # a folder in its place is refused, not skipped
             values.update(flatten(runfolder.read_json(path), f"{Path(name).stem}."))
     return values
 
 
 def _inputs(folder: Path) -> tuple[dict, dict]:
     """The flattened resolved spec and the input hashes of a run folder."""
-    if not (folder / RESOLVED_SPEC).exists():
-        raise InputError("run folder", f"{folder / RESOLVED_SPEC} is missing", "a folder made by srmgen generate")
-    spec = inputfiles.read_toml(folder / RESOLVED_SPEC, RESOLVED_SPEC, "the resolved case srmgen generate wrote")
+    spec = flatten(runfolder.read_spec(folder).to_dict())
     hashes = runfolder.read_json(folder / runfolder.MANIFEST_FILE).get("input_hashes", {})
     if not isinstance(hashes, dict) or not all(isinstance(v, str) for v in hashes.values()):
-        raise InputError(runfolder.MANIFEST_FILE, f"{folder / runfolder.MANIFEST_FILE}: input_hashes is not a "
-                         "table of file hashes", "input_hashes = {file: sha256}, as srmgen generate writes it")
-    return flatten(spec), hashes
+        raise InputError("run folder", f"{folder / runfolder.MANIFEST_FILE}: input_hashes is not a table of file "
+                         "hashes", "input_hashes = {file: sha256}, as srmgen generate writes it")
+    return spec, hashes
 
 
 def diff(a: str | Path, b: str | Path) -> dict[str, list[Difference]]:

@@ -149,31 +149,17 @@ def check_name(field_name: str, value, max_length: int = NAME_MAX) -> str:
     return value
 
 
+def read_toml(path: str | Path, field: str) -> dict:
+    """A TOML file as a mapping; InputError naming ``field`` (see :func:`srmgen.inputfiles.read_toml`)."""
+    return inputfiles.read_toml(path, field)
+
+
 def load_spec(path: str | Path) -> CaseSpec:
     """Read and check a case spec file. Relative gradation paths are relative to the file."""
     path = Path(path)
     data = inputfiles.read_toml(path, "case", "an existing .toml case file")
     data.setdefault("name", path.stem)
     return parse_spec(data, base_dir=path.parent)
-
-
-def load_resolved(path: str | Path, field_name: str | None = None) -> dict:
-    """A run folder's ``case.resolved.toml`` as a mapping, checked to be a case srmgen can read.
-
-    Raises
-    ------
-    InputError
-        Named after the file: unreadable, not TOML, or not a valid case
-        (the case field and its problem are quoted).
-    """
-    path = Path(path)
-    field_name = field_name or path.name
-    data = inputfiles.read_toml(path, field_name, "the resolved case srmgen wrote")
-    try:
-        parse_spec(data, base_dir=path.parent)
-    except InputError as exc:
-        raise InputError(field_name, f"{path}: {exc.field}: {exc.problem}", exc.allowed) from None
-    return data
 
 
 def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:

@@ -46,7 +46,7 @@ import tomli_w
 from . import inputfiles, runfolder
 from .errors import InputError, plain
 from .resolve import resolve
-from .run import SUMMARY_FILE, default_workers, run_in_child
+from .run import default_workers, run_in_child
 from .spec import NAME_MAX, SEED_RANGE, check_int, check_name, parse_spec
 
 CAMPAIGNS_ROOT = Path("campaigns")
@@ -56,7 +56,6 @@ RUNS_DIR = "runs"
 TABLE_CSV = "results.csv"
 TABLE_JSON = "results.json"
 PLOT_FILE = "plastic_strain.png"
-METRICS_FILE = "metrics.json"
 EXECUTORS = ("local", "dask")
 CAMPAIGN_KEYS = {"name", "base", "seeds", "grid"}
 GRID_ALLOWED = "a table of dotted case keys, each with a non-empty list of values"
@@ -258,7 +257,7 @@ def run_case(job: CaseJob) -> CaseResult:
 
 def collect(job: CaseJob, reason_if_missing: str) -> CaseResult:
     """A case's row from its run folder: ``summary.json``, and ``metrics.json`` (computed if absent)."""
-    summary_path = job.run_dir / SUMMARY_FILE
+    summary_path = job.run_dir / runfolder.SUMMARY_FILE
     if not summary_path.is_file():
         return CaseResult(job.name, job.values, "failed", reason_if_missing, job.run_dir)
     summary = runfolder.read_json(summary_path)
@@ -280,7 +279,7 @@ def plastic_curve(run_dir: Path) -> list[tuple[int, float, float | None]]:
     # imported here, as matplotlib below: the case processes import this module and need neither
     from post.rundir import write_metrics
 
-    path = run_dir / METRICS_FILE
+    path = run_dir / runfolder.METRICS_FILE
     metrics = runfolder.read_json(path if path.is_file() else write_metrics(run_dir))
     return [(row["cycle"], row["plastic_axial_strain"], row.get("resilient_axial_strain"))
             for row in metrics["cycles"] if row.get("plastic_axial_strain") is not None]
@@ -489,11 +488,9 @@ def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
 
 def plot_plastic_strain(results: list[CaseResult], path: Path, title: str) -> Path:
     """Plastic axial strain (%) against the cycle, one line per complete case (negative = net extension)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
+
+    from post.plots import plt, save
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
     plotted = [r for r in results if r.plastic_strain_by_cycle]
@@ -510,7 +507,5 @@ def plot_plastic_strain(results: list[CaseResult], path: Path, title: str) -> Pa
     ax.grid(alpha=0.3)
     if plotted:
         ax.legend(frameon=False, fontsize=8)
-    fig.savefig(path, dpi=150, bbox_inches="tight", format="png")
-    plt.close(fig)
-    return path
+    return save(fig, path)
 

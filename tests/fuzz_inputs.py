@@ -27,9 +27,11 @@ from pathlib import Path
 import tomli_w
 
 REPO = Path(__file__).resolve().parent.parent
-#: ``SRMGEN_LIGGGHTS`` (the documented override of the binary) points here while an input runs: an
-#: input that gets as far as starting LIGGGHTS was not refused, and is reported so, without a run.
-NO_LIGGGHTS = "/nonexistent/srmgen-fuzz/liggghts"
+#: ``SRMGEN_LIGGGHTS`` (the documented override of the binary) points at a program that does nothing
+#: and fails while an input runs: srmgen finds a binary (so it checks the input, which the runner does
+#: after looking for one), and an input that gets as far as starting it was not refused; its run
+#: fails at once and is reported as accepted (exit 1, files written), without a simulation.
+NO_LIGGGHTS = "/bin/false"
 REACHED_LIGGGHTS = "LIGGGHTS binary not found"
 REFERENCE_RUN = REPO / "runs" / "reference" / "smoke"
 ERROR_PREFIX = "srmgen: error: "
@@ -61,6 +63,10 @@ class Case:
         of None makes a directory; ``"@run"`` copies the reference run folder.
     field : str
         The field the one-line error must name.
+    mentions : str
+        Text the problem must contain as well (the broken file, where the
+        field is a whole run folder), so that an error about something else
+        of the same field does not pass for this one.
     """
 
     command: str
@@ -69,6 +75,7 @@ class Case:
     argv: tuple[str, ...]
     files: dict = field(default_factory=dict)
     field: str = ""
+    mentions: str = ""
 
     @property
     def label(self) -> str:
@@ -527,7 +534,7 @@ def measurement_csv() -> list[Case]:
                                     ("--tolerance", "abc", "--tolerance"), ("--map", "nothing", "--map"),
                                     ("--map", "=run", "--map"), ("--map", "ZZ=run", "series_map")):
         cases.append(Case("compare", "CLI flag", f"{flag} {value}", ("compare", "meas.csv", "run", flag, value),
-                          {"meas.csv": good, "run": "@run"}, field_name))
+                          {"meas.csv": good, "run": "@run", **PLACEHOLDER_DUMPS}, field_name))
     return cases
 
 
@@ -643,6 +650,13 @@ def dump_files() -> list[Case]:
 
 
 # ------------------------------------------------------------------ run folders
+#: Run-folder files are srmgen's own: a broken one is named by the folder (the problem names the file).
+RUN_FOLDER = "run folder"
+#: The dumps a complete run folder must have and the reference folder leaves out (it keeps two particle
+#: dumps): empty placeholders let compare open the folder and go on to read the file that is broken.
+PLACEHOLDER_DUMPS = {f"run/dumps/{kind}_c{k}.txt": b"" for kind in ("particles", "contacts", "wallcontacts")
+                     for k in (1,)} | {f"run/dumps/{kind}_c{k}.txt": b"" for kind in ("contacts", "wallcontacts")
+                                        for k in (0, 2)} | {f"run/dumps/mesh_c{k}_{k}.stl": b"" for k in (0, 1, 2)}
 RUN_FILES = ("status.json", "manifest.json", "summary.json", "metrics.json", "case.resolved.toml", "case.toml")
 
 
@@ -652,10 +666,12 @@ def run_folder_files() -> list[Case]:
     cases = []
     status = (REFERENCE_RUN / "status.json").read_bytes()
 
-    def add(command, name, path, content, field_name):
+    def add(command, name, path, content):
         argv = {"diff": ("diff", "run", "run2"), "post": ("post", "run"), "report": ("report", "run"),
                 "compare": ("compare", "meas.csv", "run"), "run": ("run", "run", "--quiet")}[command]
         files = {"run": "@run", path: content}
+        if command == "compare":
+            files = {"run": "@run", **PLACEHOLDER_DUMPS, path: content}
         if command == "report":
             # with report/figures.json present, report reads metrics.json instead of post-processing first
             # and a failed run is reported without the dumps a complete one must have (the reference keeps few)
@@ -665,7 +681,8 @@ def run_folder_files() -> list[Case]:
             files["run2"] = "@run"
         if command == "compare":
             files["meas.csv"] = csv_bytes(MEAS_HEADER, MEAS_ROWS)
-        cases.append(Case(command, "run-folder file", f"{path.split('/', 1)[1]}: {name}", argv, files, field_name))
+        cases.append(Case(command, "run-folder file", f"{path.split('/', 1)[1]}: {name}", argv, files, RUN_FOLDER,
+                          path.rsplit("/", 1)[1]))
 
     json_breaks = (
         ("non-UTF-8", lambda b: inject(rng, b)), ("invalid JSON", lambda b: b[:len(b) // 2]),
@@ -673,39 +690,37 @@ def run_folder_files() -> list[Case]:
     )
     for command in ("diff", "post", "report", "compare", "run"):
         for what, brk in json_breaks:
-            add(command, what, "run/status.json", brk(status), "status.json")
+            add(command, what, "run/status.json", brk(status))
     for command in ("diff", "post", "report", "compare"):
-        add(command, "no status key", "run/status.json", b'{"time": "now"}\n', "status.json")
-        add(command, "unknown status", "run/status.json", b'{"status": "weird"}\n', "status.json")
-        add(command, "status a number", "run/status.json", b'{"status": 3}\n', "status.json")
-    add("run", "status is a directory", "run/status.json", None, "status.json")
+        add(command, "no status key", "run/status.json", b'{"time": "now"}\n')
+        add(command, "unknown status", "run/status.json", b'{"status": "weird"}\n')
+        add(command, "status a number", "run/status.json", b'{"status": 3}\n')
+    add("run", "status is a directory", "run/status.json", None)
     for what, brk in json_breaks:
-        add("diff", what, "run/manifest.json", brk((REFERENCE_RUN / "manifest.json").read_bytes()), "manifest.json")
-        add("diff", what, "run/summary.json", brk((REFERENCE_RUN / "summary.json").read_bytes()), "summary.json")
-        add("diff", what, "run/metrics.json", brk((REFERENCE_RUN / "metrics.json").read_bytes()), "metrics.json")
-        add("report", what, "run/metrics.json", brk((REFERENCE_RUN / "metrics.json").read_bytes()), "metrics.json")
-        add("compare", what, "run/metrics.json", brk((REFERENCE_RUN / "metrics.json").read_bytes()), "metrics.json")
+        add("diff", what, "run/manifest.json", brk((REFERENCE_RUN / "manifest.json").read_bytes()))
+        add("diff", what, "run/summary.json", brk((REFERENCE_RUN / "summary.json").read_bytes()))
+        add("diff", what, "run/metrics.json", brk((REFERENCE_RUN / "metrics.json").read_bytes()))
+        add("report", what, "run/metrics.json", brk((REFERENCE_RUN / "metrics.json").read_bytes()))
+        add("compare", what, "run/metrics.json", brk((REFERENCE_RUN / "metrics.json").read_bytes()))
     for what, brk in json_breaks[:3]:
-        add("report", what, "run/report/figures.json", brk(b'{"figures": []}\n'), "figures.json")
-    add("diff", "input_hashes a list", "run/manifest.json", b'{"input_hashes": [1, 2]}\n', "manifest.json")
-    add("compare", "cycles not a list", "run/metrics.json", b'{"cycles": 3}\n', "metrics.json")
-    add("compare", "a cycle without its number", "run/metrics.json", b'{"cycles": [{"porosity": 0.4}]}\n',
-        "metrics.json")
+        add("report", what, "run/report/figures.json", brk(b'{"figures": []}\n'))
+    add("diff", "input_hashes a list", "run/manifest.json", b'{"input_hashes": [1, 2]}\n')
+    add("compare", "cycles not a list", "run/metrics.json", b'{"cycles": 3}\n')
+    add("compare", "a cycle without its number", "run/metrics.json", b'{"cycles": [{"porosity": 0.4}]}\n')
     resolved = (REFERENCE_RUN / "case.resolved.toml").read_bytes()
     toml_breaks = (("non-UTF-8", lambda b: inject(rng, b)), ("invalid TOML", lambda b: b.replace(b"]", b"", 1)),
                    ("loading = 3", lambda b: b"loading = 3\n"))
     for command in ("diff", "post", "compare"):
-        # diff compares whatever the resolved spec holds; only post and compare need it to be a case
-        for what, brk in toml_breaks if command != "diff" else toml_breaks[:2]:
-            add(command, what, "run/case.resolved.toml", brk(resolved), "case.resolved.toml")
-        add(command, "missing", "run/case.resolved.toml", "@delete", "run folder")
+        for what, brk in toml_breaks:
+            add(command, what, "run/case.resolved.toml", brk(resolved))
+        add(command, "missing", "run/case.resolved.toml", "@delete")
     for what, brk in toml_breaks[:2]:
-        add("compare", what, "run/case.toml", brk((REFERENCE_RUN / "case.toml").read_bytes()), "case.toml")
+        add("compare", what, "run/case.toml", brk((REFERENCE_RUN / "case.toml").read_bytes()))
     cases.append(Case("diff", "run-folder file", "not a run folder", ("diff", "run", "empty"),
-                      {"run": "@run", "empty": None}, "run folder"))
-    cases.append(Case("post", "run-folder file", "no such folder", ("post", "absent"), {}, "run folder"))
+                      {"run": "@run", "empty": None}, RUN_FOLDER, "status.json"))
+    cases.append(Case("post", "run-folder file", "no such folder", ("post", "absent"), {}, RUN_FOLDER))
     cases.append(Case("report", "run-folder file", "a file, not a folder", ("report", "f.txt"), {"f.txt": b"x\n"},
-                      "run folder"))
+                      RUN_FOLDER))
     return cases
 
 
@@ -900,8 +915,10 @@ def random_cells() -> list[Case]:
         cut = rng.randrange(1, data.rindex(b"}"))
         files = {"run": "@run", "run2": "@run", "meas.csv": csv_bytes(MEAS_HEADER, MEAS_ROWS),
                  f"run/{name}": data[:cut]}
+        if command == "compare":
+            files.update(PLACEHOLDER_DUMPS)
         cases.append(Case(command, "run-folder file", f"random #{i}: {name} cut at byte {cut}", argv[command], files,
-                          name))
+                          RUN_FOLDER, name))
     return cases
 
 
@@ -949,7 +966,8 @@ class Outcome:
         if self.code != 2 or REACHED_LIGGGHTS in self.stderr:
             return "accepted"
         parsed = self.parsed()
-        if parsed is None or parsed[0] != self.case.field or _formatting_leak(self.stderr):
+        if parsed is None or parsed[0] != self.case.field or self.case.mentions not in parsed[1] \
+                or _formatting_leak(self.stderr):
             return "message"
         if self.changed:
             return "wrote"

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from . import contact, deck, effects, specimen, timestep
+from . import contact, deck, effects, periodic, specimen, timestep
 from .errors import InputError, plain
 from .spec import CaseSpec
 
@@ -66,6 +66,8 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     # Effects act before the packing is built: LIGGGHTS cannot switch to a
     # contact model with other history on a restart.
     inputs = effects.apply_all(inputs, spec.effects, spec.effect_parameters)
+    if spec.cell == "periodic":      # after the effects: they may turn stones into clumps
+        inputs = periodic.configure(inputs)
     check_deck_limits(spec, inputs)
     return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deck.plan(inputs).timestep)
 

@@ -18,7 +18,6 @@ compression positive.
 """
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -623,4 +622,4 @@ def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:
 def read_figures(run_dir) -> dict | None:
     """``report/figures.json`` of a post-processed folder, or None."""
     path = Path(run_dir) / REPORT_DIR / FIGURES_FILE
-    return json.loads(path.read_text()) if path.is_file() else None
+    return runfolder.read_json(path) if path.exists() else None

@@ -37,6 +37,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from . import inputfiles
 from .errors import InputError
 
 if TYPE_CHECKING:
@@ -155,17 +156,9 @@ def write_json_atomic(path: Path, data) -> None:
 
 
 def read_json(path: Path, field: str = "run folder") -> dict:
-    """A JSON object from ``path``; InputError naming ``field`` if it is not one (not UTF-8, not JSON,
-    not an object)."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(field, f"{path} is not valid JSON ({exc.__class__.__name__})",
-                         "a file written by srmgen") from None
-    if not isinstance(data, dict):
-        raise InputError(field, f"{path} holds a {type(data).__name__}, not an object", "a file written by srmgen")
-    return data
+    """A JSON object from ``path``; InputError naming ``field`` if it is not one (missing, a folder, not
+    UTF-8, not JSON, not an object), through :func:`srmgen.inputfiles.read_json`."""
+    return inputfiles.read_json(path, field, "a file written by srmgen")
 
 
 def set_status(run_dir: Path, status: str, **details) -> None:
@@ -176,10 +169,13 @@ def set_status(run_dir: Path, status: str, **details) -> None:
 
 def status(run_dir: Path) -> dict:
     path = Path(run_dir) / STATUS_FILE
-    if not path.is_file():
+    if not path.exists():
         raise InputError("run folder", f"{run_dir} has no {STATUS_FILE}: not an srmgen run folder",
                          "a folder made by srmgen generate or srmgen run")
-    return read_json(path)
+    data = read_json(path)
+    if data.get("status") not in STATUSES:
+        raise InputError("run folder", f"{path} has status {data.get('status', 'missing')!r}", ", ".join(STATUSES))
+    return data
 
 
 @dataclass(frozen=True)
@@ -448,7 +444,13 @@ def read_spec(run_dir: Path) -> "CaseSpec":
     path = Path(run_dir) / RESOLVED_SPEC
     if not path.is_file():
         raise InputError("run folder", f"{path} is missing", _FOLDER_ALLOWED)
-    return parse_spec(read_toml(path, "run folder"), base_dir=path.parent)
+    try:
+        return parse_spec(read_toml(path, "run folder"), base_dir=path.parent)
+    except InputError as exc:
+        if exc.field == "run folder":
+            raise
+        # a case field alone would not say that the run folder's copy is at fault
+        raise InputError("run folder", f"{path}: {exc.field}: {exc.problem}", exc.allowed) from None
 
 
 def _optional_json(path: Path) -> dict:

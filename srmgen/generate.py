@@ -17,6 +17,7 @@ from pathlib import Path
 import tomli_w
 
 from . import deck, liggghts, runfolder
+from .inputfiles import read_text
 from .resolve import ResolvedCase, resolve
 from .spec import CaseSpec, load_spec, to_input_dict
 
@@ -88,5 +89,5 @@ def generate(case_path: str | Path, out: str | Path | None = None, runs_root: Pa
     case = resolve(spec)
     destination = Path(out) if out else runfolder.default_run_dir(runs_root, spec.name)
     with runfolder.Staging(destination) as staging:
-        write_case(case, case_path.read_text(), case_path, staging.path)
+        write_case(case, read_text(case_path, "case", "a UTF-8 TOML case file"), case_path, staging.path)
         return staging.commit()

@@ -27,6 +27,8 @@ from . import deck, liggghts, runfolder
 from .assess import assess_run
 from .errors import InputError
 from .generate import RUNS_ROOT, generate
+from .resolve import resolve
+from .spec import load_spec
 
 
 CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+) time (\S+)")
@@ -134,6 +136,8 @@ def run(target: str | Path, np: int = 2, runs_root: Path = RUNS_ROOT, show_progr
     ``np`` may exceed the cores present only with ``oversubscribe``.
     """
     liggghts.check_ranks(np, oversubscribe)
+    if Path(target).is_file():
+        resolve(load_spec(target))          # a bad case is named as such, before a missing binary is
     liggghts.find_launcher(np)
     folder = prepare(target, runs_root, out)
     with _claimed(folder) as lock:

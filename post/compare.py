@@ -21,7 +21,6 @@ docs/compare.md.
 from __future__ import annotations
 
 import functools
-import json
 import math
 import re
 from dataclasses import dataclass, replace
@@ -101,7 +100,7 @@ def simulation(run_dir) -> Simulation:
     """
     run = RunFolder.open(run_dir, states=("complete",))
     metrics = _metrics(str(run.path.resolve()), (run.path / runfolder.STATUS_FILE).stat().st_mtime_ns)
-    rows = [{"cycle": row["cycle"], **{q: row.get(q) for q in QUANTITIES}} for row in metrics["cycles"]]
+    rows = [{"cycle": row["cycle"], **{q: row.get(q) for q in QUANTITIES}} for row in _cycles(metrics, run.path)]
     if not rows:
         raise InputError(_RUN_FIELD, f"{run.path} has no processed cycle", _RUN_ALLOWED)
     return Simulation(run.path, run.path.name, run_conditions(run), pd.DataFrame(rows).astype(float))
@@ -111,7 +110,20 @@ def simulation(run_dir) -> Simulation:
 def _metrics(path: str, status_mtime_ns: int) -> dict:
     # Keyed on the status file's time too, so a resumed (rewritten) folder is read afresh.
     metrics_path = Path(path) / runfolder.METRICS_FILE
-    return json.loads(metrics_path.read_text()) if metrics_path.is_file() else compute(path)
+    return runfolder.read_json(metrics_path) if metrics_path.exists() else compute(path)
+
+
+def _cycles(metrics: dict, path: Path) -> list[dict]:
+    """``metrics.json``'s per-cycle rows, each with its cycle number and numbers (or null) for the quantities."""
+    rows = metrics.get("cycles")
+    number = (int, float)
+    good = isinstance(rows, list) and all(
+        isinstance(row, dict) and isinstance(row.get("cycle"), number) and not isinstance(row.get("cycle"), bool)
+        and all(row.get(q) is None or isinstance(row.get(q), number) for q in QUANTITIES) for row in rows)
+    if not good:
+        raise InputError(_RUN_FIELD, f"{path / runfolder.METRICS_FILE}: cycles is not a list of rows with a cycle "
+                         "number", "cycles = [{cycle: N, porosity: ..., ...}], as srmgen post writes it")
+    return rows
 
 
 def run_conditions(run: RunFolder) -> dict:

@@ -44,11 +44,19 @@ def work_dir_for(spec: CaseSpec) -> Path:
     return Path("runs") / f"diagnose-{spec.name}"
 
 
+#: Baseline seeds at most: each is a run, and a hundred already take hours.
+MAX_REPLICATES = 100
+
+
 def replicate_seeds(spec: CaseSpec, replicates: int) -> list[int]:
     return [spec.seed + k * SEED_STRIDE for k in range(replicates)]
 
 
 def baseline_variants(spec: CaseSpec, replicates: int) -> list[Variant]:
+    """The baseline case at ``replicates`` seeds (checked here, for diagnose and calibrate alike)."""
+    if isinstance(replicates, bool) or not 2 <= replicates <= MAX_REPLICATES:
+        raise InputError("--replicates", f"{replicates} replicates",
+                         f"[2, {MAX_REPLICATES}] (the noise floor needs a spread)")
     return [Variant(f"baseline-s{k + 1}", seed) for k, seed in enumerate(replicate_seeds(spec, replicates))]
 
 
@@ -105,16 +113,21 @@ class Evidence:
     dropped_points: int             # points outside the range every run covers
 
 
+def check_series(table: pd.DataFrame, series: list[str] | None) -> None:
+    """Every series named with ``--series`` is in the measurements."""
+    unknown = sorted(set(series or ()) - set(table["series_id"]))
+    if unknown:
+        raise InputError("--series", f"{unknown[0]!r} is not in the measurements",
+                         ", ".join(sorted(set(table["series_id"]))))
+
+
 def select_series(table: pd.DataFrame, spec: CaseSpec, series: list[str] | None) -> pd.DataFrame:
     """The measured series of this case: named ones, or those whose conditions match the case's.
 
     Checked from the case alone, before any run is spent.
     """
     if series:
-        unknown = sorted(set(series) - set(table["series_id"]))
-        if unknown:
-            raise InputError("--series", f"{unknown[0]!r} is not in the measurements",
-                             ", ".join(sorted(set(table["series_id"]))))
+        check_series(table, series)
         return table[table["series_id"].isin(series)]
     matched, unmatched = compare.series_for_conditions(table, compare.spec_conditions(spec))
     if not matched:

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import runfolder
+from .errors import InputError
 
 OUTPUT_FILES = (runfolder.SUMMARY_FILE, runfolder.METRICS_FILE)
 
@@ -49,9 +50,19 @@ def _outputs(folder: Path) -> dict:
     values = {}
     for name in OUTPUT_FILES:
         path = folder / name
-        if path.is_file():
+        if path.exists():      # a folder in its place is refused, not skipped
             values.update(flatten(runfolder.read_json(path), f"{Path(name).stem}."))
     return values
+
+
+def _inputs(folder: Path) -> tuple[dict, dict]:
+    """The flattened resolved spec and the input hashes of a run folder."""
+    spec = flatten(runfolder.read_spec(folder).to_dict())
+    hashes = runfolder.read_json(folder / runfolder.MANIFEST_FILE).get("input_hashes", {})
+    if not isinstance(hashes, dict) or not all(isinstance(v, str) for v in hashes.values()):
+        raise InputError("run folder", f"{folder / runfolder.MANIFEST_FILE}: input_hashes is not a table of file "
+                         "hashes", "input_hashes = {file: sha256}, as srmgen generate writes it")
+    return spec, hashes
 
 
 def diff(a: str | Path, b: str | Path) -> dict[str, list[Difference]]:
@@ -59,9 +70,7 @@ def diff(a: str | Path, b: str | Path) -> dict[str, list[Difference]]:
     a, b = Path(a), Path(b)
     for folder in (a, b):
         runfolder.status(folder)   # raises a clear error for a non-run folder
-    spec_a, spec_b = (flatten(runfolder.read_spec(folder).to_dict()) for folder in (a, b))
-    hashes_a = runfolder.read_json(a / runfolder.MANIFEST_FILE).get("input_hashes", {})
-    hashes_b = runfolder.read_json(b / runfolder.MANIFEST_FILE).get("input_hashes", {})
+    (spec_a, hashes_a), (spec_b, hashes_b) = _inputs(a), _inputs(b)
     return {
         "inputs": _differences(spec_a, spec_b),
         "files": _differences(hashes_a, hashes_b),

@@ -85,7 +85,8 @@ def test_a_failed_case_is_tabulated_and_the_sweep_exits_1(tmp_path, repo, monkey
     with (tmp_path / "out" / "results.csv").open() as handle:
         [row] = list(csv.DictReader(handle))
     assert row["status"] == "failed" and row["failure"] == case["failure"]
-    assert runfolder.status(tmp_path / "out" / row["run_dir"])["status"] == "generated"
+    # a run refused before it starts (no binary) leaves no half-made run folder behind
+    assert not (tmp_path / "out" / row["run_dir"]).exists()
 
 
 @pytest.mark.liggghts

@@ -28,7 +28,31 @@ CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+)", re.MULTILINE)
 INSERTED_RE = re.compile(r"^SRMGEN inserted (\d+) of (\d+)", re.MULTILINE)
 
 
-def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float, sigma1_max_pa: float) -> dict:
+def harmonic_amplitudes(history: pd.DataFrame, column: str, frequency_hz: float) -> pd.Series:
+    """Amplitude of the loading-frequency harmonic of ``column`` in each cycle.
+
+    A least-squares fit of ``a + b cos(w t) + c sin(w t)``, ``w = 2 pi f``, to
+    each cycle's samples; the amplitude is ``hypot(b, c)`` (the column's unit),
+    indexed by cycle. The load a servo delivers is this harmonic: a grain
+    rattling against the platen adds spikes of a few samples that move the
+    sampled (max - min) / 2 by tens of percent in a 400-particle cell while the
+    harmonic stays within a percent of the target.
+    """
+    w = 2.0 * math.pi * frequency_hz
+
+    def amplitude(rows: pd.DataFrame) -> float:
+        t = rows["time_s"].to_numpy()
+        design = np.column_stack([np.ones_like(t), np.cos(w * t), np.sin(w * t)])
+        if len(t) < 3:
+            return float("nan")
+        (_, b, c), *_ = np.linalg.lstsq(design, rows[column].to_numpy(), rcond=None)
+        return float(math.hypot(b, c))
+
+    return history.groupby("cycle")[["time_s", column]].apply(amplitude)
+
+
+def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float, sigma1_max_pa: float,
+                   frequency_hz: float) -> dict:
     """Largest relative errors of the confining and axial loading over the cycles.
 
     ``sigma3_error_max``: max over samples of the loading phase (cycle >= 1)
@@ -36,27 +60,31 @@ def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float
     stress (all panels' force over their area: what a membrane applies).
     ``panel_stress_error_max``: the same per panel; a stone knocking on one
     panel moves it far more than the mean.
-    ``axial_amplitude_error_max``: max over cycles of
-    |(max - min)/2 of the measured axial stress - target amplitude| / target amplitude.
+    ``axial_amplitude_error_max``: max over cycles of |amplitude of the measured
+    axial stress at the loading frequency - target amplitude| / target amplitude
+    (:func:`harmonic_amplitudes`). ``axial_peak_error_max``: the same of the
+    sampled (max - min) / 2, which includes the platen's rattle (reported, not judged).
     ``peak_stress_ratio``: the largest sigma1/sigma3 the specimen carried.
     """
     loading = history[history["cycle"] >= 1]
     if loading.empty:
         return {"sigma3_error_max": None, "panel_stress_error_max": None, "axial_amplitude_error_max": None,
-                "peak_stress_ratio": None, "cycles_carried": 0}
+                "axial_peak_error_max": None, "peak_stress_ratio": None, "cycles_carried": 0}
     panels = [c for c in loading.columns if re.fullmatch(r"sig_p\d+_pa", c)] or ["sig_lateral_pa"]
     sigma3_error = float(np.max(np.abs(loading["sig_lateral_pa"].to_numpy() - sigma3_pa)) / sigma3_pa)
     panel_error = float(np.max(np.abs(loading[panels].to_numpy() - sigma3_pa)) / sigma3_pa)
     amplitude = 0.5 * (sigma1_max_pa - sigma1_min_pa)
     per_cycle = loading.groupby("cycle")["sig_axial_pa"].agg(["min", "max"])
-    measured = 0.5 * (per_cycle["max"] - per_cycle["min"])
-    amplitude_error = float(np.max(np.abs(measured - amplitude)) / amplitude)
+    sampled = 0.5 * (per_cycle["max"] - per_cycle["min"])
+    harmonic = harmonic_amplitudes(loading, "sig_axial_pa", frequency_hz)
+    amplitude_error = float(np.nanmax(np.abs(harmonic - amplitude)) / amplitude)
     carried = per_cycle["max"] >= sigma1_min_pa + CARRY_FRACTION * (sigma1_max_pa - sigma1_min_pa)
     ratio = loading["sig_axial_pa"] / loading["sig_lateral_pa"].where(loading["sig_lateral_pa"] > 0)
     return {
         "sigma3_error_max": sigma3_error,
         "panel_stress_error_max": panel_error,
         "axial_amplitude_error_max": amplitude_error,
+        "axial_peak_error_max": float(np.max(np.abs(sampled - amplitude)) / amplitude),
         "peak_stress_ratio": float(np.nanmax(ratio.to_numpy())),
         "target_stress_ratio": sigma1_max_pa / sigma3_pa,
         "cycles_carried": int(carried.sum()),
@@ -157,7 +185,7 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
     if (folder / runfolder.HISTORY_FILE).is_file():
         history = runfolder.read_history(folder / runfolder.HISTORY_FILE)
         summary.update(loading_errors(history, load.sigma3_kpa * 1e3, load.sigma1_min_kpa * 1e3,
-                                      load.sigma1_max_kpa * 1e3))
+                                      load.sigma1_max_kpa * 1e3, load.frequency_hz))
         if not np.isfinite(history.select_dtypes("number").to_numpy()).all():
             nan_lines = nan_lines + ["history.txt holds NaN or inf"]
     summary["failure"] = _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted)

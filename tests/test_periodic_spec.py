@@ -161,7 +161,29 @@ def test_loading_errors_of_a_history_without_panels():
     rows.update(cycle=np.where(t > 0, np.ceil(t / 0.1), 0), time_s=t,
                 sig_axial_pa=260e3 - 60e3 * np.cos(2 * np.pi * 10 * t),
                 sig_lateral_pa=200e3 + 4e3 * np.sin(2 * np.pi * 10 * t))
-    errors = loading_errors(pd.DataFrame(rows), 200e3, 200e3, 320e3)
+    errors = loading_errors(pd.DataFrame(rows), 200e3, 200e3, 320e3, 10.0)
     assert errors["sigma3_error_max"] == pytest.approx(0.02, rel=0.01)
     assert errors["panel_stress_error_max"] == errors["sigma3_error_max"]
     assert errors["axial_amplitude_error_max"] < 1e-3 and errors["cycles_carried"] == 2
+
+
+def test_the_axial_amplitude_is_the_loading_harmonic_not_the_rattle():
+    """A sinusoid at the target with a few one-sample spikes (a grain knocking on the platen): the
+    harmonic amplitude stays within the tolerance (a 50 kPa spike on one of 50 samples moves it by
+    2 kPa of 60), the sampled (max - min) / 2 does not."""
+    import pandas as pd
+
+    from srmgen.assess import TOLERANCE, harmonic_amplitudes, loading_errors
+
+    t = np.linspace(0.0, 0.3, 151)[1:]
+    sigma = 260e3 - 60e3 * np.cos(2 * np.pi * 10 * t)
+    spikes = np.zeros_like(t)
+    spikes[[24, 60, 124]] = [45e3, -30e3, 50e3]     # two on a peak, one on the way up
+    history = pd.DataFrame({"time_s": t, "cycle": np.ceil(t / 0.1 - 1e-9), "sig_axial_pa": sigma + spikes,
+                            "sig_lateral_pa": np.full_like(t, 200e3)})
+    harmonic = harmonic_amplitudes(history, "sig_axial_pa", 10.0)
+    assert list(harmonic.index) == [1, 2, 3]
+    assert np.all(np.abs(harmonic / 60e3 - 1) < 0.04)
+    errors = loading_errors(history, 200e3, 200e3, 320e3, 10.0)
+    assert errors["axial_amplitude_error_max"] < TOLERANCE
+    assert errors["axial_peak_error_max"] > 0.3

@@ -45,7 +45,6 @@ from post.plots import plt, save
 from . import diagnose, effects as effect_library, runfolder
 from .ensemble import Variant, case_data, run_all
 from .errors import InputError
-from .spec import load_spec
 
 LEDGER_FILE = "ledger.csv"
 PLOT_FILE = "error_by_revision.png"
@@ -191,13 +190,9 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
     ``work_dir`` they are reused. ``initial``: a value to run first as well
     (the diagnosis' most likely one), within the search bounds.
     """
-    spec = load_spec(case_path)
-    library = effect_library.available()
-    if effect not in library:
-        raise InputError("--effect", f"unknown effect {effect!r}", ", ".join(sorted(library)))
-    if effect in spec.effects:
-        raise InputError("--effect", f"{effect} is already in the case", "an effect the case does not use")
-    params = {p.name: p for p in library[effect].parameters}
+    spec = diagnose.load_case(case_path)
+    [effect] = diagnose.check_candidates(spec, [effect], field="--effect")
+    params = {p.name: p for p in effect_library.available()[effect].parameters}
     if not params:
         raise InputError("--effect", f"{effect} has no parameter to fit", "an effect with parameters")
     parameter = parameter or next(iter(params))

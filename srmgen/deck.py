@@ -44,26 +44,12 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from . import walls
+from .effects import HOOKS, Fragment  # noqa: F401  (the hooks are the deck's; the registry owns them)
 from .templating import environment, fmt  # noqa: F401  (fmt: the deck's number format)
 from .timestep import TimestepChoice, choose_timestep, sphere_mass
 
 DECK_NAME = "in.triaxial"
 
-#: Hook name -> where its fragments go.
-HOOKS = {
-    "pair_model": "appended to the model list of pair_style gran and fix wall/gran "
-                  "(e.g. 'rolling_friction cdt'), on the same line",
-    "materials": "after the material property/global fixes (add coefficients the "
-                 "pair_model fragment needs)",
-    "walls": "after the wall meshes and fix wall/gran are defined",
-    "before_prep": "after insertion, before the specimen is compacted",
-    "before_settle": "once the target porosity is reached and the full friction restored, before the "
-                     "specimen settles at sigma3 (condition it: soak, soften)",
-    "before_loading": "after preparation and the cycle-0 output, before the axial ramp; a resumed "
-                      "run executes it too (e.g. switch an effect on for the loading only)",
-    "every_history_point": "one command run between chunks of the cycles' run, at every history point "
-                           "(LIGGGHTS run ... every), e.g. to refresh a per-atom property",
-}
 
 
 # --------------------------------------------------------------------- inputs
@@ -155,17 +141,6 @@ class ServoGains:
 
 
 @dataclass(frozen=True)
-class Effect:
-    hook: str
-    text: str
-    name: str = "effect"
-
-    def __post_init__(self) -> None:
-        if self.hook not in HOOKS:
-            raise ValueError(f"unknown hook {self.hook!r}; hooks: {', '.join(HOOKS)}")
-
-
-@dataclass(frozen=True)
 class DeckInputs:
     """Everything a triaxial run folder needs (SI units).
 
@@ -207,7 +182,7 @@ class DeckInputs:
     lateral_servo: ServoGains | None = None
     panel_friction: float | None = 0.0       # lateral panels (the membrane) get their own
                                              # atom type with this friction; None: wall type
-    effects: tuple[Effect, ...] = ()
+    effects: tuple[Fragment, ...] = ()
     gravity_m_s2: float = 9.81
     absolute_damping: bool = False
     pair_normal_model: str = "hooke/stiffness"   # grain-grain contacts; walls stay hooke/stiffness

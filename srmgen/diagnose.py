@@ -31,6 +31,7 @@ from post.attribution import Points
 from . import effects as effect_library
 from .ensemble import Outcome, Variant, run_all
 from .errors import InputError
+from .resolve import resolve
 from .spec import CaseSpec, load_spec
 
 DEFAULT_REPLICATES = 4
@@ -87,17 +88,24 @@ def candidate_variants(spec: CaseSpec, effect: str, seeds: list[int] | None = No
     return [effect_variant(spec, effect, p.name, v, s) for v in p.design_values() for s in seeds]
 
 
-def check_candidates(spec: CaseSpec, names) -> list[str]:
-    """Candidate effect names: known, not already in the case, no repeats."""
+def load_case(case_path) -> CaseSpec:
+    """The model case, checked as ``srmgen run`` checks it (the deck's limits too) before any run."""
+    spec = load_spec(case_path)
+    resolve(spec)
+    return spec
+
+
+def check_candidates(spec: CaseSpec, names, field: str = "--effects") -> list[str]:
+    """Candidate effect names: known, not already in the case, no repeats (``field`` names them in an error)."""
     library = effect_library.available()
     names = list(dict.fromkeys(names if names else library))
     for name in names:
         if name not in library:
-            raise InputError("--effects", f"unknown effect {name!r}", ", ".join(sorted(library)))
+            raise InputError(field, f"unknown effect {name!r}", ", ".join(sorted(library)))
         if name in spec.effects:
-            raise InputError("--effects", f"{name} is already in the case", "effects the case does not use")
+            raise InputError(field, f"{name} is already in the case", "effects the case does not use")
     if not names:
-        raise InputError("--effects", "no candidate effect", "one or more effect names")
+        raise InputError(field, "no candidate effect", "one or more effect names")
     return names
 
 
@@ -305,7 +313,7 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
         Weigh pairs of effects acting together too.
     """
     table = measurements.load(meas_csv)
-    spec = load_spec(case_path)
+    spec = load_case(case_path)
     check_request(table, spec, replicates, signature_seeds, quantities)
     default_candidates = [e for e in effect_library.available() if e not in spec.effects]
     names = check_candidates(spec, effects or default_candidates)

@@ -8,7 +8,7 @@ import re
 import pytest
 
 from srmgen import deck, timestep
-from srmgen.deck import ContactPair, DeckInputs, Effect, ParticleClass
+from srmgen.deck import ContactPair, DeckInputs, Fragment, ParticleClass
 
 
 @pytest.fixture()
@@ -77,10 +77,10 @@ def test_contact_tables_are_per_type_pair_with_a_frictionless_membrane(inputs):
 
 def test_effect_hooks_are_rendered_in_place(inputs):
     fx = (
-        Effect("pair_model", "rolling_friction cdt"),
-        Effect("materials", "fix m_roll all property/global coefficientRollingFriction peratomtypepair 4 "
+        Fragment("pair_model", "rolling_friction cdt"),
+        Fragment("materials", "fix m_roll all property/global coefficientRollingFriction peratomtypepair 4 "
                + " ".join(["0.1"] * 16)),
-        Effect("before_loading", "# loading hook here"),
+        Fragment("before_loading", "# loading hook here"),
     )
     text, _ = deck.render(dataclasses.replace(inputs, effects=fx))
     pair_line = next(l for l in text.splitlines() if l.startswith("pair_style"))
@@ -91,7 +91,7 @@ def test_effect_hooks_are_rendered_in_place(inputs):
     # after the loading label, where a resumed run enters too
     assert text.index("label after_prep_output") < text.index("label loading") < text.index("# loading hook here")
     with pytest.raises(ValueError, match="unknown hook"):
-        Effect("nowhere", "x")
+        Fragment("nowhere", "x")
 
 
 def test_inputs_are_checked(inputs):

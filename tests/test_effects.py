@@ -152,3 +152,35 @@ def test_design_values_are_distinct_and_inside_the_bounds():
             values = p.design_values()
             assert len(set(values)) == len(values) >= 2 and values[0] == p.default
             assert all(p.lo <= v <= p.hi for v in values)
+
+
+@pytest.mark.parametrize("name", effects.built_in_names())
+def test_every_effect_conforms(name):
+    """Found by discovery under its module's name; at its defaults it resolves, renders and changes the
+    deck; every fragment goes to a known hook; a neutral value lies inside its bounds."""
+    effect = effects.available()[name]
+    assert effect.name == name and effect.source == f"srmgen.effects.{name}"
+    for p in effect.parameters:
+        assert p.neutral is None or p.lo <= p.neutral <= p.hi
+    base, on = resolved([]), resolved([name])
+    assert all(f.hook in deck.HOOKS and f.text.strip() for f in on.inputs.effects)
+    assert deck.render(on.inputs)[0] != deck.render(base.inputs)[0]
+
+
+def test_an_outside_effect_brings_its_own_fragments(tmp_path, repo):
+    """An effect module outside the package renders LIGGGHTS text from templates/ beside it."""
+    (tmp_path / "templates" / "effects" / "marker").mkdir(parents=True)
+    (tmp_path / "templates" / "effects" / "marker" / "before_loading.j2").write_text(
+        "# marker effect: {{ tag }}\n")
+    (tmp_path / "marker.py").write_text(
+        "from srmgen import effects\n"
+        "NAME = 'marker'\nSUMMARY = 'A comment in the deck, to show where an outside effect writes.'\n"
+        "PARAMETERS = ()\n"
+        "def apply(inputs, params):\n"
+        "    return effects.with_fragments(inputs, effects.fragment(NAME, 'before_loading', tag='outside-42'))\n")
+    code = ("import sys; sys.path.insert(0, 'tests'); from test_effects import resolved; from srmgen import deck;"
+            "print('# marker effect: outside-42' in deck.render(resolved(['marker']).inputs)[0])")
+    env = {**os.environ, "SRMGEN_EFFECT_PATH": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=repo)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "True"

@@ -9,13 +9,15 @@ deck changes. It defines:
 ``apply(inputs, params) -> DeckInputs``
                 the deck change: a new :class:`srmgen.deck.DeckInputs`, usually with
                 fragments from ``templates/effects/<NAME>/<hook>.j2`` appended to
-                ``effects`` (hooks: see ``srmgen.deck.HOOKS``) or with changed
+                ``effects`` (hooks: :data:`HOOKS`) or with changed
                 contact laws.
 
-Built-in effects live in this package. Others are found, in this order,
-in the modules of every folder on ``SRMGEN_EFFECT_PATH`` (``os.pathsep``
-separated) and in the ``srmgen.effects`` entry-point group, so a user adds
-an effect by writing one such module (see ``docs/effects.md``).
+Built-in effects are the modules of this package (found by discovery: a new
+module is a new effect). Others are found, in this order, in the modules of
+every folder on ``SRMGEN_EFFECT_PATH`` (``os.pathsep`` separated) and in the
+``srmgen.effects`` entry-point group, so a user adds an effect by writing one
+such module (see ``docs/effects.md``); its fragments go in
+``templates/effects/<NAME>/<hook>.j2`` beside the module.
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ import importlib
 import importlib.util
 import math
 import os
+import pkgutil
 from dataclasses import dataclass, replace
 from functools import cache
 from importlib import metadata
@@ -30,12 +33,44 @@ from pathlib import Path
 from types import ModuleType
 from typing import Callable
 
+import jinja2
+
 from ..errors import InputError, plain, require_range
 from ..templating import TEMPLATE_DIR, environment
 
-BUILT_IN = ("rolling_resistance", "contact_plasticity", "cohesion", "rate_damping", "fouling_lubrication",
-            "soil_softening", "real_shape", "breakage")
 ENTRY_POINT_GROUP = "srmgen.effects"
+#: Folders of fragments of the effects defined outside the package, by effect name (filled as they are found).
+_OUTSIDE_TEMPLATES: dict[str, Path] = {}
+
+
+#: Hook name -> where its fragments go.
+HOOKS = {
+    "pair_model": "appended to the model list of pair_style gran and fix wall/gran "
+                  "(e.g. 'rolling_friction cdt'), on the same line",
+    "materials": "after the material property/global fixes (add coefficients the "
+                 "pair_model fragment needs)",
+    "walls": "after the wall meshes and fix wall/gran are defined",
+    "before_prep": "after insertion, before the specimen is compacted",
+    "before_settle": "once the target porosity is reached and the full friction restored, before the "
+                     "specimen settles at sigma3 (condition it: soak, soften)",
+    "before_loading": "after preparation and the cycle-0 output, before the axial ramp; a resumed "
+                      "run executes it too (e.g. switch an effect on for the loading only)",
+    "every_history_point": "one command run between chunks of the cycles' run, at every history point "
+                           "(LIGGGHTS run ... every), e.g. to refresh a per-atom property",
+}
+
+
+@dataclass(frozen=True)
+class Fragment:
+    """LIGGGHTS text an effect puts into the deck at one of :data:`HOOKS`."""
+
+    hook: str
+    text: str
+    name: str = "effect"
+
+    def __post_init__(self) -> None:
+        if self.hook not in HOOKS:
+            raise ValueError(f"unknown hook {self.hook!r}; hooks: {', '.join(HOOKS)}")
 
 
 @dataclass(frozen=True)
@@ -97,11 +132,18 @@ class Effect:
                 for name, p in known.items()}
 
 
-def _from_module(module: ModuleType, source: str) -> Effect:
+def _from_module(module: ModuleType, source: str, outside: bool = True) -> Effect:
     for attr in ("NAME", "SUMMARY", "PARAMETERS", "apply"):
         if not hasattr(module, attr):
             raise InputError("effects", f"effect module {source} lacks {attr}", "NAME, SUMMARY, PARAMETERS, apply")
+    if outside and getattr(module, "__file__", None):
+        _OUTSIDE_TEMPLATES.setdefault(module.NAME, Path(module.__file__).resolve().parent / "templates")
     return Effect(module.NAME, module.SUMMARY.strip(), tuple(module.PARAMETERS), module.apply, source)
+
+
+def built_in_names() -> tuple[str, ...]:
+    """The effect modules of this package, in name order."""
+    return tuple(sorted(m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_")))
 
 
 def _path_modules() -> list[Effect]:
@@ -124,8 +166,9 @@ def _entry_point_modules() -> tuple[Effect, ...]:
 def available() -> dict[str, Effect]:
     """Every effect that can be named in a case, by name."""
     effects = {}
-    for name in BUILT_IN:
-        effects[name] = _from_module(importlib.import_module(f"{__name__}.{name}"), f"srmgen.effects.{name}")
+    for name in built_in_names():
+        effects[name] = _from_module(importlib.import_module(f"{__name__}.{name}"), f"srmgen.effects.{name}",
+                                     outside=False)
     for effect in (*_path_modules(), *_entry_point_modules()):
         effects.setdefault(effect.name, effect)
     return effects
@@ -180,11 +223,14 @@ def apply_all(inputs, names, parameters: dict | None = None):
 
 
 def fragment(effect_name: str, hook: str, **variables):
-    """A deck fragment from ``templates/effects/<effect>/<hook>.j2`` for the given hook."""
-    from ..deck import Effect as DeckEffect
-
-    text = environment().get_template(f"effects/{effect_name}/{hook}.j2").render(**variables)
-    return DeckEffect(hook=hook, text=text, name=effect_name)
+    """A deck fragment from ``templates/effects/<effect>/<hook>.j2`` for the given hook: srmgen's
+    templates, or those beside the module of an effect defined outside the package."""
+    env = environment()
+    if effect_name in _OUTSIDE_TEMPLATES:
+        env = env.overlay(loader=jinja2.ChoiceLoader([env.loader,
+                                                      jinja2.FileSystemLoader(str(_OUTSIDE_TEMPLATES[effect_name]))]))
+    text = env.get_template(f"effects/{effect_name}/{hook}.j2").render(**variables)
+    return Fragment(hook=hook, text=text, name=effect_name)
 
 
 def with_fragments(inputs, *fragments):

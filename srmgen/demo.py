@@ -6,11 +6,10 @@ two ranks, post-processes it and writes its HTML report.
 """
 from __future__ import annotations
 
-from pathlib import Path
-
 from . import gradation, porosity, roller
+from .resources import DECKS_DIR
 
-DECKS = Path(__file__).resolve().parent.parent / "decks"
+DECKS = DECKS_DIR
 
 
 def closed_form_report() -> list[str]:

@@ -50,7 +50,7 @@ CHUNK = 65536
 # Tiny irrational shift of the ray columns so no column meets a mesh edge exactly.
 RAY_JITTER = np.array([np.sqrt(2.0), np.sqrt(3.0)]) * 1e-6
 # Committed clump files and the sphere budget they were made with.
-CLUMPS_DIR = Path(__file__).resolve().parent.parent / "templates" / "multisphere" / "clumps"
+CLUMPS_DIR = TEMPLATE_DIR / "multisphere" / "clumps"
 LIBRARY_SPHERES = 20
 
 

@@ -20,8 +20,9 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-STONES_DIR = REPO_ROOT / "templates" / "stones"
+from .resources import TEMPLATES_DIR
+
+STONES_DIR = TEMPLATES_DIR / "stones"
 
 N_TEMPLATES = 10
 BASE_SEED = 20251204

@@ -39,6 +39,7 @@ from pathlib import Path
 from . import effects as effect_library
 from . import gradation, inputfiles, roller
 from .errors import InputError, plain, require_range
+from .resources import DECKS_DIR
 
 PRESETS = ("smoke", "lab", "custom")
 PRESET_DEFAULTS = {
@@ -248,7 +249,7 @@ def _gradation(value, base_dir: Path) -> tuple[gradation.Gradation, str]:
     if not isinstance(value, str):
         raise InputError("material.gradation", f"{plain(value)} is neither a file name nor a table",
                          "a .csv/.toml path or an inline table with size_mm and percent_passing")
-    candidates = [base_dir / value, Path(__file__).resolve().parent.parent / "decks" / value]
+    candidates = [base_dir / value, DECKS_DIR / value]
     for candidate in candidates:
         if candidate.is_file():
             return gradation.load(candidate), value

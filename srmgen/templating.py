@@ -7,11 +7,11 @@ silently empty command.
 from __future__ import annotations
 
 from functools import lru_cache
-from pathlib import Path
-
 import jinja2
 
-TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
+from .resources import TEMPLATES_DIR
+
+TEMPLATE_DIR = TEMPLATES_DIR
 # The cell's templates name each other without their folder; all others by path from templates/.
 SEARCH_PATH = (TEMPLATE_DIR / "triaxial", TEMPLATE_DIR)
 

@@ -13,7 +13,7 @@ import signal
 import sys
 from dataclasses import asdict
 
-from . import contact, gradation, porosity, roller
+from . import __version__, contact, gradation, porosity, roller
 from .errors import InputError
 from .liggghts import LiggghtsNotFound
 
@@ -33,6 +33,10 @@ class Parser(argparse.ArgumentParser):
     #: subcommand name -> parser, and the namespace attribute that holds the chosen one (set by build_parser)
     subcommands: dict | None = None
     subcommand_dest: str | None = None
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def parse_args(self, args=None, namespace=None):
         parsed, extras = self.parse_known_args(args, namespace)
@@ -65,7 +69,12 @@ class Parser(argparse.ArgumentParser):
         if argument:
             name = max(argument.group(1).split("/"), key=len)
             raise InputError(name, _reworded(argument.group(2)), self._allowed(self._action(name)))
-        raise InputError(self.prog, message, f"the arguments `{self.prog} --help` lists")
+        ambiguous = re.match(r"ambiguous option: (\S+) could match (.*)$", message)
+        if ambiguous:
+            raise InputError(ambiguous.group(1), "is ambiguous", f"one of {ambiguous.group(2)}")
+        # the command itself as the field ("stress", "shapes show"); the prefix says "srmgen" already
+        field = self.prog.removeprefix("srmgen").strip() or "arguments"
+        raise InputError(field, message, f"the arguments `{self.prog} --help` lists")
 
     def _action(self, name: str):
         for action in self._actions:
@@ -82,6 +91,18 @@ class Parser(argparse.ArgumentParser):
         if isinstance(action.nargs, int) and isinstance(action.metavar, tuple):
             return f"{action.nargs} values {' '.join(action.metavar)}, each {kind}"
         return kind
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Help with each option's default (where it has one its help does not already state) and verbatim examples."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if (action.default not in (None, False, argparse.SUPPRESS) and "default" not in text
+                and (action.option_strings or action.nargs in ("?", "*"))):
+            value = f"{action.default:g}" if isinstance(action.default, float) else str(action.default)
+            text += f" (default: {value.replace('%', '%%')})"
+        return text
 
 
 def _reworded(problem: str) -> str:
@@ -407,12 +428,12 @@ def _names(values) -> list[str] | None:
 def _run_options(p) -> None:
     p.add_argument("--work-dir", default=None, help="where the runs go and are reused from "
                                                    "(default: runs/diagnose-<case>)")
-    p.add_argument("--replicates", type=int, default=3, help="baseline seeds for the noise floor (default 3)")
-    p.add_argument("--np", type=int, default=1, help="MPI ranks per run (default 1)")
+    p.add_argument("--replicates", type=int, default=3, help="baseline seeds for the noise floor")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks per run")
     p.add_argument("--workers", type=int, default=None, help="runs at a time (default: cores / np)")
     p.add_argument("--series", nargs="+", default=None, help="measured series to use (default: those matching)")
     p.add_argument("--quantities", nargs="+", default=None, help="measured quantities to use (default: all)")
-    p.add_argument("--json", action="store_true")
+    _json_option(p)
 
 
 def cmd_diagnose(args) -> int:
@@ -461,148 +482,167 @@ def cmd_demo(args) -> int:
     return demo.main(args)
 
 
+def _command(sub, name: str, summary: str, example: str, func) -> Parser:
+    """A subcommand: one line in ``srmgen --help``, that line and an example in its own ``--help``."""
+    p = sub.add_parser(name, help=summary, description=summary[0].upper() + summary[1:] + ".",
+                       epilog=f"example:\n  {example}")
+    if func is not None:       # a command with subcommands of its own leaves the choice to them
+        p.set_defaults(func=func)
+    return p
+
+
+def _json_option(p) -> None:
+    p.add_argument("--json", action="store_true", help="print the data as JSON instead of a table")
+
+
 def build_parser() -> Parser:
-    parser = Parser(prog="srmgen", description="Soil-rock mixture dynamic triaxial tests in LIGGGHTS")
+    parser = Parser(prog="srmgen", description="Soil-rock mixture dynamic triaxial tests in LIGGGHTS.",
+                    epilog="example:\n  srmgen run decks/smoke.toml\n\n`srmgen COMMAND --help` describes a command.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     parser.subcommands, parser.subcommand_dest = sub.choices, "command"
 
-    p = sub.add_parser("doctor", help="check LIGGGHTS, MPI and the styles the decks need")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_doctor)
+    p = _command(sub, "doctor", "check LIGGGHTS, MPI and the styles the decks need", "srmgen doctor", cmd_doctor)
+    _json_option(p)
 
-    p = sub.add_parser("gradation", help="descriptors and model fractions of a sieve curve")
+    p = _command(sub, "gradation", "descriptors and model fractions of a sieve curve",
+                 "srmgen gradation decks/gradation_jinan.toml --rock-content 30", cmd_gradation)
     p.add_argument("file", help="CSV (size_mm,percent_passing) or TOML sieve curve")
-    p.add_argument("--rock-content", type=float, metavar="P", help="rescale to this rock content, percent")
+    p.add_argument("--rock-content", type=float, metavar="P",
+                   help="rescale to this rock content, percent (default: the curve's own)")
     p.add_argument("--max-size-mm", type=float, default=gradation.INSTRUMENT_MAX_MM,
-                   help="instrument maximum size for the equal-mass substitution (default 20)")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_gradation)
+                   help="instrument maximum size for the equal-mass substitution, mm")
+    _json_option(p)
 
-    p = sub.add_parser("stress", help="roller setting to triaxial stresses (Formula 12)")
-    p.add_argument("--mode", choices=sorted(roller.MODES))
-    p.add_argument("--force-kn", type=float, help="vibratory force amplitude F0, kN")
-    p.add_argument("--frequency-hz", type=float, help="vibration frequency, Hz")
+    p = _command(sub, "stress", "roller setting to triaxial stresses (Formula 12)",
+                 "srmgen stress --force-kn 410 --frequency-hz 29 --k0 0.4", cmd_stress)
+    p.add_argument("--mode", choices=sorted(roller.MODES), help="the study's strong or weak setting (F0, f)")
+    p.add_argument("--force-kn", type=float, help="vibratory force amplitude F0, kN (default: from --mode)")
+    p.add_argument("--frequency-hz", type=float, help="vibration frequency, Hz (default: from --mode)")
     defaults = roller.Roller(force_kn=1.0, frequency_hz=1.0)
-    p.add_argument("--drum-mass-kg", type=float, default=defaults.drum_mass_kg)
-    p.add_argument("--drum-width-m", type=float, default=defaults.drum_width_m)
-    p.add_argument("--contact-width-m", type=float, default=defaults.contact_width_m)
-    p.add_argument("--k0", type=float, default=defaults.k0, help="lateral pressure coefficient")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_stress)
+    p.add_argument("--drum-mass-kg", type=float, default=defaults.drum_mass_kg, help="drum mass, kg")
+    p.add_argument("--drum-width-m", type=float, default=defaults.drum_width_m, help="drum width, m")
+    p.add_argument("--contact-width-m", type=float, default=defaults.contact_width_m,
+                   help="drum-soil contact width, m")
+    p.add_argument("--k0", type=float, default=defaults.k0, help="lateral pressure coefficient K0")
+    _json_option(p)
 
-    p = sub.add_parser("porosity", help="stone/soil split of an initial porosity (Tables 5-7)")
-    p.add_argument("--n0", type=float, required=True, help="initial porosity, fraction")
-    p.add_argument("--rock-content", type=float, required=True, metavar="P", help="rock content, percent")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_porosity)
+    p = _command(sub, "porosity", "stone/soil split of an initial porosity (Tables 5-7)",
+                 "srmgen porosity --n0 0.25 --rock-content 30", cmd_porosity)
+    p.add_argument("--n0", type=float, required=True, help="initial porosity, fraction (required)")
+    p.add_argument("--rock-content", type=float, required=True, metavar="P", help="rock content, percent (required)")
+    _json_option(p)
 
-    p = sub.add_parser("contact", help="Table 8 to hooke/stiffness kn, kt for given radii")
-    p.add_argument("phase_1", choices=["soil", "stone"])
-    p.add_argument("phase_2", choices=["soil", "stone", "wall"])
-    p.add_argument("--radius-1-mm", type=float, required=True)
-    p.add_argument("--radius-2-mm", type=float)
-    p.add_argument("--density-kg-m3", type=float, default=2650.0)
-    p.add_argument("--damping-ratio", type=float, default=0.3)
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_contact)
+    p = _command(sub, "contact", "Table 8 to hooke/stiffness kn, kt for given radii",
+                 "srmgen contact soil stone --radius-1-mm 1 --radius-2-mm 6", cmd_contact)
+    p.add_argument("phase_1", choices=["soil", "stone"], help="phase of the first particle")
+    p.add_argument("phase_2", choices=["soil", "stone", "wall"], help="phase of the second particle, or a wall")
+    p.add_argument("--radius-1-mm", type=float, required=True, help="radius of the first particle, mm (required)")
+    p.add_argument("--radius-2-mm", type=float,
+                   help="radius of the second particle, mm (default: --radius-1-mm; not with a wall)")
+    p.add_argument("--density-kg-m3", type=float, default=2650.0, help="particle density, kg/m3")
+    p.add_argument("--damping-ratio", type=float, default=0.3, help="critical damping ratio of the contact")
+    _json_option(p)
 
-    p = sub.add_parser("generate", help="write a run folder (deck, meshes, manifest) from a case spec")
+    p = _command(sub, "generate", "write a run folder (deck, meshes, manifest) from a case spec",
+                 "srmgen generate decks/smoke.toml --out runs/smoke-1", cmd_generate)
     p.add_argument("case", help="case spec (.toml)")
     p.add_argument("--out", help="run folder to create (default: runs/<name>-<time>)")
-    p.set_defaults(func=cmd_generate)
 
-    p = sub.add_parser("run", help="run a case or a generated run folder in LIGGGHTS")
+    p = _command(sub, "run", "run a case or a generated run folder in LIGGGHTS",
+                 "srmgen run decks/smoke.toml --np 1", cmd_run)
     p.add_argument("target", help="case spec (.toml) or run folder")
-    p.add_argument("--np", type=int, default=None, help="MPI ranks (default 2; on --resume, as before)")
+    p.add_argument("--np", type=int, default=None, help="MPI ranks (default: 2; on --resume, as before)")
     p.add_argument("--resume", action="store_true", help="continue a killed or crashed run from its last restart")
     p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
     p.add_argument("--oversubscribe", action="store_true", help="allow more ranks than cores")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_run)
+    _json_option(p)
 
-    p = sub.add_parser("sweep", help="run every case of a campaign (base case x grid of overrides) and tabulate")
+    p = _command(sub, "sweep", "run every case of a campaign (base case x grid of overrides) and tabulate",
+                 "srmgen sweep decks/campaigns/smoke_frequency.toml --workers 2", cmd_sweep)
     p.add_argument("campaign", metavar="CAMPAIGN.toml", help="campaign file (.toml): base case and grid")
-    p.add_argument("--executor", choices=["local", "dask"], default="local")
+    p.add_argument("--executor", choices=["local", "dask"], default="local", help="where the cases run")
     p.add_argument("--workers", type=int, default=None, help="cases at a time (default: cpu count // np)")
-    p.add_argument("--np", type=int, default=1, help="MPI ranks per case (default 1)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (with --executor dask)")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks per case")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running Dask scheduler, with --executor dask (default: a local cluster)")
     p.add_argument("--out", help="campaign folder to create (default: campaigns/<name>-<time>)")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_sweep)
+    _json_option(p)
 
-    p = sub.add_parser("diff", help="inputs and metrics of two run folders side by side")
+    p = _command(sub, "diff", "inputs and metrics of two run folders side by side",
+                 "srmgen diff runs/smoke-a runs/smoke-b", cmd_diff)
     p.add_argument("a", help="a run folder")
     p.add_argument("b", help="the run folder to compare it with")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_diff)
+    _json_option(p)
 
-    p = sub.add_parser("metrics", help="porosity, coordination and fabric of the last snapshot of any dump")
-    p.add_argument("--dump", required=True, help="dump custom file (id x y z radius ...)")
-    p.add_argument("--contacts", help="dump local file of compute pair/gran/local")
-    p.add_argument("--box", type=float, nargs=6, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"))
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_metrics)
+    p = _command(sub, "metrics", "porosity, coordination and fabric of the last snapshot of any dump",
+                 "srmgen metrics --dump dump.particles --contacts dump.contacts --box 0 1 0 1 0 1", cmd_metrics)
+    p.add_argument("--dump", required=True, help="dump custom file (id x y z radius ...) (required)")
+    p.add_argument("--contacts", help="dump local file of compute pair/gran/local (default: contacts from overlaps)")
+    p.add_argument("--box", type=float, nargs=6, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"),
+                   help="the cell, m (default: the dump's box)")
+    _json_option(p)
 
-    p = sub.add_parser("post", help="metrics.json, pictures and VTK files of a finished run folder")
+    p = _command(sub, "post", "metrics.json, pictures and VTK files of a finished run folder",
+                 "srmgen post runs/smoke-1", cmd_post)
     p.add_argument("run_dir", help="a finished run folder")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_post)
+    _json_option(p)
 
-    p = sub.add_parser("report", help="one HTML page with the metrics and pictures of a run folder")
+    p = _command(sub, "report", "one HTML page with the metrics and pictures of a run folder",
+                 "srmgen report runs/smoke-1", cmd_report)
     p.add_argument("run_dir", help="a finished run folder")
-    p.set_defaults(func=cmd_report)
 
-    shapes_parser = sub.add_parser("shapes", help="stone templates: show them, import scans")
+    shapes_parser = _command(sub, "shapes", "stone templates: show them, import scans",
+                             "srmgen shapes show --out stones.png", None)
     shapes_sub = shapes_parser.add_subparsers(dest="shapes_command", required=True, parser_class=Parser)
     shapes_parser.subcommands, shapes_parser.subcommand_dest = shapes_sub.choices, "shapes_command"
-    p = shapes_sub.add_parser("show", help="render the stone templates and their sphere fills to PNG")
-    p.add_argument("--out", default="stones.png")
+    p = _command(shapes_sub, "show", "render the stone templates and their sphere fills to PNG",
+                 "srmgen shapes show --spheres 30 --out stones.png", cmd_shapes_show)
+    p.add_argument("--out", default="stones.png", help="PNG file to write")
     p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
-    p.add_argument("--no-fill", action="store_true")
-    p.set_defaults(func=cmd_shapes_show)
-    p = shapes_sub.add_parser("import", help="repair scanned STL stones and fill them with spheres")
-    p.add_argument("scans", nargs="+", metavar="SCAN.stl")
-    p.add_argument("--out", default="templates/stones/user")
+    p.add_argument("--no-fill", action="store_true", help="draw the stones without their sphere fills")
+    p = _command(shapes_sub, "import", "repair scanned STL stones and fill them with spheres",
+                 "srmgen shapes import scan.stl --spheres 20 --out my_stones", cmd_shapes_import)
+    p.add_argument("scans", nargs="+", metavar="SCAN.stl", help="scanned stone meshes (STL)")
+    p.add_argument("--out", default="templates/stones/user", help="folder for the repaired STL and the templates")
     p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
     p.add_argument("--disjoint", action="store_true", help="non-overlapping spheres (for multisphere/break)")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_shapes_import)
+    _json_option(p)
 
-    p = sub.add_parser("effects", help="the candidate physical effects a case can switch on")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_effects)
+    p = _command(sub, "effects", "the candidate physical effects a case can switch on", "srmgen effects --json",
+                 cmd_effects)
+    _json_option(p)
 
-    p = sub.add_parser("compare", help="measured data against run folders: errors, where the model fails, plots")
+    p = _command(sub, "compare", "measured data against run folders: errors, where the model fails, plots",
+                 "srmgen compare meas.csv runs/lab_5hz-1 --map 5Hz=runs/lab_5hz-1", cmd_compare)
     p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="complete run folders")
-    p.add_argument("--tolerance", type=float, default=0.10, help="relative error allowed (default 0.10)")
-    p.add_argument("--out", default="compare", help="folder for the plots (default: compare/)")
+    p.add_argument("--tolerance", type=float, default=0.10, help="relative error allowed")
+    p.add_argument("--out", default="compare", help="folder for the plots")
     p.add_argument("--map", action="append", metavar="SERIES=RUN_DIR",
-                   help="pair a measured series with a run folder explicitly (repeatable)")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(func=cmd_compare)
+                   help="pair a measured series with a run folder explicitly, repeatable (default: by the runs' settings)")
+    _json_option(p)
 
-    p = sub.add_parser("diagnose", help="which candidate effect explains the misfit to measurements")
+    p = _command(sub, "diagnose", "which candidate effect explains the misfit to measurements",
+                 "srmgen diagnose meas.csv decks/diagnose_smoke.toml --effects rolling_resistance", cmd_diagnose)
     p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
     p.add_argument("case", metavar="CASE.toml", help="the model case (.toml)")
     p.add_argument("--effects", nargs="+", default=None, help="candidate effects (default: all the case lacks)")
     _run_options(p)
-    p.set_defaults(func=cmd_diagnose)
 
-    p = sub.add_parser("calibrate", help="fit an effect's parameter to measurements; ledger and plot")
+    p = _command(sub, "calibrate", "fit an effect's parameter to measurements; ledger and plot",
+                 "srmgen calibrate meas.csv decks/diagnose_smoke.toml --effect rolling_resistance", cmd_calibrate)
     p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
     p.add_argument("case", metavar="CASE.toml", help="the model case (.toml)")
-    p.add_argument("--effect", required=True, help="the effect to add and fit")
+    p.add_argument("--effect", required=True, help="the effect to add and fit (required)")
     p.add_argument("--parameter", default=None, help="its parameter to fit (default: its first)")
-    p.add_argument("--max-runs", type=int, default=6, help="runs of the effect at most (default 6)")
+    p.add_argument("--max-runs", type=int, default=6, help="runs of the effect at most")
     p.add_argument("--out", default=None, help="calibrated case file (default: <work dir>/<case>-calibrated.toml)")
     _run_options(p)
-    p.set_defaults(func=cmd_calibrate)
 
-    p = sub.add_parser("demo", help="the default case end to end")
+    p = _command(sub, "demo", "the default case end to end", "srmgen demo --out runs/demo", cmd_demo)
     p.add_argument("--out", default=None, help="run folder (default: runs/demo-<time>)")
-    p.set_defaults(func=cmd_demo)
     return parser
 
 

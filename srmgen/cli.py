@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import re
 import signal
 import sys
@@ -115,9 +117,27 @@ def _reworded(problem: str) -> str:
     return problem
 
 
+def _strict(value):
+    """``value`` with every NaN or infinity as None: JSON has no such numbers, and its readers refuse them."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v) for v in value]
+    return value
+
+
+def _print_json(data) -> None:
+    """Print data as strictly valid JSON (no NaN); anything else JSON lacks (paths, dates) as text."""
+    # round-trip through the encoder first, so numpy scalars and paths are plain values before the NaN check
+    plain = json.loads(json.dumps(data, default=str))
+    print(json.dumps(_strict(plain), indent=2, allow_nan=False))
+
+
 def _emit(data: dict, as_json: bool, lines: list[str]) -> None:
     if as_json:
-        print(json.dumps(data, indent=2))
+        _print_json(data)
     else:
         print("\n".join(lines))
 
@@ -127,7 +147,7 @@ def cmd_doctor(args) -> int:
 
     checks = doctor.run_checks()
     if args.json:
-        print(json.dumps([asdict(c) for c in checks], indent=2))
+        _print_json([asdict(c) for c in checks])
     else:
         for c in checks:
             print(f"[{'ok' if c.ok else 'MISSING'}] {c.name}: {c.found}")
@@ -220,8 +240,13 @@ def cmd_contact(args) -> int:
 def cmd_generate(args) -> int:
     from .generate import generate
 
+    from . import runfolder
+
     folder = generate(args.case, out=args.out)
-    print(folder)
+    if args.json:
+        _print_json({"run_dir": str(folder), **runfolder.read_json(folder / runfolder.MANIFEST_FILE)})
+    else:
+        print(folder)
     return 0
 
 
@@ -236,7 +261,7 @@ def cmd_run(args) -> int:
                      oversubscribe=args.oversubscribe)
     summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
     if args.json:
-        print(json.dumps({"run_dir": str(folder), **summary}, indent=2))
+        _print_json({"run_dir": str(folder), **summary})
     else:
         print(f"{folder}: {summary['status']}" + (f" ({summary['failure']})" if summary.get("failure") else ""))
         for key in ("particles", "achieved_porosity", "achieved_rock_content", "cycles_done", "sigma3_error_max",
@@ -260,9 +285,8 @@ def cmd_sweep(args) -> int:
               file=sys.stderr)
         return 130
     if args.json:
-        print(json.dumps({"campaign_dir": str(result.folder), "table_csv": str(result.table_csv),
-                          "table_json": str(result.table_json), "plot": str(result.plot), "cases": result.rows()},
-                         indent=2, default=str))
+        _print_json({"campaign_dir": str(result.folder), "table_csv": str(result.table_csv),
+                     "table_json": str(result.table_json), "plot": str(result.plot), "cases": result.rows()})
     else:
         done = sum(case.status == "complete" for case in result.cases)
         print(f"{result.folder}: {done}/{len(result.cases)} cases complete")
@@ -281,8 +305,8 @@ def cmd_diff(args) -> int:
 
     result = diff(args.a, args.b)
     if args.json:
-        print(json.dumps({k: [{"key": d.key, "a": d.a, "b": d.b, "delta": d.delta} for d in v]
-                          for k, v in result.items()}, indent=2, default=str))
+        _print_json({k: [{"key": d.key, "a": d.a, "b": d.b, "delta": d.delta} for d in v]
+                     for k, v in result.items()})
         return 0
     for section, title in (("inputs", "inputs (resolved spec)"), ("files", "input files (sha256)"),
                            ("outputs", "outputs (summary, metrics)")):
@@ -327,7 +351,7 @@ def cmd_post(args) -> int:
 
     result = post_process(args.run_dir)
     if args.json:
-        print(json.dumps(result["metrics"], indent=2))
+        _print_json(result["metrics"])
     else:
         print(f"wrote {result['metrics_path']}")
         for item in result["figures"] + result["vtk"]:
@@ -338,7 +362,11 @@ def cmd_post(args) -> int:
 def cmd_report(args) -> int:
     from post.report import write_report
 
-    print(write_report(args.run_dir))
+    report = write_report(args.run_dir)
+    if args.json:
+        _print_json({"run_dir": str(report.parent.parent), "report": str(report)})
+    else:
+        print(report)
     return 0
 
 
@@ -353,9 +381,18 @@ def cmd_shapes_show(args) -> int:
     from . import multisphere, shapes
 
     _check_spheres(multisphere, args.spheres)
+    paths = shapes.template_paths()
     meshes = shapes.load_templates()
     fills = None if args.no_fill else [multisphere.fill(m, args.spheres) for m in meshes]
-    print(shapes.render_templates(args.out, meshes=meshes, fills=fills))
+    image = shapes.render_templates(args.out, meshes=meshes, fills=fills)
+    if args.json:
+        _print_json({"image": str(image), "templates": [
+            {"stl": str(path), "spheres": None if fill is None else len(fill.radii_m),
+             "volume_error": None if fill is None else fill.volume_error,
+             "moment_error": None if fill is None else list(map(float, fill.moment_error))}
+            for path, fill in zip(paths, fills or [None] * len(paths))]})
+    else:
+        print(image)
     return 0
 
 
@@ -414,7 +451,7 @@ def cmd_compare(args) -> int:
     result = compare(args.measurements, args.run_dirs, tolerance=args.tolerance, out_dir=args.out,
                      series_map=series_map or None)
     if args.json:
-        print(json.dumps(result.to_json(), indent=2, default=str))
+        _print_json(result.to_json())
     else:
         print(main_text(result))
     return 0
@@ -478,8 +515,13 @@ def cmd_calibrate(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from . import demo
-    return demo.main(args)
+    from .demo import demo
+
+    # with --json the lines are not printed (stdout is the JSON); the progress bar stays on stderr
+    result = demo(out=args.out, echo=None if args.json else print)
+    if args.json:
+        _print_json(result)
+    return 0 if result["status"] == "complete" else 1
 
 
 def _command(sub, name: str, summary: str, example: str, func) -> Parser:
@@ -548,6 +590,7 @@ def build_parser() -> Parser:
                  "srmgen generate decks/smoke.toml --out runs/smoke-1", cmd_generate)
     p.add_argument("case", help="case spec (.toml)")
     p.add_argument("--out", help="run folder to create (default: runs/<name>-<time>)")
+    _json_option(p)
 
     p = _command(sub, "run", "run a case or a generated run folder in LIGGGHTS",
                  "srmgen run decks/smoke.toml --np 1", cmd_run)
@@ -592,6 +635,7 @@ def build_parser() -> Parser:
     p = _command(sub, "report", "one HTML page with the metrics and pictures of a run folder",
                  "srmgen report runs/smoke-1", cmd_report)
     p.add_argument("run_dir", help="a finished run folder")
+    _json_option(p)
 
     shapes_parser = _command(sub, "shapes", "stone templates: show them, import scans",
                              "srmgen shapes show --out stones.png", None)
@@ -602,6 +646,7 @@ def build_parser() -> Parser:
     p.add_argument("--out", default="stones.png", help="PNG file to write")
     p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
     p.add_argument("--no-fill", action="store_true", help="draw the stones without their sphere fills")
+    _json_option(p)
     p = _command(shapes_sub, "import", "repair scanned STL stones and fill them with spheres",
                  "srmgen shapes import scan.stl --spheres 20 --out my_stones", cmd_shapes_import)
     p.add_argument("scans", nargs="+", metavar="SCAN.stl", help="scanned stone meshes (STL)")
@@ -642,14 +687,21 @@ def build_parser() -> Parser:
     _run_options(p)
 
     p = _command(sub, "demo", "the default case end to end", "srmgen demo --out runs/demo", cmd_demo)
-    p.add_argument("--out", default=None, help="run folder (default: runs/demo-<time>)")
+    p.add_argument("--out", default=None, help="run folder (default: runs/smoke-<time>)")
+    _json_option(p)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        return args.func(args)
+        status = args.func(args)
+        sys.stdout.flush()       # here, so that a closed pipe is met inside the handler below
+        return status
+    except BrokenPipeError:
+        # the reader left (``srmgen ... --json | head``): stop quietly, as a command killed by SIGPIPE
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except InputError as exc:
         print(f"srmgen: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

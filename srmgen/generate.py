@@ -11,12 +11,11 @@ import getpass
 import platform
 import sys
 from dataclasses import asdict
-from importlib import metadata
 from pathlib import Path
 
 import tomli_w
 
-from . import deck, liggghts, runfolder
+from . import __version__, deck, liggghts, runfolder
 from .inputfiles import read_text
 from .resolve import ResolvedCase, resolve
 from .spec import CaseSpec, load_spec, to_input_dict
@@ -25,10 +24,8 @@ RUNS_ROOT = Path("runs")
 
 
 def srmgen_version() -> str:
-    try:
-        return metadata.version("srmgen")
-    except metadata.PackageNotFoundError:
-        return "unknown"
+    # the package's own version, not the installed distribution's: a checkout on PYTHONPATH may differ from it
+    return __version__
 
 
 def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Path]) -> dict:

@@ -188,19 +188,19 @@ def cmd_gradation(args) -> int:
 
 
 def cmd_stress(args) -> int:
+    # the drum and K0 apply to a mode as to an explicit force and frequency
+    drum = {"drum_mass_kg": args.drum_mass_kg, "drum_width_m": args.drum_width_m,
+            "contact_width_m": args.contact_width_m, "k0": args.k0}
     if args.mode:
         if args.force_kn is not None or args.frequency_hz is not None:
             raise InputError("--mode", "cannot be combined with --force-kn/--frequency-hz",
                              "either --mode strong|weak, or --force-kn with --frequency-hz")
-        setting = roller.mode(args.mode)
+        setting = roller.mode(args.mode, **drum)
     else:
         if args.force_kn is None or args.frequency_hz is None:
             raise InputError("stress", "no roller setting given",
                              "--mode strong|weak, or both --force-kn and --frequency-hz")
-        setting = roller.Roller(
-            force_kn=args.force_kn, frequency_hz=args.frequency_hz, drum_mass_kg=args.drum_mass_kg,
-            drum_width_m=args.drum_width_m, contact_width_m=args.contact_width_m, k0=args.k0,
-        )
+        setting = roller.Roller(force_kn=args.force_kn, frequency_hz=args.frequency_hz, **drum)
     result = roller.stress(setting)
     _emit(asdict(result), args.json, [
         f"roller: F0 {setting.force_kn:g} kN at {setting.frequency_hz:g} Hz, drum {setting.drum_mass_kg:g} kg, "
@@ -224,6 +224,8 @@ def cmd_porosity(args) -> int:
 
 def cmd_contact(args) -> int:
     kinds = [contact.AtomType(1, args.phase_1, args.radius_1_mm / 1e3, args.density_kg_m3)]
+    if args.phase_2 == "wall" and args.radius_2_mm is not None:
+        raise InputError("--radius-2-mm", "a wall has no radius", "only with a second particle: soil or stone")
     if args.phase_2 == "wall":
         kinds.append(contact.AtomType(2, "wall"))
     else:

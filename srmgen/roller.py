@@ -20,7 +20,7 @@ simulation in the study, so these are the defaults here.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .errors import InputError, require_range
 
@@ -78,12 +78,22 @@ class RollerStress:
     frequency_hz: float
 
 
-def mode(name: str) -> Roller:
-    """The study's roller for ``name`` in ``{"strong", "weak"}``."""
+def mode(name: str, **drum) -> Roller:
+    """The study's roller for ``name`` in ``{"strong", "weak"}``, with its drum optionally changed.
+
+    Parameters
+    ----------
+    name : str
+        ``"strong"`` or ``"weak"``: the mode's force F0 and frequency.
+    **drum : float
+        Other fields of :class:`Roller` (``drum_mass_kg``, ``drum_width_m``,
+        ``contact_width_m``, ``k0``) in place of the study's; checked as a new setting is.
+    """
     try:
-        return MODES[name]
+        setting = MODES[name]
     except KeyError:
         raise InputError("mode", f"unknown mode {name!r}", " or ".join(MODES)) from None
+    return replace(setting, **drum)
 
 
 def stress(roller: Roller) -> RollerStress:

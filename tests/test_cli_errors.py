@@ -37,6 +37,8 @@ CASES = [
     (["gradation", "curve.txt"], "gradation file", ".csv or .toml"),
     (["gradation", "ok.csv", "--rock-content", "101"], "rock_content", "[0, 100]"),
     (["contact", "soil", "wall", "--radius-1-mm", "-2"], "radius_m", "> 0"),
+    (["contact", "soil", "wall", "--radius-1-mm", "2", "--radius-2-mm", "5"], "--radius-2-mm", "soil or stone"),
+    (["stress", "--mode", "weak", "--drum-mass-kg", "-1"], "drum_mass_kg", ">= 0"),
     (["frobnicate"], "srmgen", None),
 ]
 

@@ -60,3 +60,25 @@ def test_cli_custom_roller():
                           "--frequency-hz", "35", "--json"], capture_output=True, text=True, check=True).stdout
     data = json.loads(out)
     assert abs(data["sigma_p_kpa"] - 615) < 1 and data["frequency_hz"] == 35
+
+
+def _stress_json(*args):
+    result = subprocess.run([sys.executable, "-m", "srmgen.cli", "stress", *args, "--json"], capture_output=True,
+                            text=True)
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout)
+
+
+def test_mode_takes_the_drum_and_k0_given_with_it():
+    # --mode sets F0 and f; the drum options and K0 act on it (they were silently ignored)
+    strong = _stress_json("--mode", "strong")
+    heavier = _stress_json("--mode", "strong", "--drum-mass-kg", "6500")
+    by_hand = (0.5 * 410e3 + 6500 * roller.GRAVITY_M_S2) / (2.14 * 0.155) / 1e3
+    assert heavier["sigma_p_kpa"] == pytest.approx(by_hand, rel=1e-12)
+    assert heavier["sigma_p_kpa"] > strong["sigma_p_kpa"] + 25
+    half = _stress_json("--mode", "strong", "--k0", "0.5")
+    assert half["sigma_p_kpa"] == strong["sigma_p_kpa"]
+    assert half["sigma3_kpa"] == pytest.approx(0.5 * strong["sigma_p_kpa"], rel=1e-12)
+    assert roller.mode("weak", k0=0.5) == roller.Roller(force_kn=300.0, frequency_hz=35.0, k0=0.5)
+    with pytest.raises(InputError, match="k0"):
+        roller.mode("weak", k0=1.5)

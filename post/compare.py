@@ -571,6 +571,11 @@ class Comparison:
     skipped: dict
     tolerance: float
 
+    @property
+    def passed(self) -> bool:
+        """True if at least one series was compared and every verdict passed."""
+        return bool(self.results) and all(r.passed for r in self.results)
+
     def to_json(self) -> dict:
         """Plain JSON: ``tolerance series statement trends plots pairings unmatched_series
         unmatched_runs skipped`` (``series``: the table's records; NaN -> null)."""

@@ -20,6 +20,8 @@ from .errors import InputError
 from .liggghts import LiggghtsNotFound
 
 EXIT_BAD_INPUT = 2
+#: ran, but the answer is no (diff(1)'s "files differ"): a verdict failed, two runs' outputs differ
+EXIT_NO = 1
 
 
 class Parser(argparse.ArgumentParser):
@@ -309,7 +311,7 @@ def cmd_diff(args) -> int:
     if args.json:
         _print_json({k: [{"key": d.key, "a": d.a, "b": d.b, "delta": d.delta} for d in v]
                      for k, v in result.items()})
-        return 0
+        return EXIT_NO if result["outputs"] else 0
     for section, title in (("inputs", "inputs (resolved spec)"), ("files", "input files (sha256)"),
                            ("outputs", "outputs (summary, metrics)")):
         rows = result[section]
@@ -318,7 +320,8 @@ def cmd_diff(args) -> int:
             delta = f"  (delta {d.delta:+.6g})" if d.delta is not None else ""
             a, b = (str(v)[:16] + "..." if section == "files" and v else v for v in (d.a, d.b))
             print(f"  {d.key}: {a}  |  {b}{delta}")
-    return 0
+    # the answer a script wants is whether the runs came out the same; differing inputs are shown above
+    return EXIT_NO if result["outputs"] else 0
 
 
 def cmd_metrics(args) -> int:
@@ -456,7 +459,7 @@ def cmd_compare(args) -> int:
         _print_json(result.to_json())
     else:
         print(main_text(result))
-    return 0
+    return 0 if result.passed else EXIT_NO
 
 
 def _names(values) -> list[str] | None:

@@ -12,7 +12,7 @@ import pandas as pd
 from scipy.spatial import cKDTree
 
 from post.fabric import POSITION_1, branch_vectors, index_of
-from post.geometry import lens_volume, sphere_box_volume, sphere_volume
+from post.geometry import lens_volume, sphere_box_volume, sphere_cylinder_volume, sphere_volume
 
 
 def overlap_lenses(contacts: pd.DataFrame, particle_ids, radii, period=None) -> tuple[np.ndarray, np.ndarray]:
@@ -137,6 +137,36 @@ def box_porosity(particles: pd.DataFrame, bounds, contacts: pd.DataFrame | None 
     inside = np.all((point >= b[:, 0]) & (point <= b[:, 1]), axis=1)
     solid -= lens[inside].sum()
     return 1.0 - solid / np.prod(b[:, 1] - b[:, 0])
+
+
+def cylinder_porosity(particles: pd.DataFrame, axis_xy, radius: float, zlo: float, zhi: float,
+                      contacts: pd.DataFrame | None = None, period=None, origin=None) -> float:
+    """Porosity of a vertical cylinder, as :func:`box_porosity` of a box.
+
+    Parameters
+    ----------
+    particles : pandas.DataFrame
+        ``id x y z radius``.
+    axis_xy : (float, float)
+        x, y of the cylinder's axis.
+    radius : float
+        Cylinder radius.
+    zlo, zhi : float
+        End planes.
+    contacts, period, origin
+        As for :func:`box_porosity`.
+
+    Returns
+    -------
+    float
+        1 - solid volume / cylinder volume.
+    """
+    xyz, r, lens, point = _solid_inputs(particles, contacts, period, origin)
+    solid = sphere_cylinder_volume(xyz, r, axis_xy, radius, zlo, zhi).sum()
+    inside = ((np.hypot(point[:, 0] - axis_xy[0], point[:, 1] - axis_xy[1]) <= radius)
+              & (point[:, 2] >= zlo) & (point[:, 2] <= zhi))
+    solid -= lens[inside].sum()
+    return 1.0 - solid / (np.pi * radius ** 2 * (zhi - zlo))
 
 
 def section_grid(bounds, probe_radius: float = 0.009, plane: str = "xz", offset: float | None = None,

@@ -8,14 +8,16 @@ import numpy as np
 from post.fabric import (contact_normals, coordination_number, find_contacts, force_weighted_fabric,
                          mechanical_coordination, normal_force_magnitude, principal, satake_fabric,
                          strong_weak_split, vertical_force_share)
-from post.macro import box_porosity
+from post.macro import box_porosity, cylinder_porosity
 from post.readers import Snapshot, contact_table, last_snapshot
+from srmgen import runfolder
 from srmgen.errors import InputError, plain
 
 REQUIRED_COLUMNS = ("id", "x", "y", "z", "radius")
 DUMP_ALLOWED = "a LIGGGHTS dump custom file with id x y z radius, at least one atom"
 CONTACTS_ALLOWED = "a LIGGGHTS dump local of compute pair/gran/local at the particle dump's last step"
 BOX_ALLOWED = "six finite numbers XLO XHI YLO YHI ZLO ZHI with each LO < HI"
+CYLINDER_ALLOWED = "five finite numbers XC YC RADIUS ZLO ZHI with RADIUS > 0 and ZLO < ZHI"
 
 
 def _json_safe(value):
@@ -28,7 +30,7 @@ def _json_safe(value):
 
 
 def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = None,
-                     box=None, contact_keywords=None) -> dict:
+                     box=None, contact_keywords=None, cylinder=None) -> dict:
     """Porosity, coordination and fabric of the last snapshot of a dump.
 
     Parameters
@@ -42,16 +44,22 @@ def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = N
         pairs of the particle dump, which carry no forces.
     box : sequence of 6 floats, optional
         ``(xlo, xhi, ylo, yhi, zlo, zhi)`` for the porosity, in the dump's
-        units; default the dump's box bounds.
+        units.
     contact_keywords : sequence of str, optional
         Keywords of the pair/gran/local compute if the column count does
         not identify them (see :func:`post.readers.contact_table`).
+    cylinder : sequence of 5 floats, optional
+        ``(xc, yc, radius, zlo, zhi)``: a vertical cylinder for the porosity
+        instead of a box. Without ``box`` and ``cylinder`` the cell is the
+        run's (:func:`run_cell`) when the dump is in an srmgen run folder's
+        ``dumps/``, else the dump's box bounds.
 
     Returns
     -------
     dict
         JSON-serialisable (undefined values are None, not NaN): ``timestep``, ``particles``, ``contacts``,
-        ``porosity``, ``box``, ``coordination_number``,
+        ``porosity``, the cell it is of (``box``, six bounds, or ``cylinder``, five numbers, the other
+        None; ``cell_source``: "--box", "--cylinder", "run folder" or "dump box"), ``coordination_number``,
         ``mechanical_coordination_number``, ``rattlers``, ``fabric`` (3x3
         Satake fabric), ``fabric_eigenvalues`` (descending),
         ``fabric_anisotropy`` (largest minus smallest eigenvalue),
@@ -64,7 +72,16 @@ def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = N
     snap = _read("--dump", dump_path, DUMP_ALLOWED)
     particles = _checked_particles(snap, dump_path)
     period = snap.period
-    bounds = _checked_box(box) if box is not None else _checked_bounds(snap, dump_path)
+    if box is not None and cylinder is not None:
+        raise InputError("--cylinder", "cannot be combined with --box", "either --box or --cylinder")
+    if box is not None:
+        cell, cell_source = {"box": _checked_box(box)}, "--box"
+    elif cylinder is not None:
+        cell, cell_source = {"cylinder": _checked_cylinder(cylinder)}, "--cylinder"
+    else:
+        cell = run_cell(dump_path, snap)
+        cell_source = "run folder" if cell is not None else "dump box"
+        cell = cell or {"box": _checked_bounds(snap, dump_path)}
     if contacts_path is not None:
         contacts = _contacts(contacts_path, snap, contact_keywords, dump_path)
         source = "dump"
@@ -83,8 +100,12 @@ def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = N
         "particles": len(particles),
         "contacts": len(contacts),
         "contact_source": source,
-        "box": bounds.ravel().tolist(),
-        "porosity": float(box_porosity(particles, bounds, contacts, period, snap.bounds[:, 0])),
+        "box": cell["box"].ravel().tolist() if "box" in cell else None,
+        "cylinder": cell["cylinder"].tolist() if "cylinder" in cell else None,
+        "cell_source": cell_source,
+        "porosity": float(box_porosity(particles, cell["box"], contacts, period, snap.bounds[:, 0]) if "box" in cell
+                          else cylinder_porosity(particles, *_cylinder_args(cell["cylinder"]), contacts, period,
+                                                 snap.bounds[:, 0])),
         "coordination_number": coordination_number(len(contacts), len(particles)),
         "mechanical_coordination_number": z_mech,
         "rattlers": rattlers,
@@ -109,6 +130,62 @@ def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = N
             "strong_force_share": split["strong"]["force_share"],
         })
     return {key: _json_safe(value) for key, value in out.items()}
+
+
+def run_cell(dump_path, snap: Snapshot) -> dict | None:
+    """The cell of the srmgen run a dump belongs to, at the dump's step; None if it is in no run folder.
+
+    A dump's box is LIGGGHTS' domain, which holds the cell with room to spare (a porosity
+    of 0.96 for a specimen at 0.40); the cell is in the run's ``history.txt``: the platens
+    ``z_bottom_m``, ``z_top_m`` and the cross-section ``area_m2``, interpolated to the step.
+    The cylinder's axis is the domain's z axis (x = y = 0, srmgen.walls); a laterally
+    periodic cell spans the dump's periodic box in x and y.
+
+    Returns
+    -------
+    dict or None
+        ``{"cylinder": array([xc, yc, radius, zlo, zhi])}`` or ``{"box": array of shape (3, 2)}``.
+    """
+    dumps = Path(dump_path).resolve().parent
+    folder = dumps.parent
+    history_path = folder / runfolder.HISTORY_FILE
+    if dumps.name != runfolder.DUMPS_DIR or not (folder / runfolder.MANIFEST_FILE).is_file() \
+            or not history_path.is_file():
+        return None
+    allowed = "a run folder's history.txt with step z_bottom_m z_top_m area_m2 rows"
+    try:
+        history = runfolder.read_history(history_path)
+        steps = history["step"].to_numpy(dtype=float)
+        at = {name: float(np.interp(snap.timestep, steps, history[name].to_numpy(dtype=float)))
+              for name in ("z_bottom_m", "z_top_m", "area_m2")}
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError("run folder", f"{history_path}: {exc}", allowed) from None
+    if not (np.isfinite(list(at.values())).all() and at["z_bottom_m"] < at["z_top_m"] and at["area_m2"] > 0):
+        raise InputError("run folder", f"{history_path} at step {snap.timestep}: {at}", allowed)
+    if snap.periodic.any():
+        bounds = snap.bounds.copy()
+        bounds[2] = at["z_bottom_m"], at["z_top_m"]
+        return {"box": bounds}
+    radius = float(np.sqrt(at["area_m2"] / np.pi))
+    return {"cylinder": np.array([0.0, 0.0, radius, at["z_bottom_m"], at["z_top_m"]])}
+
+
+def _cylinder_args(c: np.ndarray) -> tuple:
+    """``(xc, yc, radius, zlo, zhi)`` as :func:`post.macro.cylinder_porosity` takes them."""
+    return (c[0], c[1]), c[2], c[3], c[4]
+
+
+def _checked_cylinder(cylinder) -> np.ndarray:
+    """``--cylinder`` as five finite numbers, a positive radius and ZLO below ZHI."""
+    values = np.asarray(cylinder, dtype=float).ravel()
+    if values.size != 5 or not np.all(np.isfinite(values)):
+        raise InputError("--cylinder", f"{' '.join(plain(v) for v in values)}", CYLINDER_ALLOWED)
+    if not values[2] > 0:
+        raise InputError("--cylinder", f"RADIUS {plain(values[2])} is not above 0", CYLINDER_ALLOWED)
+    if not values[3] < values[4]:
+        raise InputError("--cylinder", f"ZLO {plain(values[3])} is not below ZHI {plain(values[4])}",
+                         CYLINDER_ALLOWED)
+    return values
 
 
 def _read(flag: str, path, allowed: str) -> Snapshot:

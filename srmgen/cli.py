@@ -333,10 +333,10 @@ def cmd_metrics(args) -> int:
         if path is not None and not Path(path).is_file():
             raise InputError(flag, f"{path!r} does not exist", "an existing LIGGGHTS dump file")
     # snapshot_metrics names the flag of the bad input (--dump, --contacts, --box) itself
-    data = snapshot_metrics(args.dump, args.contacts, box=args.box)
+    data = snapshot_metrics(args.dump, args.contacts, box=args.box, cylinder=args.cylinder)
     lines = [f"{args.dump} (timestep {data['timestep']}): {data['particles']} particles, {data['contacts']} contacts "
              f"({data['contact_source']})",
-             f"  porosity {_number(data['porosity'], '.4f')}   coordination "
+             f"  porosity {_number(data['porosity'], '.4f')} ({_cell_text(data)})   coordination "
              f"{_number(data['coordination_number'], '.3f')}   mechanical coordination "
              f"{_number(data['mechanical_coordination_number'], '.3f')} ({data['rattlers']} rattlers)",
              "  fabric " + "  ".join("[" + " ".join(_number(v, "+.3f") for v in row) + "]" for row in data["fabric"])]
@@ -344,6 +344,16 @@ def cmd_metrics(args) -> int:
         lines.append(f"  vertical force share {data['vertical_force_share']:.3f}")
     _emit(data, args.json, lines)
     return 0
+
+
+def _cell_text(data: dict) -> str:
+    """The cell the porosity is of, as ``srmgen metrics`` prints it."""
+    if data["cylinder"] is not None:
+        xc, yc, radius, zlo, zhi = data["cylinder"]
+        shape = f"cylinder axis ({xc:g}, {yc:g}) radius {radius:.6g} z {zlo:.6g} to {zhi:.6g}"
+    else:
+        shape = "box " + " ".join(f"{v:.6g}" for v in data["box"])
+    return f"{shape}: {data['cell_source']}"
 
 
 def _number(value, spec: str) -> str:
@@ -629,7 +639,10 @@ def build_parser() -> Parser:
     p.add_argument("--dump", required=True, help="dump custom file (id x y z radius ...) (required)")
     p.add_argument("--contacts", help="dump local file of compute pair/gran/local (default: contacts from overlaps)")
     p.add_argument("--box", type=float, nargs=6, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"),
-                   help="the cell, m (default: the dump's box)")
+                   help="a box cell for the porosity, in the dump's units (default: the run's cell when the dump is "
+                        "in an srmgen run folder, else the dump's box)")
+    p.add_argument("--cylinder", type=float, nargs=5, metavar=("XC", "YC", "RADIUS", "ZLO", "ZHI"),
+                   help="a vertical cylinder cell for the porosity instead of a box")
     _json_option(p)
 
     p = _command(sub, "post", "metrics.json, pictures and VTK files of a finished run folder",

@@ -26,8 +26,8 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-import pyvista as pv
-import trimesh
+
+from srmgen.extras import require
 
 #: Per-atom columns that LIGGGHTS writes as integers.
 INTEGER_COLUMNS = frozenset({"id", "type", "mol", "proc", "ix", "iy", "iz", "id1", "id2",
@@ -712,10 +712,14 @@ def read_mesh(path: str | Path) -> TriangleMesh:
     """Read a ``dump mesh/stl`` (ASCII STL) or ``dump mesh/vtk`` (legacy VTK polydata) file."""
     path = Path(path)
     if path.suffix.lower() == ".stl":
+        import trimesh          # here: a second of import that the dump readers do not need
+
         mesh = trimesh.load_mesh(path, file_type="stl", process=False)
         return TriangleMesh(np.asarray(mesh.vertices, dtype=float),
                             np.asarray(mesh.faces, dtype=np.int64), {})
-    # meshio cannot read legacy POLYDATA, which is what dump mesh/vtk writes.
+    # meshio cannot read legacy POLYDATA, which is what dump mesh/vtk writes; imported here, as only
+    # this branch needs pyvista (the runs' own mesh dumps are STL)
+    pv = require("pyvista", "viz", "mesh dump", f"reading {path.name} (dump mesh/vtk)")
     poly = pv.read(path)
     faces = np.asarray(poly.faces).reshape(-1, 4)
     if not np.all(faces[:, 0] == 3):

@@ -26,6 +26,7 @@ fi
 stamp=.venv/.srmgen-installed
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
     .venv/bin/python -m pip install -q --upgrade pip
-    .venv/bin/python -m pip install -q -e .
+    # the tests render stones, read mesh/vtk dumps and sweep on Dask: every extra
+    .venv/bin/python -m pip install -q -e ".[viz,dask,test]"
     touch "$stamp"
 fi

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from .extras import require
 from .resources import TEMPLATES_DIR
 
 STONES_DIR = TEMPLATES_DIR / "stones"
@@ -286,7 +287,7 @@ def _offscreen_pyvista():
     over X, which only warns and falls back when DISPLAY is unset.
     """
     os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    import pyvista
+    pyvista = require("pyvista", "viz", "shapes show", "rendering the stones")
 
     pyvista.OFF_SCREEN = True
     return pyvista

@@ -45,6 +45,7 @@ import tomli_w
 
 from . import inputfiles, runfolder
 from .errors import InputError, plain
+from .extras import require
 from .resolve import resolve
 from .run import default_workers, run_in_child
 from .spec import NAME_MAX, SEED_RANGE, check_int, check_name, parse_spec
@@ -349,7 +350,8 @@ def local_executor(workers: int) -> Iterator[RunCases]:
 @contextmanager
 def dask_executor(workers: int, scheduler: str | None) -> Iterator[RunCases]:
     """Cases on a Dask cluster: the one at ``scheduler``, or a LocalCluster of ``workers`` processes."""
-    from distributed import Client, LocalCluster, as_completed
+    distributed = require("distributed", "dask", "--executor", "--executor dask")
+    Client, LocalCluster, as_completed = distributed.Client, distributed.LocalCluster, distributed.as_completed
 
     with ExitStack() as stack:
         if scheduler:

@@ -80,3 +80,15 @@ def test_wheel_runs_the_smoke_case_from_another_folder(installed):
     assert result.returncode == 0, result.stdout + result.stderr
     assert result.stdout.startswith("ran: complete"), result.stdout
     assert (installed["work"] / "ran" / "summary.json").is_file()
+
+
+def test_wheel_metadata_keeps_heavy_dependencies_in_extras(installed):
+    metadata = next(installed["site"].glob("srmgen-*.dist-info")) / "METADATA"
+    requires = [line.removeprefix("Requires-Dist: ") for line in metadata.read_text().splitlines()
+                if line.startswith("Requires-Dist: ")]
+    unconditional = [r for r in requires if "extra ==" not in r]
+    assert any(r.startswith("numpy") for r in unconditional)
+    assert not any(r.startswith(("pyvista", "dask", "pytest", "hypothesis")) for r in unconditional)
+    assert any(r.startswith("pyvista") and 'extra == "viz"' in r for r in requires)
+    assert any(r.startswith("dask-jobqueue") and 'extra == "dask"' in r for r in requires)
+    assert any(r.startswith("pytest") and 'extra == "test"' in r for r in requires)

@@ -1,0 +1,38 @@
+"""Optional dependencies (the ``viz`` and ``dask`` extras), imported only where used.
+
+pyvista/VTK is about 570 MB and 2 s to import, and only renders ``srmgen shapes show``
+(and reads ``dump mesh/vtk`` files); Dask only runs ``srmgen sweep --executor dask``.
+Without them everything else works; the command that needs one says which extra to install.
+"""
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+from .errors import InputError
+
+
+def require(module: str, extra: str, field: str, what: str) -> ModuleType:
+    """Import ``module`` of the optional ``extra``, or refuse ``field`` in one line.
+
+    Parameters
+    ----------
+    module : str
+        Module to import (``"pyvista"``, ``"distributed"``).
+    extra : str
+        The srmgen extra that installs it (``"viz"``, ``"dask"``).
+    field : str
+        The option or command that needs it, named in the error.
+    what : str
+        What it is needed for.
+
+    Raises
+    ------
+    srmgen.errors.InputError
+        ``module`` is not installed.
+    """
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise InputError(field, f"{what} needs {module}, which is not installed",
+                         f"with pip install 'srmgen[{extra}]'") from None

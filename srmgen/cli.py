@@ -242,9 +242,8 @@ def cmd_contact(args) -> int:
 
 
 def cmd_generate(args) -> int:
-    from .generate import generate
-
     from . import runfolder
+    from .generate import generate
 
     folder = generate(args.case, out=args.out)
     if args.json:

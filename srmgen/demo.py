@@ -38,9 +38,8 @@ def closed_form() -> dict:
     }
 
 
-def closed_form_report(data: dict | None = None) -> list[str]:
-    """:func:`closed_form` as text lines."""
-    data = closed_form() if data is None else data
+def closed_form_report(data: dict) -> list[str]:
+    """The numbers of :func:`closed_form` as text lines."""
     lines = ["Roller to triaxial stresses (Formula 12, K0 = 1/3):"]
     for name, s in data["roller"].items():
         lines.append(f"  {name:6s} {s['frequency_hz']:4g} Hz  sigma_p {s['sigma_p_kpa']:6.1f} kPa  "

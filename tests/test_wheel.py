@@ -29,7 +29,11 @@ def installed(tmp_path_factory) -> dict:
     root = tmp_path_factory.mktemp("wheel")
     # a PYTHONPATH with the checkout on it would make pip take srmgen as installed already
     environment = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(root / "dist"), str(REPO)],
+    # built from a copy: setuptools leaves build/ in the source tree, and files deleted from the source since
+    # an earlier build would linger there and go into the wheel
+    source = shutil.copytree(REPO, root / "source", ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "runs", "tests", "campaigns", "compare", "scratch", "__pycache__", "*.egg-info"))
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(root / "dist"), str(source)],
                    check=True, capture_output=True, text=True, timeout=600, env=environment)
     wheel = next((root / "dist").glob("srmgen-*.whl"))
     env_dir = root / "env"

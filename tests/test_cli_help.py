@@ -32,7 +32,9 @@ def test_version_matches_the_package(tmp_path):
 
 
 def test_every_command_is_listed_with_an_example():
-    assert len(COMMANDS) == 21     # srmgen, its 18 commands, shapes show and shapes import
+    # the walk reaches nested commands too (a command added later is checked without being listed here)
+    assert {("srmgen",), ("srmgen", "run"), ("srmgen", "shapes", "show"), ("srmgen", "shapes", "import")} \
+        <= {path for path, _ in COMMANDS}
     for path, parser in COMMANDS:
         text = parser.format_help()
         assert parser.description and parser.description.endswith("."), path

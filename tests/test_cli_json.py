@@ -78,3 +78,21 @@ def test_closed_pipe_ends_quietly(tmp_path):
     stderr = proc.stderr.read()
     assert proc.wait(timeout=120) == 141
     assert stderr == ""
+
+
+def test_shapes_show_json_names_the_image_and_each_template(tmp_path):
+    result = _srmgen(["shapes", "show", "--out", "stones.png", "--no-fill", "--json"], tmp_path)
+    assert result.returncode == 0, result.stderr
+    data = _strict_json(result.stdout)
+    assert data["image"] == "stones.png" and (tmp_path / "stones.png").stat().st_size > 10_000
+    assert len(data["templates"]) == 10
+    assert all(t["stl"].endswith(".stl") and t["spheres"] is None for t in data["templates"])
+
+
+@pytest.mark.liggghts          # a report needs a finished run: the suite's smoke run
+def test_report_json_names_the_page(tmp_path, smoke_run):
+    result = _srmgen(["report", str(smoke_run), "--json"], tmp_path)
+    assert result.returncode == 0, result.stderr
+    data = _strict_json(result.stdout)
+    assert data == {"run_dir": str(smoke_run), "report": str(smoke_run / "report" / "index.html")}
+    assert "<html" in (smoke_run / "report" / "index.html").read_text().lower()

@@ -20,8 +20,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-STONES_DIR = REPO_ROOT / "templates" / "stones"
+from .extras import require
+from .resources import TEMPLATES_DIR
+
+STONES_DIR = TEMPLATES_DIR / "stones"
 
 N_TEMPLATES = 10
 BASE_SEED = 20251204
@@ -285,7 +287,7 @@ def _offscreen_pyvista():
     over X, which only warns and falls back when DISPLAY is unset.
     """
     os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    import pyvista
+    pyvista = require("pyvista", "viz", "shapes show", "rendering the stones")
 
     pyvista.OFF_SCREEN = True
     return pyvista

@@ -16,18 +16,18 @@ ROOT = Path(__file__).resolve().parent.parent
 EFFECT_MODULES = [f"srmgen.effects.{p.stem}" for p in sorted((ROOT / "srmgen" / "effects").glob("*.py"))
                   if not p.stem.startswith("_")]
 LAYERS = {
-    0: ["srmgen.errors", "srmgen.inputfiles", "srmgen.templating", "srmgen.gradation", "srmgen.roller",
+    0: ["srmgen.errors", "srmgen.inputfiles", "srmgen.resources", "srmgen.extras", "srmgen.templating", "srmgen.gradation", "srmgen.roller",
         "srmgen.spec", "srmgen.runfolder", "srmgen.effects"],
     1: ["srmgen.contact", "srmgen.porosity", "srmgen.specimen", "srmgen.timestep", "srmgen.walls",
         "srmgen.multisphere", "srmgen.shapes", "srmgen.deck", "srmgen.periodic", *EFFECT_MODULES, "srmgen.resolve",
         "srmgen.liggghts"],
     2: ["srmgen.generate", "srmgen.assess", "srmgen.run", "srmgen.doctor", "srmgen.diff"],
-    3: ["post"],
+    3: ["post", "srmgen.results"],
     4: ["srmgen.ensemble", "srmgen.sweep", "srmgen.diagnose", "srmgen.calibrate", "srmgen.loop"],
     5: ["srmgen.cli", "srmgen.demo", "srmgen.__init__", "srmgen.__main__"],
 }
 #: post sits above generation in the data flow, but reads runs only through the run-folder contract.
-POST_MAY_IMPORT = {"srmgen.errors", "srmgen.inputfiles", "srmgen.runfolder"}
+POST_MAY_IMPORT = {"srmgen.errors", "srmgen.extras", "srmgen.inputfiles", "srmgen.runfolder"}
 
 
 def layer_of(module: str) -> int | None:

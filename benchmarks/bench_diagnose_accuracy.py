@@ -9,7 +9,7 @@ two specimens). Prints the confusion matrix, the accuracy, the false claims on n
 confident wrong verdicts, a reliability table (stated confidence against hit rate), the
 two-effect results and the cost; writes everything to ``<work>/accuracy.json``.
 
-Usage: ``.venv/bin/python benchmarks/bench_diagnose_accuracy.py [--case decks/diagnose_periodic.toml]
+Usage: ``.venv/bin/python benchmarks/bench_diagnose_accuracy.py [--case decks/diagnose_smoke.toml]
 [--cases 24] [--seed 2026] [--workers 2] [--work DIR] [--effects a b ...]``
 """
 from __future__ import annotations
@@ -76,7 +76,7 @@ def reliability(rows: list[dict]) -> list[dict]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--case", default=str(ROOT / "decks" / "diagnose_periodic.toml"))
+    parser.add_argument("--case", default=str(ROOT / "decks" / "diagnose_smoke.toml"))
     parser.add_argument("--cases", type=int, default=24)
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--workers", type=int, default=2)

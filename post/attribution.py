@@ -43,8 +43,9 @@ them is compared with what the same procedure gives on replicates drawn from
 the fitted noise model itself (its 90th percentile: only an excess beyond the
 statistic's own scatter counts); their ratio is the tempering ``phi >= 1`` by
 which every log-likelihood is divided. Posterior probabilities with prior
-:data:`PRIOR` give the verdict (the most probable model, claimed only when its
-probability reaches :data:`CLAIM_LEVEL`; otherwise none) and its confidence.
+:data:`PRIOR` give each effect's probability of being present (summed over the
+models that hold it); the verdict is the effects whose probability reaches
+:data:`CLAIM_LEVEL` (otherwise none), with that probability as its confidence.
 
 A candidate is *resolvable* at a parameter value when the expected
 ``2 log`` Bayes factor of its signature there (its squared whitened size over
@@ -544,26 +545,35 @@ class Attribution:
         return self.tempering.phi
 
     @property
-    def claimed(self) -> bool:
-        """The most probable model has missing effects and reaches :data:`CLAIM_LEVEL`."""
-        return bool(self.best.effects) and self.best.posterior >= CLAIM_LEVEL
+    def missing_effects(self) -> tuple[str, ...]:
+        """The effects whose probability of being present (alone or in a pair: the ranking's
+        ``confidence``) reaches :data:`CLAIM_LEVEL`, most probable first; empty: none is missing.
+
+        Claimed by the marginal, not by the single most probable model: when the data say
+        "contact plasticity, perhaps with a little of something else", the effect alone, its
+        pairs with each weak partner and so on share the mass, no one model reaches the claim
+        level, and yet the effect is present with a probability near one."""
+        return tuple(c.effect for c in self.ranking if c.confidence >= CLAIM_LEVEL)
 
     @property
-    def missing_effects(self) -> tuple[str, ...]:
-        """The effects of the most probable model if it is claimed (empty: none is missing)."""
-        return self.best.effects if self.claimed else ()
+    def claimed(self) -> bool:
+        return bool(self.missing_effects)
 
     @property
     def missing_effect(self) -> str | None:
-        """The effect to add first: the claimed model's, the better of a pair alone."""
-        if not self.claimed:
-            return None
-        return [c.effect for c in self.ranking if c.effect in self.best.effects][0]
+        """The effect to add first: the most probably present one, if claimed."""
+        return self.missing_effects[0] if self.claimed else None
 
     @property
     def confidence(self) -> float:
-        """Posterior probability of the verdict: the claimed model's, or that of none."""
-        return self.best.posterior if self.claimed else next(m.posterior for m in self.models if not m.effects)
+        """Posterior probability of the verdict: that every claimed effect is present (at least the
+        least probable one's; the claimed pair's model when two are claimed), or that of none."""
+        found = self.missing_effects
+        if not found:
+            return next(m.posterior for m in self.models if not m.effects)
+        if len(found) == 1:
+            return next(c.confidence for c in self.ranking if c.effect == found[0])
+        return sum(m.posterior for m in self.models if set(found) <= set(m.effects))
 
     @property
     def above_noise(self) -> bool:

@@ -207,7 +207,7 @@ class Diagnosis:
 
     @property
     def verdict(self) -> str:
-        """The missing effect to add first, or ``"none"`` when the baseline is the most probable model."""
+        """The missing effect to add first, or ``"none"`` when no effect is probably present."""
         return self.attribution.missing_effect or "none"
 
     def statement(self) -> str:
@@ -223,20 +223,22 @@ class Diagnosis:
         blind = [c.effect for c in a.ranking if not c.resolvable]
         if blind:
             tail += f" Not resolvable anywhere in the range of their runs: {', '.join(blind)}."
-        best = a.best
         if not a.claimed:
             none = next(m for m in a.models if not m.effects)
-            lead = "" if not best.effects else (f" The most probable model, {best.name}, has {100 * best.posterior:.0f} "
-                                                f"%, below the {100 * attribution.CLAIM_LEVEL:.0f} % a claim needs.")
+            top = a.ranking[0] if a.ranking else None
+            lead = "" if top is None or top.confidence < 0.5 else (
+                f" The most probably present, {top.effect}, has {100 * top.confidence:.0f} %, below the "
+                f"{100 * attribution.CLAIM_LEVEL:.0f} % a claim needs.")
             return head + f" No effect is established as missing (the baseline: {100 * none.posterior:.0f} %)." \
                 + lead + tail
-        values = ", ".join(f"{e} {self._value_text(e, t)}" for e, t in zip(best.effects, best.parameters))
-        if len(best.effects) == 1:
-            row = next(c for c in a.ranking if c.effect == best.effects[0])
-            return (head + f" Missing effect: {best.effects[0]} ({values}; confidence {100 * best.posterior:.0f} %"
-                    f"; alone it explains {100 * row.explained_fraction:.0f} % of the residual)." + tail)
-        return (head + f" Missing effects, together: {values} (confidence {100 * best.posterior:.0f} %); add "
-                f"{self.verdict} first, calibrate it, and diagnose again." + tail)
+        rows = [next(c for c in a.ranking if c.effect == e) for e in a.missing_effects]
+        values = ", ".join(f"{c.effect} {self._value_text(c.effect, c.value)} ({100 * c.confidence:.0f} % present)"
+                           for c in rows)
+        if len(rows) == 1:
+            return (head + f" Missing effect: {values}; alone it explains {100 * rows[0].explained_fraction:.0f} % "
+                    "of the residual." + tail)
+        return (head + f" Missing effects: {values} (both: {100 * a.confidence:.0f} %); add {self.verdict} first, "
+                "calibrate it, and diagnose again." + tail)
 
     def _value_text(self, effect: str, value: float) -> str:
         p = first_parameter(effect)

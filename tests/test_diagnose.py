@@ -30,14 +30,16 @@ from srmgen.spec import load_spec
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
 CANDIDATES = ("rolling_resistance", "contact_plasticity", "soil_softening", "rate_damping")
-# name: (effect, parameter, hidden value, seed of the "laboratory" specimen); the values lie
-# between the design values (rolling resistance 0.05/0.1/0.55, plasticity depth 0.01/0.05/0.16,
-# stiffness loss 0.125/0.25/0.425), the seeds are none of the baseline's.
+# name: (effect, parameter, hidden value, seed of the "laboratory" specimen): two specimens per
+# effect, the values between the design values (rolling resistance 0.05/0.1/0.55, plasticity
+# depth 0.01/0.05/0.16, stiffness loss 0.125/0.25/0.425), the seeds none of the baseline's.
 HIDDEN = {
     "rolling_resistance": ("rolling_resistance", "coefficient", 0.06, 101),
     "rolling_resistance_strong": ("rolling_resistance", "coefficient", 0.3, 105),
     "contact_plasticity": ("contact_plasticity", "plasticity_depth", 0.1, 102),
+    "contact_plasticity_2": ("contact_plasticity", "plasticity_depth", 0.12, 106),
     "soil_softening": ("soil_softening", "stiffness_loss", 0.33, 103),
+    "soil_softening_2": ("soil_softening", "stiffness_loss", 0.2, 107),
 }
 NULL_SEED = 104
 NOISE = 0.02

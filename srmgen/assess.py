@@ -28,7 +28,8 @@ CYCLE_RE = re.compile(r"^SRMGEN cycle (\d+)/(\d+)", re.MULTILINE)
 INSERTED_RE = re.compile(r"^SRMGEN inserted (\d+) of (\d+)", re.MULTILINE)
 
 
-def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float, sigma1_max_pa: float) -> dict:
+def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float, sigma1_max_pa: float,
+                   monotonic: bool = False) -> dict:
     """Largest relative errors of the confining and axial loading over the cycles.
 
     ``sigma3_error_max``: max over samples of the loading phase (cycle >= 1)
@@ -39,6 +40,8 @@ def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float
     ``axial_amplitude_error_max``: max over cycles of
     |(max - min)/2 of the measured axial stress - target amplitude| / target amplitude.
     ``peak_stress_ratio``: the largest sigma1/sigma3 the specimen carried.
+    A ``monotonic`` compression has no axial target (the platen moves at a set
+    speed): its amplitude error is None and every stage counts as carried.
     """
     loading = history[history["cycle"] >= 1]
     if loading.empty:
@@ -47,12 +50,16 @@ def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float
     panels = [c for c in loading.columns if re.fullmatch(r"sig_p\d+_pa", c)] or ["sig_lateral_pa"]
     sigma3_error = float(np.max(np.abs(loading["sig_lateral_pa"].to_numpy() - sigma3_pa)) / sigma3_pa)
     panel_error = float(np.max(np.abs(loading[panels].to_numpy() - sigma3_pa)) / sigma3_pa)
+    ratio = loading["sig_axial_pa"] / loading["sig_lateral_pa"].where(loading["sig_lateral_pa"] > 0)
+    if monotonic:
+        return {"sigma3_error_max": sigma3_error, "panel_stress_error_max": panel_error,
+                "axial_amplitude_error_max": None, "peak_stress_ratio": float(np.nanmax(ratio.to_numpy())),
+                "cycles_carried": int(loading["cycle"].nunique()), "first_cycle_not_carried": None}
     amplitude = 0.5 * (sigma1_max_pa - sigma1_min_pa)
     per_cycle = loading.groupby("cycle")["sig_axial_pa"].agg(["min", "max"])
     measured = 0.5 * (per_cycle["max"] - per_cycle["min"])
     amplitude_error = float(np.max(np.abs(measured - amplitude)) / amplitude)
     carried = per_cycle["max"] >= sigma1_min_pa + CARRY_FRACTION * (sigma1_max_pa - sigma1_min_pa)
-    ratio = loading["sig_axial_pa"] / loading["sig_lateral_pa"].where(loading["sig_lateral_pa"] > 0)
     return {
         "sigma3_error_max": sigma3_error,
         "panel_stress_error_max": panel_error,
@@ -157,17 +164,19 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
     if (folder / runfolder.HISTORY_FILE).is_file():
         history = runfolder.read_history(folder / runfolder.HISTORY_FILE)
         summary.update(loading_errors(history, load.sigma3_kpa * 1e3, load.sigma1_min_kpa * 1e3,
-                                      load.sigma1_max_kpa * 1e3))
+                                      load.sigma1_max_kpa * 1e3, monotonic=load.monotonic))
         if not np.isfinite(history.select_dtypes("number").to_numpy()).all():
             nan_lines = nan_lines + ["history.txt holds NaN or inf"]
-    summary["failure"] = _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted)
+    summary["failure"] = _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted,
+                                  load.monotonic)
     if not summary["failure"]:
         summary["status"] = "complete"
     return summary
 
 
-def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted) -> str:
-    """The first reason the run is not complete, in words; '' if it is."""
+def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted, monotonic=False) -> str:
+    """The first reason the run is not complete, in words; '' if it is (a ``monotonic`` run has
+    no axial target to hold)."""
     if interrupted:
         return f"interrupted ({interrupted}) after cycle {facts['cycles_done']} of {cycles}"
     if errors:
@@ -184,8 +193,10 @@ def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted)
     if first_bad is not None:
         return (f"specimen failed: the axial stress could not follow its target from cycle {first_bad}; peak "
                 f"sigma1/sigma3 reached {summary['peak_stress_ratio']:.2f} of {summary['target_stress_ratio']:.2f}")
-    for key, limit in (("sigma3_error_max", TOLERANCE), ("axial_amplitude_error_max", TOLERANCE),
-                       ("panel_stress_error_max", PANEL_TOLERANCE)):
+    targets = [("sigma3_error_max", TOLERANCE), ("panel_stress_error_max", PANEL_TOLERANCE)]
+    if not monotonic:
+        targets.insert(1, ("axial_amplitude_error_max", TOLERANCE))
+    for key, limit in targets:
         value = summary.get(key)
         if value is None or not math.isfinite(value) or value > limit:
             shown = "missing" if value is None else f"{100 * value:.1f} %"

@@ -221,6 +221,13 @@ class DeckInputs:
     timestep_safety: float = 0.5
     coordination: float = 6.0
     cell: str = "cylinder"                  # "periodic": srmgen.periodic (no lateral walls)
+    axial_strain_rate_per_s: float | None = None   # monotonic: the platen moves at this rate x height_m
+                                                   # for ``cycles`` stages of 1/frequency_hz; None: cyclic
+
+    @property
+    def monotonic(self) -> bool:
+        """Strain-controlled compression (the sigma1 band is then sigma3 alone)."""
+        return self.axial_strain_rate_per_s is not None
 
     def __post_init__(self) -> None:
         if not self.name or any(c.isspace() for c in self.name):
@@ -267,6 +274,8 @@ class DeckInputs:
             raise ValueError("prep_friction_scales must start at 1.0")
         if self.cell not in ("cylinder", "periodic"):
             raise ValueError(f"cell must be 'cylinder' or 'periodic', got {self.cell!r}")
+        if self.monotonic and (self.axial_strain_rate_per_s <= 0 or self.sigma1_max_pa != self.sigma1_min_pa):
+            raise ValueError("a monotonic deck needs axial_strain_rate_per_s > 0 and no sigma1 band")
 
     def pair(self, i: int, j: int) -> ContactPair:
         return self.contact[(i, j)] if (i, j) in self.contact else self.contact[(j, i)]
@@ -427,7 +436,14 @@ class Plan:
     solid_volume_m3: float
     axial_servo: ServoGains
     lateral_servo: ServoGains
+    monotonic_servo: ServoGains | None = None     # monotonic: the platen's gains (vel_max: its constant speed)
+    monotonic_force_n: float | None = None        # monotonic: the platen's unreachable force target
 
+
+#: The monotonic platen's force target, in sigma3 times the nominal area: the specimen never pushes
+#: back half of it, so the servo (kp = MONOTONIC_KP: kp e / F_target > 1) runs at its speed limit throughout.
+MONOTONIC_FORCE_FACTOR = 1000.0
+MONOTONIC_KP = 2.0
 
 #: LIGGGHTS refuses ``run N`` for N above its MAXSMALLINT ("Invalid run command N value").
 MAX_RUN_STEPS = 2**31 - 1
@@ -516,6 +532,10 @@ def plan(inputs: DeckInputs) -> Plan:
         approach_chunks=max(1, math.ceil((top_z - 0.5 * inputs.height_m) / 1e-3)),
         radius_m=R, r_max_m=r_max, r_min_m=r_min, skin_m=skin, insertion_top_m=ins_top,
         geometry=geom, box=box, solid_volume_m3=vs, axial_servo=axial, lateral_servo=lateral,
+        monotonic_servo=(ServoGains(kp=MONOTONIC_KP, vel_max_m_s=inputs.axial_strain_rate_per_s * inputs.height_m)
+                         if inputs.monotonic else None),
+        monotonic_force_n=(MONOTONIC_FORCE_FACTOR * inputs.sigma3_pa * math.pi * R ** 2 if inputs.monotonic
+                           else None),
     )
 
 

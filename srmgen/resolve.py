@@ -63,6 +63,7 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
         sigma1_max_pa=load.sigma1_max_kpa * 1e3, frequency_hz=load.frequency_hz, cycles=spec.cycles,
         timestep_s=spec.resolution.timestep_s, seed=spec.seed, dump_cycles=spec.dump_cycles,
         snapshot_cycles=spec.snapshot_cycles(),
+        axial_strain_rate_per_s=load.strain_rate_per_s if load.monotonic else None,
     )
     # Effects act before the packing is built: LIGGGHTS cannot switch to a
     # contact model with other history on a restart.
@@ -70,6 +71,8 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     if spec.cell == "periodic":      # after the effects: they may turn stones into clumps
         inputs = periodic.configure(inputs)
     check_deck_limits(spec, inputs)
+    if load.monotonic:
+        check_quasi_static(inputs)
     return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deck.plan(inputs).timestep)
 
 
@@ -103,6 +106,49 @@ def check_deck_limits(spec: CaseSpec, inputs: deck.DeckInputs) -> None:
         raise InputError("loading.frequency_hz", f"{plain(spec.loading.frequency_hz)} Hz needs more than "
                          f"{deck.MAX_RUN_STEPS} steps per cycle (LIGGGHTS' limit for one run) at the time step "
                          f"{_rounded(dt, math.floor)} s", f">= {_rounded(lowest_hz, math.ceil)} Hz for this case")
+
+
+#: Largest inertial number of a quasi-static compression (GDR MiDi 2004: below about 1e-3 the
+#: stress ratio of a granular flow no longer depends on the rate).
+INERTIAL_NUMBER_MAX = 1e-3
+
+
+def mean_diameter_m(inputs: deck.DeckInputs) -> float:
+    """Solid-volume-weighted mean (bounding) diameter of the particles, m: the grains that carry the load."""
+    weights, sizes = [], []
+    for pc in inputs.particle_classes:
+        kind = deck.PARTICLE_KINDS[pc.kind]
+        scale = kind.max_radius_m(pc) / max(pc.radii_m)      # clumps: the bounding sphere's share
+        for f, r in zip(pc.mass_fraction_list(), pc.radii_m):
+            weights.append(pc.count * kind.particle_volume_m3(pc) * f)
+            sizes.append(2.0 * r * scale)
+    return sum(w * d for w, d in zip(weights, sizes)) / sum(weights)
+
+
+def inertial_number(inputs: deck.DeckInputs) -> float:
+    """``I = rate d sqrt(rho / sigma3)`` of a monotonic deck, with :func:`mean_diameter_m` and the
+    densest class (sigma3 is the smallest mean stress of the compression: the worst case)."""
+    rho = max(pc.density_kg_m3 for pc in inputs.particle_classes)
+    return inputs.axial_strain_rate_per_s * mean_diameter_m(inputs) * math.sqrt(rho / inputs.sigma3_pa)
+
+
+def check_quasi_static(inputs: deck.DeckInputs) -> None:
+    """Refuse a monotonic compression too fast to measure the packing's strength.
+
+    Raises
+    ------
+    InputError
+        ``loading.strain_rate_per_s`` when the inertial number (:func:`inertial_number`) is not
+        below :data:`INERTIAL_NUMBER_MAX`, with the fastest rate this case allows.
+    """
+    i_number = inertial_number(inputs)
+    if i_number >= INERTIAL_NUMBER_MAX:
+        fastest = inputs.axial_strain_rate_per_s * INERTIAL_NUMBER_MAX / i_number
+        raise InputError("loading.strain_rate_per_s",
+                         f"{plain(inputs.axial_strain_rate_per_s)} 1/s is not quasi-static: inertial number "
+                         f"{i_number:.3g} (mean particle {1e3 * mean_diameter_m(inputs):.3g} mm, sigma3 "
+                         f"{plain(inputs.sigma3_pa / 1e3)} kPa) is not below {plain(INERTIAL_NUMBER_MAX)}",
+                         f"(0, {_rounded(fastest, math.floor)}) 1/s for this case")
 
 
 def _rounded(value: float, direction) -> str:

@@ -23,6 +23,21 @@ Loading styles (all resolve to a frequency, sigma3 and the band
 ``sigma1_min_kpa`` may be given in styles 2 and 3 (default: sigma3, the
 isotropic state, so the platen never pulls).
 
+``kind = "cyclic"`` (the default) is any of the above; ``kind = "monotonic"``
+is a drained strain-controlled compression at constant sigma3, the test that
+measures what a particle model can carry (peak and residual friction angle)::
+
+    [loading]                          # 4. monotonic
+    kind = "monotonic"
+    confining_kpa = 50                 #    (or sigma3_kpa)
+    axial_strain_percent = 12          #    default 12, in [1, 30]
+    strain_rate_per_s = 0.1            #    default 0.1; quasi-static is checked when resolved
+
+A monotonic case has no ``cycles``: the compression runs in stages of at most
+:data:`MONOTONIC_STAGE_PERCENT` % axial strain, and each stage takes the place
+of a cycle in the run folder (history ``cycle`` column, dumps, restarts), so
+the deck's stage "frequency" is ``strain_rate_per_s`` over the stage strain.
+
 A few limits depend on the whole case and are checked when it is resolved,
 still before anything is written: ``resolution.timestep_s`` and a low
 ``loading.frequency_hz`` against what the deck can run
@@ -33,6 +48,7 @@ The name is plain ASCII (the deck is written as ASCII) of at most
 """
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -56,11 +72,18 @@ class Loading:
     sigma3_kpa: float
     sigma1_min_kpa: float
     sigma1_max_kpa: float
-    style: str                 # "mode:strong", "roller", "lab"
+    style: str                 # "mode:strong", "roller", "lab", "monotonic"
+    kind: str = "cyclic"       # "monotonic": strain-controlled compression at constant sigma3
+    axial_strain_percent: float | None = None   # monotonic only: the compression's end
+    strain_rate_per_s: float | None = None      # monotonic only: axial strain rate
 
     @property
     def amplitude_kpa(self) -> float:
         return 0.5 * (self.sigma1_max_kpa - self.sigma1_min_kpa)
+
+    @property
+    def monotonic(self) -> bool:
+        return self.kind == "monotonic"
 
 
 @dataclass(frozen=True)
@@ -115,6 +138,9 @@ class CaseSpec:
         data["dump_cycles"] = list(self.dump_cycles)
         data["effects"] = list(self.effects)
         data["snapshots"] = self.snapshots if isinstance(self.snapshots, str) else list(self.snapshots)
+        if not self.loading.monotonic:    # cyclic specs' data stay as they were before the monotonic kind
+            for key in MONOTONIC_ONLY_FIELDS:
+                del data["loading"][key]
         return data
 
 
@@ -122,7 +148,21 @@ TOP_KEYS = {"name", "seed", "cycles", "effects", "material", "loading", "specime
             "effect_parameters"}
 MATERIAL_KEYS = {"gradation", "rock_content_percent", "n0", "density_kg_m3", "max_size_mm"}
 LOADING_KEYS = {"mode", "frequency_hz", "sigma1_kpa", "sigma3_kpa", "confining_kpa", "axial_amplitude_kpa",
-                "sigma1_min_kpa"}
+                "sigma1_min_kpa", "kind", "axial_strain_percent", "strain_rate_per_s"}
+LOADING_KINDS = ("cyclic", "monotonic")
+#: The loading keys a monotonic case takes (sigma3 as either name); the others are the cyclic styles'.
+MONOTONIC_KEYS = {"kind", "sigma3_kpa", "confining_kpa", "axial_strain_percent", "strain_rate_per_s"}
+MONOTONIC_ONLY_FIELDS = ("kind", "axial_strain_percent", "strain_rate_per_s")
+#: Axial strain range of a monotonic compression, percent: 10 % and more reaches the critical
+#: state of a granular packing; 1 % is allowed for short checks (the residual is then not one).
+AXIAL_STRAIN_PERCENT_RANGE = (1.0, 30.0)
+AXIAL_STRAIN_PERCENT_DEFAULT = 12.0
+#: Strain rate range (1/s) taken by the spec; whether a rate is quasi-static depends on the
+#: particles and sigma3 (the inertial number, srmgen.resolve.check_quasi_static).
+STRAIN_RATE_RANGE = (0.0, 10.0)
+STRAIN_RATE_DEFAULT = 0.1
+#: A monotonic compression runs in stages of at most this axial strain (percent), one per "cycle".
+MONOTONIC_STAGE_PERCENT = 1.0
 SPECIMEN_KEYS = {"diameter_mm", "height_mm", "cell"}
 CELLS = ("cylinder", "periodic")
 RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s"}
@@ -190,7 +230,14 @@ def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:
 
     resolution = _resolution(data.get("resolution", {}))
     preset = PRESET_DEFAULTS[resolution.preset]
-    cycles = check_int("cycles", data.get("cycles", preset.get("cycles", 10)), 1, 100000)
+    loading = _loading(data.get("loading", {}))
+    if loading.monotonic:
+        if "cycles" in data:
+            raise InputError("cycles", "not used by a monotonic loading (its stages follow from "
+                             "loading.axial_strain_percent)", "no cycles key with loading.kind = 'monotonic'")
+        cycles = monotonic_stages(loading.axial_strain_percent)
+    else:
+        cycles = check_int("cycles", data.get("cycles", preset.get("cycles", 10)), 1, 100000)
     seed = check_int("seed", data.get("seed", 1), *SEED_RANGE)
 
     material = _check_keys(data.get("material", {}), MATERIAL_KEYS, "material")
@@ -225,7 +272,7 @@ def parse_spec(data: dict, base_dir: str | Path = ".") -> CaseSpec:
     return CaseSpec(
         name=name, seed=seed, cycles=cycles, rock_content_percent=rock, n0=n0, density_kg_m3=density,
         max_size_mm=max_size, gradation=grad, gradation_source=source,
-        loading=_loading(data.get("loading", {})), diameter_mm=diameter, height_mm=height,
+        loading=loading, diameter_mm=diameter, height_mm=height,
         resolution=resolution, dump_cycles=dump_cycles, effects=tuple(effects), effect_parameters=params,
         cell=cell, snapshots=snapshots,
     )
@@ -256,8 +303,44 @@ def _gradation(value, base_dir: Path) -> tuple[gradation.Gradation, str]:
                      "an existing .csv or .toml file")
 
 
+def monotonic_stages(axial_strain_percent: float) -> int:
+    """Stages (run-folder "cycles") of a monotonic compression to ``axial_strain_percent``."""
+    return max(1, math.ceil(axial_strain_percent / MONOTONIC_STAGE_PERCENT - 1e-9))
+
+
+def _monotonic(table: dict) -> Loading:
+    """A ``kind = "monotonic"`` loading table (keys already known to be loading keys)."""
+    extra = sorted(set(table) - MONOTONIC_KEYS)
+    if extra:
+        raise InputError(f"loading.{extra[0]}", "not used by a monotonic loading",
+                         ", ".join(sorted(MONOTONIC_KEYS)))
+    given = sorted({"sigma3_kpa", "confining_kpa"} & set(table))
+    if len(given) != 1:
+        raise InputError("loading.confining_kpa", "missing" if not given else "given twice (as sigma3_kpa too)",
+                         "one of confining_kpa, sigma3_kpa: a stress in kPa")
+    sigma3 = _num(f"loading.{given[0]}", table[given[0]], 0, 1e5, lo_open=True)
+    strain = _num("loading.axial_strain_percent", table.get("axial_strain_percent", AXIAL_STRAIN_PERCENT_DEFAULT),
+                  *AXIAL_STRAIN_PERCENT_RANGE)
+    rate = _num("loading.strain_rate_per_s", table.get("strain_rate_per_s", STRAIN_RATE_DEFAULT),
+                *STRAIN_RATE_RANGE, lo_open=True)
+    stage_strain = strain / 100.0 / monotonic_stages(strain)
+    return Loading(rate / stage_strain, sigma3, sigma3, sigma3, "monotonic", kind="monotonic",
+                   axial_strain_percent=strain, strain_rate_per_s=rate)
+
+
 def _loading(table) -> Loading:
     table = _check_keys(table, LOADING_KEYS, "loading")
+    kind = table.get("kind", "cyclic")
+    if kind not in LOADING_KINDS:
+        raise InputError("loading.kind", f"{plain(kind)} is not a loading kind", ", ".join(LOADING_KINDS))
+    if kind == "monotonic":
+        return _monotonic(table)
+    table = {k: v for k, v in table.items() if k != "kind"}
+    cyclic_only = sorted(set(MONOTONIC_ONLY_FIELDS) & set(table))
+    if cyclic_only:
+        raise InputError(f"loading.{cyclic_only[0]}", "only for loading.kind = 'monotonic'",
+                         "a cyclic loading's keys: mode, frequency_hz, sigma1_kpa, sigma3_kpa, confining_kpa, "
+                         "axial_amplitude_kpa, sigma1_min_kpa")
     if not table:
         raise InputError("loading", "missing", "mode = 'strong'|'weak', or frequency_hz with sigma1_kpa/"
                          "sigma3_kpa, or frequency_hz with confining_kpa/axial_amplitude_kpa")
@@ -352,16 +435,24 @@ def to_input_dict(spec: CaseSpec) -> dict:
     if spec.cell != "cylinder":      # written only when set: cylinder folders' resolved specs stay as they were
         specimen["cell"] = spec.cell
     output = {"dump_cycles": list(spec.dump_cycles)}
+    if load.monotonic:
+        loading = {"kind": "monotonic", "sigma3_kpa": load.sigma3_kpa,
+                   "axial_strain_percent": load.axial_strain_percent, "strain_rate_per_s": load.strain_rate_per_s}
+    else:
+        loading = {"frequency_hz": load.frequency_hz, "sigma3_kpa": load.sigma3_kpa,
+                   "sigma1_kpa": load.sigma1_max_kpa, "sigma1_min_kpa": load.sigma1_min_kpa}
     if spec.snapshots != "auto":     # likewise
         output["snapshot_cycles"] = spec.snapshots if isinstance(spec.snapshots, str) else list(spec.snapshots)
-    return {
+    data = {
         "name": spec.name, "seed": spec.seed, "cycles": spec.cycles, "effects": list(spec.effects),
         "effect_parameters": spec.effect_parameters,
         "material": {"gradation": spec.gradation.to_dict(), "rock_content_percent": spec.rock_content_percent,
                      "n0": spec.n0, "density_kg_m3": spec.density_kg_m3, "max_size_mm": spec.max_size_mm},
-        "loading": {"frequency_hz": load.frequency_hz, "sigma3_kpa": load.sigma3_kpa,
-                    "sigma1_kpa": load.sigma1_max_kpa, "sigma1_min_kpa": load.sigma1_min_kpa},
+        "loading": loading,
         "specimen": specimen,
         "resolution": res,
         "output": output,
     }
+    if load.monotonic:               # its stages follow from the strain
+        del data["cycles"]
+    return data

@@ -265,6 +265,26 @@ def case_toml() -> list[Case]:
     add("sigma1_min above the peak", with_key(CASE, "loading", {"frequency_hz": 5, "sigma1_kpa": 300, "sigma3_kpa": 200,
                                                            "sigma1_min_kpa": 400}), "loading.sigma1_min_kpa")
     add("no stresses", with_key(CASE, "loading", {"frequency_hz": 5}), "loading")
+    # the monotonic loading kind (issue 14)
+    mono = with_key(without_key(CASE, "cycles"), "loading", {"kind": "monotonic", "confining_kpa": 50})
+    mono_rng = random.Random("monotonic case TOML")     # its own: the other inputs stay as they were
+    for key, lo, hi, lo_open in (("loading.axial_strain_percent", 1, 30, False),
+                                 ("loading.strain_rate_per_s", 0, 10, True)):
+        for value in out_of_range(mono_rng, lo, hi, lo_open, False, False):
+            add(f"monotonic {key} = {value!r}", with_key(mono, key, value), key)
+        for value in wrong_types(mono_rng, 1.0):
+            add(f"monotonic {key} = {value!r}", with_key(mono, key, value), key)
+    for value in ("static", 1, ["monotonic"]):
+        add(f"loading.kind = {value!r}", with_key(CASE, "loading.kind", value), "loading.kind")
+    add("monotonic with cycles", with_key(mono, "cycles", 2), "cycles")
+    add("monotonic with frequency_hz", with_key(mono, "loading.frequency_hz", 5), "loading.frequency_hz")
+    add("monotonic without sigma3", without_key(mono, "loading.confining_kpa"), "loading.confining_kpa")
+    add("monotonic with sigma3 twice", with_key(mono, "loading.sigma3_kpa", 50), "loading.confining_kpa")
+    add("cyclic with axial_strain_percent", with_key(CASE, "loading.axial_strain_percent", 12),
+        "loading.axial_strain_percent")
+    # inside its range, but the compression would not be quasi-static (inertial number >= 1e-3)
+    add("monotonic strain_rate_per_s = 5 (inertial)", with_key(mono, "loading.strain_rate_per_s", 5.0),
+        "loading.strain_rate_per_s")
     # resolution
     add("preset 'huge'", with_key(CASE, "resolution", {"preset": "huge"}), "resolution.preset")
     add("preset with explicit settings", with_key(CASE, "resolution.preset", "smoke"), "resolution.min_particle_mm")

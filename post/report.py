@@ -16,6 +16,7 @@ import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
+from post import strength
 from post.rundir import post_process, read_figures
 from srmgen.runfolder import METRICS_FILE, REPORT_DIR, RunFolder
 
@@ -107,6 +108,7 @@ def render(run: RunFolder, metrics: dict, figures: dict, out_dir: Path) -> str:
              case_section(run),
              run_section(run, facts),
              summary_section(metrics, failed),
+             strength_section(metrics.get("strength"), failed),
              cycles_section(metrics.get("cycles", []), failed),
              figures_section(figures.get("figures", []), out_dir),
              vtk_section(figures.get("vtk", [])),
@@ -205,6 +207,30 @@ def summary_section(metrics: dict, failed: bool) -> str:
             ("Love-Weber σ<sub>zz</sub> vs platen σ<sub>1</sub>", _stress_pair(final, "axial")),
             ("Love-Weber (σ<sub>xx</sub>+σ<sub>yy</sub>)/2 vs panel σ<sub>3</sub>", _stress_pair(final, "lateral"))]
     return "<h2>Results</h2>" + note + _table(rows)
+
+
+def strength_section(values: dict | None, failed: bool) -> str:
+    """Peak and residual friction angle and dilatancy of a monotonic compression (post.strength); ''
+    for a cyclic run."""
+    if not values:
+        return ""
+    note = '<p class="failed-note">From a FAILED run.</p>' if failed else ""
+    if not values["critical_state_reached"]:
+        note += (f'<p class="failed-note">Compressed to {100 * values["final_axial_strain"]:.1f} % only: the '
+                 f"residual values are not a critical state ({100 * strength.CRITICAL_STATE_STRAIN:g} % or more is).</p>")
+    rows = [("Peak friction angle φ (σ<sub>1</sub>/σ<sub>3</sub>)",
+             f"{values['peak_friction_angle_deg']:.2f}° ({values['peak_stress_ratio']:.3f})"),
+            ("Axial strain at the peak", _percent(values["axial_strain_at_peak"])),
+            (f"Residual friction angle, last {100 * strength.RESIDUAL_WINDOW:g} % of strain (σ<sub>1</sub>/σ<sub>3</sub>)",
+             f"{values['residual_friction_angle_deg']:.2f}° ({values['residual_stress_ratio']:.3f})"),
+            ("Dilatancy angle ψ at the peak (residual)",
+             f"{values['dilatancy_angle_at_peak_deg']:+.2f}° ({values['residual_dilatancy_angle_deg']:+.2f}°)"),
+            ("Final axial / volumetric strain",
+             f"{_percent(values['final_axial_strain'])} / {_percent(values['final_volumetric_strain'])}")]
+    return ("<h2>Strength (monotonic compression)</h2>" + note +
+            "<p>φ = asin((σ<sub>1</sub> − σ<sub>3</sub>)/(σ<sub>1</sub> + σ<sub>3</sub>)) from the platen and "
+            "lateral stresses of <code>history.txt</code>; sin ψ = −dε<sub>v</sub>/(2 dε<sub>a</sub> − "
+            "dε<sub>v</sub>), compression positive (docs/capacity.md).</p>" + _table(rows))
 
 
 def _stress_pair(row: dict, which: str) -> str:

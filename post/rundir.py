@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from post import plots, vtk
+from post import plots, strength, vtk
 from post.plots import plt
 from post.fabric import (contact_normals, coordination_number, displacements, force_weighted_fabric,
                          index_of, mechanical_coordination, normal_force_magnitude, orientation_rose, principal,
@@ -325,6 +325,8 @@ def analyse(run: RunFolder) -> Analysis:
     series = strain_series(run.history, states[0], states[-1]) if states else None
     _add_strains(rows, series, run.history, run.spec.loading.frequency_hz)
     metrics = {"run": _run_facts(run, cycles), "cycles": rows, "final": _final(rows)}
+    if run.spec.loading.monotonic and usable_history:
+        metrics["strength"] = strength.from_history(run.history).to_dict()
     return Analysis(metrics, series, first, state, step_maps)
 
 

@@ -1,0 +1,163 @@
+"""Capacity of the particle models: monotonic drained compressions, peak and residual sigma1/sigma3.
+
+For every particle model (spheres; spheres with the ``rolling_resistance``
+effect at each ``--mu-r``), every ``--sigma3-kpa`` and every ``--seeds`` the
+smoke specimen (decks/smoke.toml: about 400 particles, 50 x 100 mm, n0 0.40)
+is compressed with ``[loading] kind = "monotonic"`` to ``--strain-percent``
+axial strain in the ``--cell`` cell, one run at a time on ``--np`` ranks.  The
+strain rate is the one that puts the compression at the inertial number
+``--inertial-number`` (half the quasi-static limit by default), capped at
+``--max-rate``.  Each run is post-processed (post.strength) and the capacity
+table is rewritten after every run, so an interrupted campaign keeps what it
+measured:
+
+    {"provenance": {...commit, date, cell, specimen, seeds, strain...},
+     "models": {"spheres": {"cost_us_per_particle_step": ..., "sigma3_kpa": {"50": {
+         "peak_stress_ratio": {"mean", "sd", "n", "by_seed"}, "residual_stress_ratio": {...},
+         "peak_friction_angle_deg": {...}, "residual_friction_angle_deg": {...},
+         "axial_strain_at_peak": {...}, "dilatancy_angle_at_peak_deg": {...}}}}, ...},
+     "runs": [one row per run]}
+
+The rolling resistance acts from the start of the loading (the packing is prepared without it),
+so a seed's specimens are the same packing for every mu_r.
+
+    nice -n 19 .venv/bin/python benchmarks/bench_capacity.py [--sigma3-kpa 10 50 200]
+        [--mu-r 0 0.05 0.1 0.2 0.4] [--seeds 1 2] [--strain-percent 12] [--cell periodic]
+        [--out runs/capacity] [--table srmgen/data/capacity.json]
+
+Run folders are kept under ``--out`` (``<model>_s3_<kPa>_seed<k>``) and reused when they hold a
+metrics.json, so a rerun only adds what is missing.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import tomllib
+from datetime import datetime, timezone
+from pathlib import Path
+
+import tomli_w
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from post.rundir import write_metrics  # noqa: E402
+from srmgen import capacity, runfolder  # noqa: E402
+from srmgen.resolve import inertial_number, resolve  # noqa: E402
+from srmgen.run import run  # noqa: E402
+from srmgen.spec import load_spec  # noqa: E402
+
+FIGURES = ("peak_stress_ratio", "residual_stress_ratio", "peak_friction_angle_deg", "residual_friction_angle_deg",
+           "axial_strain_at_peak", "dilatancy_angle_at_peak_deg")
+
+
+def case_file(root: Path, mu_r: float, sigma3_kpa: float, seed: int, args) -> Path:
+    """The smoke case as a monotonic compression of one model, sigma3 and seed, at the chosen rate."""
+    data = tomllib.loads((ROOT / "decks" / "smoke.toml").read_text())
+    del data["cycles"]
+    name = f"{capacity.model_name(mu_r).replace('=', '')}_s3_{sigma3_kpa:g}_seed{seed}"
+    data.update(name=name, seed=seed)
+    data["material"]["gradation"] = str(ROOT / "decks" / data["material"]["gradation"])
+    data["specimen"]["cell"] = args.cell
+    data["loading"] = {"kind": "monotonic", "confining_kpa": sigma3_kpa,
+                       "axial_strain_percent": args.strain_percent, "strain_rate_per_s": args.max_rate}
+    if mu_r > 0:
+        data["effects"] = ["rolling_resistance"]
+        data["effect_parameters"] = {"rolling_resistance": {"coefficient": mu_r}}
+    path = root / f"{name}.toml"
+    path.write_text(tomli_w.dumps(data))
+    # the rate that gives the target inertial number for these particles and sigma3
+    i_number = inertial_number(resolve(load_spec(path)).inputs)
+    rate = min(args.max_rate, args.max_rate * args.inertial_number / i_number)
+    data["loading"]["strain_rate_per_s"] = float(f"{rate:.3g}")
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+def measure(case: Path, folder: Path, np: int) -> dict:
+    """Run (unless the folder already holds its metrics) and read one row of the table."""
+    if not (folder / runfolder.METRICS_FILE).is_file():
+        run(case, np=np, out=folder, show_progress=False, timeout_s=7200)
+        write_metrics(folder)
+    summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
+    metrics = runfolder.read_json(folder / runfolder.METRICS_FILE)
+    spec = runfolder.read_spec(folder)
+    return {"folder": folder.name, "status": summary["status"], "failure": summary.get("failure", ""),
+            "seed": spec.seed, "strain_rate_per_s": spec.loading.strain_rate_per_s,
+            "particles": summary["particles"], "wall_time_s": summary["wall_time_s"],
+            "loop_time_s": summary["loop_time_s"], "particle_steps_per_s": summary["particle_steps_per_s"],
+            "sigma3_error_max": summary["sigma3_error_max"], **(metrics.get("strength") or {})}
+
+
+def spread(values: list[float]) -> dict:
+    return {"mean": statistics.fmean(values), "sd": statistics.stdev(values) if len(values) > 1 else None,
+            "n": len(values)}
+
+
+def table(rows: list[dict], provenance: dict) -> dict:
+    """The capacity table of the complete runs (see the module docstring)."""
+    models: dict = {}
+    for row in rows:
+        if row["status"] != "complete" or "peak_stress_ratio" not in row:
+            continue
+        entry = models.setdefault(row["model"], {"mu_r": row["mu_r"], "sigma3_kpa": {}, "_cost": []})
+        entry["_cost"].append(1e6 / row["particle_steps_per_s"])
+        cell = entry["sigma3_kpa"].setdefault(f"{row['sigma3_kpa']:g}", {key: {} for key in FIGURES})
+        for key in FIGURES:
+            cell[key][str(row["seed"])] = row[key]
+    for entry in models.values():
+        costs = entry.pop("_cost")
+        entry["cost_us_per_particle_step"] = spread(costs)
+        for cell in entry["sigma3_kpa"].values():
+            for key in FIGURES:
+                by_seed = cell[key]
+                cell[key] = {**spread(list(by_seed.values())), "by_seed": by_seed}
+    return {"provenance": provenance, "models": models, "runs": rows}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sigma3-kpa", type=float, nargs="+", default=[10.0, 50.0, 200.0])
+    parser.add_argument("--mu-r", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.2, 0.4])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    parser.add_argument("--strain-percent", type=float, default=12.0)
+    parser.add_argument("--inertial-number", type=float, default=5e-4)
+    parser.add_argument("--max-rate", type=float, default=0.5, help="strain rate cap, 1/s")
+    parser.add_argument("--cell", choices=("periodic", "cylinder"), default="periodic")
+    parser.add_argument("--np", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=ROOT / "runs" / "capacity")
+    parser.add_argument("--table", type=Path, default=capacity.TABLE_PATH)
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()
+    provenance = {"commit": commit, "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                  "benchmark": "benchmarks/bench_capacity.py", "case": "decks/smoke.toml", "cell": args.cell,
+                  "axial_strain_percent": args.strain_percent, "inertial_number": args.inertial_number,
+                  "seeds": args.seeds, "np": args.np,
+                  "note": "ratios from the history's platen and lateral stresses (post.strength); cost = "
+                          "1/(particle-steps per second) of the whole run, preparation included, 1 rank "
+                          "on a shared 2-core machine"}
+    rows = []
+    # seeds outermost: a cut-short campaign has every model and sigma3 at least once
+    for seed in args.seeds:
+        for sigma3 in args.sigma3_kpa:
+            for mu_r in args.mu_r:
+                case = case_file(args.out, mu_r, sigma3, seed, args)
+                row = measure(case, args.out / case.stem, args.np)
+                row.update(model=capacity.model_name(mu_r), mu_r=mu_r, sigma3_kpa=sigma3)
+                rows.append(row)
+                print(f"{row['model']:>24} sigma3 {sigma3:6g} kPa seed {seed}: {row['status']}, peak "
+                      f"{row.get('peak_stress_ratio', float('nan')):.3f}, residual "
+                      f"{row.get('residual_stress_ratio', float('nan')):.3f}, {row['wall_time_s']:.0f} s",
+                      flush=True)
+                args.table.parent.mkdir(parents=True, exist_ok=True)
+                args.table.write_text(json.dumps(table(rows, provenance), indent=1, sort_keys=True) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,163 @@
+"""The measured capacity of the particle models, and the check of a cyclic case against it.
+
+``srmgen/data/capacity.json`` is written by ``benchmarks/bench_capacity.py``
+(docs/capacity.md): per particle model (spheres; spheres with the
+``rolling_resistance`` effect at a coefficient mu_r) and sigma3, the peak and
+residual sigma1/sigma3 of monotonic drained compressions over seeds, and the
+model's cost per particle-step.  :func:`check_case` compares a cyclic case's
+peak sigma1/sigma3 with the peak its model carried there: a case asking more
+fails in its first cycles (README, "What a sphere-only specimen can carry"),
+so ``srmgen generate`` refuses it unless forced.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import deck
+from .errors import InputError
+from .resolve import ResolvedCase
+
+TABLE_PATH = Path(__file__).resolve().parent / "data" / "capacity.json"
+
+
+def model_name(mu_r: float) -> str:
+    """The table's name of a sphere model with rolling resistance ``mu_r`` (0: plain spheres)."""
+    return "spheres" if mu_r == 0 else f"rolling_resistance mu_r={mu_r:g}"
+
+
+@dataclass(frozen=True)
+class Capacity:
+    """What a case's particle model carried at its sigma3, and what the case asks."""
+
+    model: str
+    sigma3_kpa: float
+    peak_stress_ratio: float              # measured (mean over seeds, interpolated in log sigma3)
+    peak_stress_ratio_sd: float | None
+    asked_stress_ratio: float             # the case's sigma1_max / sigma3
+    cost_us_per_particle_step: float
+    measured_sigma3_kpa: tuple[float, ...]
+
+    @property
+    def carried(self) -> bool:
+        return self.asked_stress_ratio <= self.peak_stress_ratio
+
+
+def read_table(path: Path = TABLE_PATH) -> dict:
+    """The capacity table ({} when it has not been measured on this checkout)."""
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def case_model(case: ResolvedCase) -> str | None:
+    """The table's model name of a case, or None when the table cannot describe it: any effect but
+    rolling resistance (cohesion, clumps, ...) makes a model the table has not measured."""
+    effects = set(case.spec.effects)
+    if not effects:
+        return model_name(0.0)
+    if effects == {"rolling_resistance"}:
+        params = case.spec.effect_parameters.get("rolling_resistance", {})
+        return model_name(float(params.get("coefficient", 0.1)))
+    return None
+
+
+def _interpolated(points: dict[float, float], sigma3_kpa: float) -> float:
+    """Linear in log sigma3 between the measured stresses, the nearest one outside them."""
+    xs = sorted(points)
+    if sigma3_kpa <= xs[0]:
+        return points[xs[0]]
+    if sigma3_kpa >= xs[-1]:
+        return points[xs[-1]]
+    hi = next(i for i, x in enumerate(xs) if x >= sigma3_kpa)
+    a, b = xs[hi - 1], xs[hi]
+    t = (math.log(sigma3_kpa) - math.log(a)) / (math.log(b) - math.log(a))
+    return points[a] + t * (points[b] - points[a])
+
+
+def capacity(case: ResolvedCase, table: dict) -> Capacity | None:
+    """The measured capacity of ``case``'s model at its sigma3; None if the table lacks the model."""
+    model = case_model(case)
+    entry = table.get("models", {}).get(model) if model else None
+    if not entry or not entry["sigma3_kpa"]:
+        return None
+    cells = {float(k): v for k, v in entry["sigma3_kpa"].items()}
+    load = case.spec.loading
+    sd = {k: v["peak_stress_ratio"]["sd"] for k, v in cells.items() if v["peak_stress_ratio"]["sd"] is not None}
+    return Capacity(
+        model=model, sigma3_kpa=load.sigma3_kpa,
+        peak_stress_ratio=_interpolated({k: v["peak_stress_ratio"]["mean"] for k, v in cells.items()},
+                                        load.sigma3_kpa),
+        peak_stress_ratio_sd=_interpolated(sd, load.sigma3_kpa) if sd else None,
+        asked_stress_ratio=load.sigma1_max_kpa / load.sigma3_kpa,
+        cost_us_per_particle_step=entry["cost_us_per_particle_step"]["mean"],
+        measured_sigma3_kpa=tuple(sorted(cells)),
+    )
+
+
+def estimated_steps(case: ResolvedCase) -> int:
+    """Time steps of the loading (cycles x steps per cycle); the preparation comes on top."""
+    return case.spec.cycles * deck.plan(case.inputs).steps_per_cycle
+
+
+def estimated_hours(case: ResolvedCase, cost_us_per_particle_step: float) -> float:
+    """Loading steps x particles at the measured cost, in hours (one rank)."""
+    return estimated_steps(case) * case.design.particles * cost_us_per_particle_step * 1e-6 / 3600.0
+
+
+def check_case(case: ResolvedCase, table: dict) -> Capacity | None:
+    """Refuse a cyclic case whose peak sigma1/sigma3 its particle model did not carry.
+
+    Returns the capacity (None for a monotonic case, which measures it, or a model the
+    table lacks).
+
+    Raises
+    ------
+    InputError
+        ``loading``, with the asked and the measured ratio, when the case asks more.
+    """
+    if case.spec.loading.monotonic:
+        return None
+    found = capacity(case, table)
+    if found is not None and not found.carried:
+        spread = "" if found.peak_stress_ratio_sd is None else f" +- {found.peak_stress_ratio_sd:.2f}"
+        raise InputError("loading", f"peak sigma1/sigma3 {found.asked_stress_ratio:.2f} exceeds what {found.model} "
+                         f"carried at sigma3 {found.sigma3_kpa:g} kPa in monotonic compression: "
+                         f"{found.peak_stress_ratio:.2f}{spread} (docs/capacity.md; --force runs it anyway)",
+                         f"sigma1/sigma3 <= {found.peak_stress_ratio:.2f} for this particle model")
+    return found
+
+
+def describe(case: ResolvedCase, table: dict) -> list[str]:
+    """What ``srmgen generate`` says about a case: its model's capacity, the cost, the resolution."""
+    found = capacity(case, table)
+    design = case.design
+    largest_mm = max(c.diameter_mm for c in design.classes)
+    lines = []
+    if case.spec.loading.monotonic:
+        lines.append("capacity: a monotonic compression measures it (docs/capacity.md)")
+    elif not table:
+        lines.append("capacity: not measured on this checkout (benchmarks/bench_capacity.py writes "
+                     "srmgen/data/capacity.json)")
+    elif found is None:
+        lines.append(f"capacity: not measured for this particle model (effects: {', '.join(case.spec.effects)}; "
+                     "docs/capacity.md)")
+    else:
+        lines.append(f"capacity: {found.model} carried sigma1/sigma3 {found.peak_stress_ratio:.2f} at sigma3 "
+                     f"{found.sigma3_kpa:g} kPa (measured at {', '.join(f'{s:g}' for s in found.measured_sigma3_kpa)}"
+                     f" kPa); this case asks {found.asked_stress_ratio:.2f}")
+    steps = estimated_steps(case)
+    cost = found.cost_us_per_particle_step if found else _any_cost(table)
+    hours = "" if cost is None else (f" at {cost:.3g} us per particle-step (measured) = "
+                                     f"{estimated_hours(case, cost):.3g} h on one rank")
+    lines.append(f"estimated cost: {steps:,} loading steps x {design.particles:,} particles{hours}, "
+                 "preparation not included")
+    lines.append(f"specimen-to-largest-particle ratio: {case.spec.diameter_mm / largest_mm:.3g} "
+                 f"(diameter {case.spec.diameter_mm:g} mm, largest particle {largest_mm:.3g} mm)")
+    return lines
+
+
+def _any_cost(table: dict) -> float | None:
+    """The plain sphere model's cost per particle-step when the case's own model is not measured."""
+    entry = table.get("models", {}).get(model_name(0.0))
+    return entry["cost_us_per_particle_step"]["mean"] if entry else None

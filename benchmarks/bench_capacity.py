@@ -25,7 +25,7 @@ so a seed's specimens are the same packing for every mu_r.
         [--mu-r 0 0.05 0.1 0.2 0.4] [--seeds 1 2] [--strain-percent 12] [--cell periodic]
         [--out runs/capacity] [--table srmgen/data/capacity.json]
 
-Run folders are kept under ``--out`` (``<model>_s3_<kPa>_seed<k>``) and reused when they hold a
+Run folders are kept under ``--out`` (``spheres|rr<mu_r>_s3_<kPa>_seed<k>``) and reused when they hold a
 metrics.json, so a rerun only adds what is missing.
 """
 from __future__ import annotations
@@ -50,6 +50,8 @@ from srmgen.resolve import inertial_number, resolve  # noqa: E402
 from srmgen.run import run  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
 
+#: A rate surely quasi-static, to resolve the case before its rate is known.
+PROBE_RATE_PER_S = 1e-4
 FIGURES = ("peak_stress_ratio", "residual_stress_ratio", "peak_friction_angle_deg", "residual_friction_angle_deg",
            "axial_strain_at_peak", "dilatancy_angle_at_peak_deg")
 
@@ -58,20 +60,21 @@ def case_file(root: Path, mu_r: float, sigma3_kpa: float, seed: int, args) -> Pa
     """The smoke case as a monotonic compression of one model, sigma3 and seed, at the chosen rate."""
     data = tomllib.loads((ROOT / "decks" / "smoke.toml").read_text())
     del data["cycles"]
-    name = f"{capacity.model_name(mu_r).replace('=', '')}_s3_{sigma3_kpa:g}_seed{seed}"
+    model = "spheres" if mu_r == 0 else f"rr{mu_r:g}"          # case names are plain (no space, no '=')
+    name = f"{model}_s3_{sigma3_kpa:g}_seed{seed}"
     data.update(name=name, seed=seed)
     data["material"]["gradation"] = str(ROOT / "decks" / data["material"]["gradation"])
     data["specimen"]["cell"] = args.cell
     data["loading"] = {"kind": "monotonic", "confining_kpa": sigma3_kpa,
-                       "axial_strain_percent": args.strain_percent, "strain_rate_per_s": args.max_rate}
+                       "axial_strain_percent": args.strain_percent, "strain_rate_per_s": PROBE_RATE_PER_S}
     if mu_r > 0:
         data["effects"] = ["rolling_resistance"]
         data["effect_parameters"] = {"rolling_resistance": {"coefficient": mu_r}}
     path = root / f"{name}.toml"
     path.write_text(tomli_w.dumps(data))
-    # the rate that gives the target inertial number for these particles and sigma3
+    # the rate that gives the target inertial number (proportional to the rate) for these particles
     i_number = inertial_number(resolve(load_spec(path)).inputs)
-    rate = min(args.max_rate, args.max_rate * args.inertial_number / i_number)
+    rate = min(args.max_rate, PROBE_RATE_PER_S * args.inertial_number / i_number)
     data["loading"]["strain_rate_per_s"] = float(f"{rate:.3g}")
     path.write_text(tomli_w.dumps(data))
     return path

@@ -149,12 +149,17 @@ def describe(case: ResolvedCase, table: dict) -> list[str]:
     steps = estimated_steps(case)
     cost = found.cost_us_per_particle_step if found else _any_cost(table)
     hours = "" if cost is None else (f" at {cost:.3g} us per particle-step (measured) = "
-                                     f"{estimated_hours(case, cost):.3g} h on one rank")
+                                     f"{_duration(estimated_hours(case, cost))} on one rank")
     lines.append(f"estimated cost: {steps:,} loading steps x {design.particles:,} particles{hours}, "
                  "preparation not included")
     lines.append(f"specimen-to-largest-particle ratio: {case.spec.diameter_mm / largest_mm:.3g} "
                  f"(diameter {case.spec.diameter_mm:g} mm, largest particle {largest_mm:.3g} mm)")
     return lines
+
+
+def _duration(hours: float) -> str:
+    """Hours, with days beside them when it is more than two days (a run that needs planning)."""
+    return f"{hours:.3g} h" + (f" ({hours / 24:.3g} days)" if hours > 48 else "")
 
 
 def _any_cost(table: dict) -> float | None:

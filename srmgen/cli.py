@@ -197,10 +197,21 @@ def cmd_contact(args) -> int:
 
 
 def cmd_generate(args) -> int:
+    from . import capacity
     from .generate import generate
+    from .resolve import resolve
+    from .spec import load_spec
 
+    # the capacity check and the cost estimate are the command's, not the library's: `run`,
+    # sweeps and diagnoses generate study cases that are meant to show a failure
+    case = resolve(load_spec(args.case))
+    table = capacity.read_table()
+    if not args.force:
+        capacity.check_case(case, table)
     folder = generate(args.case, out=args.out)
     print(folder)
+    for line in capacity.describe(case, table):
+        print(f"srmgen: {line}", file=sys.stderr)
     return 0
 
 
@@ -509,6 +520,8 @@ def build_parser() -> Parser:
     p = sub.add_parser("generate", help="write a run folder (deck, meshes, manifest) from a case spec")
     p.add_argument("case", help="case spec (.toml)")
     p.add_argument("--out", help="run folder to create (default: runs/<name>-<time>)")
+    p.add_argument("--force", action="store_true",
+                   help="generate a case that asks more sigma1/sigma3 than its particle model carried")
     p.set_defaults(func=cmd_generate)
 
     p = sub.add_parser("run", help="run a case or a generated run folder in LIGGGHTS")

@@ -44,6 +44,7 @@ import tomli_w
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from post import strength  # noqa: E402
 from post.rundir import write_metrics  # noqa: E402
 from srmgen import capacity, runfolder  # noqa: E402
 from srmgen.resolve import inertial_number, resolve  # noqa: E402
@@ -86,13 +87,16 @@ def measure(case: Path, folder: Path, np: int) -> dict:
         run(case, np=np, out=folder, show_progress=False, timeout_s=7200)
         write_metrics(folder)
     summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
-    metrics = runfolder.read_json(folder / runfolder.METRICS_FILE)
+    # from the history, not the folder's metrics.json: a reused folder gets today's post.strength
+    figures = strength.from_history(runfolder.read_history(folder / runfolder.HISTORY_FILE)).to_dict()
     spec = runfolder.read_spec(folder)
-    return {"folder": folder.name, "status": summary["status"], "failure": summary.get("failure", ""),
+    created = runfolder.read_json(folder / runfolder.MANIFEST_FILE)["created"]
+    return {"folder": folder.name, "created": created, "status": summary["status"],
+            "failure": summary.get("failure", ""),
             "seed": spec.seed, "strain_rate_per_s": spec.loading.strain_rate_per_s,
             "particles": summary["particles"], "wall_time_s": summary["wall_time_s"],
             "loop_time_s": summary["loop_time_s"], "particle_steps_per_s": summary["particle_steps_per_s"],
-            "sigma3_error_max": summary["sigma3_error_max"], **(metrics.get("strength") or {})}
+            "sigma3_error_max": summary["sigma3_error_max"], **figures}
 
 
 def spread(values: list[float]) -> dict:
@@ -104,13 +108,17 @@ def table(rows: list[dict], provenance: dict) -> dict:
     """The capacity table of the complete runs (see the module docstring)."""
     models: dict = {}
     for row in rows:
-        if row["status"] != "complete" or "peak_stress_ratio" not in row:
+        if row["status"] != "complete":
             continue
         entry = models.setdefault(row["model"], {"mu_r": row["mu_r"], "sigma3_kpa": {}, "_cost": []})
         entry["_cost"].append(1e6 / row["particle_steps_per_s"])
-        cell = entry["sigma3_kpa"].setdefault(f"{row['sigma3_kpa']:g}", {key: {} for key in FIGURES})
+        cell = entry["sigma3_kpa"].setdefault(f"{row['sigma3_kpa']:g}", {
+            **{key: {} for key in FIGURES}, "runs_with_a_peak": 0, "runs_at_critical_state": 0})
         for key in FIGURES:
             cell[key][str(row["seed"])] = row[key]
+        # a peak at the test's end is a lower bound; a residual off constant volume is no critical state
+        cell["runs_with_a_peak"] += row["peak_reached"]
+        cell["runs_at_critical_state"] += row["critical_state_reached"]
     for entry in models.values():
         costs = entry.pop("_cost")
         entry["cost_us_per_particle_step"] = spread(costs)
@@ -119,6 +127,29 @@ def table(rows: list[dict], provenance: dict) -> dict:
                 by_seed = cell[key]
                 cell[key] = {**spread(list(by_seed.values())), "by_seed": by_seed}
     return {"provenance": provenance, "models": models, "runs": rows}
+
+
+def markdown(capacity_table: dict) -> str:
+    """The table as docs/capacity.md shows it: per model and sigma3, mean +- sd (n) of the figures."""
+    def cell(figure: dict, fmt: str) -> str:
+        sd = "" if figure["sd"] is None else f" +- {figure['sd']:{fmt}}"
+        return f"{figure['mean']:{fmt}}{sd} ({figure['n']})"
+
+    lines = ["| model | sigma3 (kPa) | peak s1/s3 | residual s1/s3 | peak phi (deg) | residual phi (deg) | "
+             "strain at peak (%) | psi at peak (deg) | runs with a peak / at critical state | us per particle-step |",
+             "|" + " --- |" * 10]
+    for name, entry in sorted(capacity_table["models"].items(), key=lambda item: item[1]["mu_r"]):
+        for sigma3, figures in sorted(entry["sigma3_kpa"].items(), key=lambda item: float(item[0])):
+            strain = {**figures["axial_strain_at_peak"]}
+            strain.update(mean=100 * strain["mean"], sd=None if strain["sd"] is None else 100 * strain["sd"])
+            lines.append(f"| {name} | {sigma3} | {cell(figures['peak_stress_ratio'], '.3f')} | "
+                         f"{cell(figures['residual_stress_ratio'], '.3f')} | "
+                         f"{cell(figures['peak_friction_angle_deg'], '.1f')} | "
+                         f"{cell(figures['residual_friction_angle_deg'], '.1f')} | {cell(strain, '.1f')} | "
+                         f"{cell(figures['dilatancy_angle_at_peak_deg'], '.1f')} | "
+                         f"{figures['runs_with_a_peak']} / {figures['runs_at_critical_state']} | "
+                         f"{cell(entry['cost_us_per_particle_step'], '.3f')} |")
+    return "\n".join(lines)
 
 
 def main(argv=None) -> int:
@@ -159,6 +190,7 @@ def main(argv=None) -> int:
                       flush=True)
                 args.table.parent.mkdir(parents=True, exist_ok=True)
                 args.table.write_text(json.dumps(table(rows, provenance), indent=1, sort_keys=True) + "\n")
+    print(markdown(table(rows, provenance)))
     return 0
 
 

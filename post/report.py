@@ -216,8 +216,13 @@ def strength_section(values: dict | None, failed: bool) -> str:
         return ""
     note = '<p class="failed-note">From a FAILED run.</p>' if failed else ""
     if not values["critical_state_reached"]:
-        note += (f'<p class="failed-note">Compressed to {100 * values["final_axial_strain"]:.1f} % only: the '
-                 f"residual values are not a critical state ({100 * strength.CRITICAL_STATE_STRAIN:g} % or more is).</p>")
+        note += (f'<p class="failed-note">Not a critical state (compressed {100 * values["final_axial_strain"]:.1f} %, '
+                 f'residual dilatancy {values["residual_dilatancy_angle_deg"]:+.1f}°; one needs '
+                 f"{100 * strength.CRITICAL_STATE_STRAIN:g} % or more at constant volume, "
+                 f"|ψ| ≤ {strength.CRITICAL_DILATANCY_DEG:g}°): the residual values are the end of the test.</p>")
+    if not values["peak_reached"]:
+        note += ('<p class="failed-note">No peak: the stress ratio still rose at the end of the test, so the '
+                 "peak is a lower bound.</p>")
     rows = [("Peak friction angle φ (σ<sub>1</sub>/σ<sub>3</sub>)",
              f"{values['peak_friction_angle_deg']:.2f}° ({values['peak_stress_ratio']:.3f})"),
             ("Axial strain at the peak", _percent(values["axial_strain_at_peak"])),

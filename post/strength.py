@@ -9,7 +9,9 @@ numbers a capacity table needs (docs/capacity.md):
   measured axial (platen) and lateral stresses, and its peak and the axial
   strain at the peak;
 * the residual (critical-state) angle: the mean over the last
-  :data:`RESIDUAL_WINDOW` of axial strain;
+  :data:`RESIDUAL_WINDOW` of axial strain, a critical state only when the
+  strain is long enough and the volume constant there (``critical_state_reached``);
+  a peak that is the test's end (``peak_reached`` false) is only a lower bound;
 * the dilatancy angle from the volumetric strain rate (Schanz & Vermeer
   1996, triaxial compression, compression positive):
   ``sin psi = -d eps_v / (2 d eps_a - d eps_v)``, from a straight-line fit of
@@ -29,9 +31,11 @@ import pandas as pd
 
 #: Axial strain over which the residual (critical-state) values are averaged.
 RESIDUAL_WINDOW = 0.03
-#: Below this final axial strain a granular packing has not reached its critical state: the
-#: residual values are then reported but flagged.
+#: A critical state needs this axial strain at least and a residual window at constant volume
+#: (|residual dilatancy angle| at most CRITICAL_DILATANCY_DEG); otherwise the residual values are
+#: only the end of the test, and flagged so.
 CRITICAL_STATE_STRAIN = 0.10
+CRITICAL_DILATANCY_DEG = 3.0
 #: Running-mean width (axial strain) of the stress ratio before its peak is taken: a few hundred
 #: particles make a noisy curve, and the maximum of noise is biased upward.
 SMOOTHING_WINDOW = 0.005
@@ -52,7 +56,8 @@ class Strength:
     residual_dilatancy_angle_deg: float
     final_axial_strain: float
     final_volumetric_strain: float
-    critical_state_reached: bool           # final axial strain >= CRITICAL_STATE_STRAIN
+    critical_state_reached: bool           # long enough, and at constant volume at the end
+    peak_reached: bool                     # the maximum lies before the residual window (else: still hardening)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -111,14 +116,16 @@ def strength(axial_strain, volumetric_strain, sigma1, sigma3) -> Strength:
     near = np.abs(ea - ea[k]) <= DILATANCY_HALF_WINDOW
     last = ea >= ea[-1] - RESIDUAL_WINDOW
     phi_res = float(np.mean(phi[last]))
+    psi_res = dilatancy_angle_deg(ea[last], ev[last])
     return Strength(
         peak_friction_angle_deg=float(smooth[k]), peak_stress_ratio=stress_ratio(float(smooth[k])),
         axial_strain_at_peak=float(ea[k]),
         residual_friction_angle_deg=phi_res, residual_stress_ratio=stress_ratio(phi_res),
         dilatancy_angle_at_peak_deg=dilatancy_angle_deg(ea[near], ev[near]),
-        residual_dilatancy_angle_deg=dilatancy_angle_deg(ea[last], ev[last]),
+        residual_dilatancy_angle_deg=psi_res,
         final_axial_strain=float(ea[-1]), final_volumetric_strain=float(ev[-1]),
-        critical_state_reached=bool(ea[-1] >= CRITICAL_STATE_STRAIN),
+        critical_state_reached=bool(ea[-1] >= CRITICAL_STATE_STRAIN and abs(psi_res) <= CRITICAL_DILATANCY_DEG),
+        peak_reached=bool(ea[k] < ea[-1] - RESIDUAL_WINDOW),
     )
 
 

@@ -45,12 +45,18 @@ def test_peak_residual_and_dilatancy_of_a_constructed_path():
     assert result.residual_stress_ratio == pytest.approx(2.5, rel=1e-9)
     assert result.dilatancy_angle_at_peak_deg == pytest.approx(math.degrees(math.asin(0.6 / 2.6)), rel=1e-6)
     assert result.residual_dilatancy_angle_deg == pytest.approx(0.0, abs=1e-9)
-    assert result.critical_state_reached and result.final_axial_strain == pytest.approx(0.15)
+    assert result.critical_state_reached and result.peak_reached
+    assert result.final_axial_strain == pytest.approx(0.15)
 
 
 def test_a_short_compression_is_flagged_and_a_degenerate_one_refused():
     ea = np.linspace(0.0, 0.03, 31)
     short = strength.strength(ea, np.zeros_like(ea), 2e5 + 1e6 * ea, np.full_like(ea, 1e5))
-    assert not short.critical_state_reached
+    assert not short.critical_state_reached and not short.peak_reached      # still hardening at the end
+    # long enough, but still dilating at the end: no critical state either
+    long = np.linspace(0.0, 0.12, 121)
+    dilating = strength.strength(long, -0.3 * long, np.full_like(long, 3e5), np.full_like(long, 1e5))
+    assert dilating.residual_dilatancy_angle_deg > strength.CRITICAL_DILATANCY_DEG
+    assert not dilating.critical_state_reached
     with pytest.raises(ValueError):
         strength.strength([0.0, 0.0, 0.0], [0.0] * 3, [1.0] * 3, [1.0] * 3)

@@ -39,6 +39,7 @@ class Capacity:
     asked_stress_ratio: float             # the case's sigma1_max / sigma3
     cost_us_per_particle_step: float
     measured_sigma3_kpa: tuple[float, ...]
+    cell: str                             # the cell the table was measured in
 
     @property
     def carried(self) -> bool:
@@ -81,17 +82,17 @@ def capacity(case: ResolvedCase, table: dict) -> Capacity | None:
     entry = table.get("models", {}).get(model) if model else None
     if not entry or not entry["sigma3_kpa"]:
         return None
-    cells = {float(k): v for k, v in entry["sigma3_kpa"].items()}
+    by_sigma3 = {float(k): v for k, v in entry["sigma3_kpa"].items()}
     load = case.spec.loading
-    sd = {k: v["peak_stress_ratio"]["sd"] for k, v in cells.items() if v["peak_stress_ratio"]["sd"] is not None}
+    sd = {k: v["peak_stress_ratio"]["sd"] for k, v in by_sigma3.items() if v["peak_stress_ratio"]["sd"] is not None}
     return Capacity(
         model=model, sigma3_kpa=load.sigma3_kpa,
-        peak_stress_ratio=_interpolated({k: v["peak_stress_ratio"]["mean"] for k, v in cells.items()},
+        peak_stress_ratio=_interpolated({k: v["peak_stress_ratio"]["mean"] for k, v in by_sigma3.items()},
                                         load.sigma3_kpa),
         peak_stress_ratio_sd=_interpolated(sd, load.sigma3_kpa) if sd else None,
         asked_stress_ratio=load.sigma1_max_kpa / load.sigma3_kpa,
         cost_us_per_particle_step=entry["cost_us_per_particle_step"]["mean"],
-        measured_sigma3_kpa=tuple(sorted(cells)),
+        measured_sigma3_kpa=tuple(sorted(by_sigma3)), cell=table.get("provenance", {}).get("cell", "?"),
     )
 
 
@@ -122,7 +123,7 @@ def check_case(case: ResolvedCase, table: dict) -> Capacity | None:
     if found is not None and not found.carried:
         spread = "" if found.peak_stress_ratio_sd is None else f" +- {found.peak_stress_ratio_sd:.2f}"
         raise InputError("loading", f"peak sigma1/sigma3 {found.asked_stress_ratio:.2f} exceeds what {found.model} "
-                         f"carried at sigma3 {found.sigma3_kpa:g} kPa in monotonic compression: "
+                         f"carried at sigma3 {found.sigma3_kpa:g} kPa in monotonic compression ({found.cell} cell): "
                          f"{found.peak_stress_ratio:.2f}{spread} (docs/capacity.md; --force runs it anyway)",
                          f"sigma1/sigma3 <= {found.peak_stress_ratio:.2f} for this particle model")
     return found
@@ -145,7 +146,7 @@ def describe(case: ResolvedCase, table: dict) -> list[str]:
     else:
         lines.append(f"capacity: {found.model} carried sigma1/sigma3 {found.peak_stress_ratio:.2f} at sigma3 "
                      f"{found.sigma3_kpa:g} kPa (measured at {', '.join(f'{s:g}' for s in found.measured_sigma3_kpa)}"
-                     f" kPa); this case asks {found.asked_stress_ratio:.2f}")
+                     f" kPa, {found.cell} cell); this case asks {found.asked_stress_ratio:.2f}")
     steps = estimated_steps(case)
     cost = found.cost_us_per_particle_step if found else _any_cost(table)
     hours = "" if cost is None else (f" at {cost:.3g} us per particle-step (measured) = "

@@ -242,14 +242,24 @@ def cmd_contact(args) -> int:
 
 
 def cmd_generate(args) -> int:
-    from . import runfolder
+    from . import capacity, runfolder
     from .generate import generate
+    from .resolve import resolve
+    from .spec import load_spec
 
+    # the capacity check and the cost estimate are the command's, not the library's: `run`,
+    # sweeps and diagnoses generate study cases that are meant to show a failure
+    case = resolve(load_spec(args.case))
+    table = capacity.read_table()
+    if not args.force:
+        capacity.check_case(case, table)
     folder = generate(args.case, out=args.out)
     if args.json:
         _print_json({"run_dir": str(folder), **runfolder.read_json(folder / runfolder.MANIFEST_FILE)})
     else:
         print(folder)
+    for line in capacity.describe(case, table):
+        print(f"srmgen: {line}", file=sys.stderr)
     return 0
 
 
@@ -632,6 +642,9 @@ def build_parser() -> Parser:
                  "srmgen generate decks/smoke.toml --out runs/smoke-1", cmd_generate)
     p.add_argument("case", help="case spec (.toml)")
     p.add_argument("--out", help="run folder to create (default: runs/<name>-<time>)")
+    p.add_argument("--force", action="store_true",
+                   help="generate a case that asks more sigma1/sigma3 than its particle model carried "
+                        "(default: refused, exit 2)")
     _json_option(p)
 
     p = _command(sub, "run", "run a case or a generated run folder in LIGGGHTS",

@@ -20,7 +20,7 @@ LAYERS = {
         "srmgen.spec", "srmgen.runfolder", "srmgen.effects"],
     1: ["srmgen.contact", "srmgen.porosity", "srmgen.specimen", "srmgen.timestep", "srmgen.walls",
         "srmgen.multisphere", "srmgen.shapes", "srmgen.deck", "srmgen.periodic", *EFFECT_MODULES, "srmgen.resolve",
-        "srmgen.liggghts"],
+        "srmgen.liggghts", "srmgen.capacity"],
     2: ["srmgen.generate", "srmgen.assess", "srmgen.run", "srmgen.doctor", "srmgen.diff"],
     3: ["post", "srmgen.results"],
     4: ["srmgen.ensemble", "srmgen.sweep", "srmgen.diagnose", "srmgen.calibrate", "srmgen.loop"],

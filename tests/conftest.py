@@ -32,6 +32,24 @@ def repo() -> Path:
 
 
 @pytest.fixture(scope="session")
+def case_from_deck():
+    """``make(root, deck, name, edit)``: ``decks/<deck>`` renamed, its gradation made absolute, changed in
+    place by ``edit(data)``, written as ``root/<name>.toml``; returns that path."""
+    import tomli_w
+
+    def make(root: Path, deck: str, name: str, edit) -> Path:
+        data = tomllib.loads((REPO / "decks" / deck).read_text())
+        data["name"] = name
+        data["material"]["gradation"] = str(REPO / "decks" / data["material"]["gradation"])
+        edit(data)
+        case = root / f"{name}.toml"
+        case.write_text(tomli_w.dumps(data))
+        return case
+
+    return make
+
+
+@pytest.fixture(scope="session")
 def smoke_run(tmp_path_factory) -> Path:
     """One real end-to-end run of ``decks/smoke.toml`` on two ranks, shared by the suite."""
     from srmgen.run import run

@@ -4,12 +4,10 @@ in metrics.json and the report (post.strength)."""
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-import tomli_w
 
 from post.report import write_report
 from post.rundir import write_metrics
@@ -19,7 +17,6 @@ from srmgen.assess import TOLERANCE
 from srmgen.run import run
 from srmgen.runfolder import read_history
 
-REPO = Path(__file__).resolve().parent.parent
 STRAIN_PERCENT = 3.0
 RATE_PER_S = 0.2
 SIGMA3_KPA = 50.0
@@ -27,25 +24,19 @@ SIGMA3_KPA = 50.0
 pytestmark = pytest.mark.liggghts
 
 
-def monotonic_case(root: Path, cell: str = "periodic") -> Path:
+def monotonic_edit(data: dict) -> None:
     """decks/smoke.toml as a monotonic compression (no cycles key: the stages follow from the strain)."""
-    data = tomllib.loads((REPO / "decks" / "smoke.toml").read_text())
     del data["cycles"]
-    data.update(name=f"monotonic_{cell}")
-    data["material"]["gradation"] = str(REPO / "decks" / data["material"]["gradation"])
     data["loading"] = {"kind": "monotonic", "confining_kpa": SIGMA3_KPA, "axial_strain_percent": STRAIN_PERCENT,
                        "strain_rate_per_s": RATE_PER_S}
-    data["specimen"]["cell"] = cell
-    case = root / f"monotonic_{cell}.toml"
-    case.write_text(tomli_w.dumps(data))
-    return case
+    data["specimen"]["cell"] = "periodic"
 
 
 @pytest.fixture(scope="module")
-def monotonic_run(tmp_path_factory) -> Path:
+def monotonic_run(tmp_path_factory, case_from_deck) -> Path:
     """3 % strain at 0.2 /s in three 1 % stages, one rank (about 20 s of LIGGGHTS)."""
     root = tmp_path_factory.mktemp("monotonic")
-    return run(monotonic_case(root), np=1, out=root / "run", show_progress=False, timeout_s=600)
+    return run(case_from_deck(root, "smoke.toml", "monotonic_periodic", monotonic_edit), np=1, out=root / "run", show_progress=False, timeout_s=600)
 
 
 def test_monotonic_run_completes_at_constant_sigma3_and_speed(monotonic_run):

@@ -81,23 +81,25 @@ def read_only(tmp_path):
         yield root, lambda: subprocess.run(["mount", "-o", "remount,ro", str(root)], check=True)
 
 
+def fill_disk(root):
+    """Write ``root/filler`` until the filesystem under ``root`` has no free page left."""
+    fd = os.open(root / "filler", os.O_WRONLY | os.O_CREAT | os.O_APPEND)
+    try:
+        while True:
+            os.write(fd, b"\0" * 65536)
+    except OSError as exc:
+        assert exc.errno == errno.ENOSPC
+    finally:
+        os.close(fd)
+
+
 @pytest.fixture
 def full(tmp_path):
     """``(directory holding keep.txt, spoil)``: ``spoil()`` uses up its filesystem's last free page."""
     with tmpfs(tmp_path / "full", "1m") as root:
         (root / "keep.txt").write_text("kept\n")
 
-        def fill():
-            fd = os.open(root / "filler", os.O_WRONLY | os.O_CREAT | os.O_APPEND)
-            try:
-                while True:
-                    os.write(fd, b"\0" * 65536)
-            except OSError as exc:
-                assert exc.errno == errno.ENOSPC
-            finally:
-                os.close(fd)
-
-        yield root, fill
+        yield root, lambda: fill_disk(root)
 
 
 FAULTS = [("read_only", "Read-only file system" if IS_ROOT else "Permission denied"),
@@ -179,14 +181,7 @@ def test_post_on_a_full_disk_leaves_the_folder_as_it_was(smoke_run, tmp_path):
     with tmpfs(tmp_path / "small", "8m") as root:
         folder = root / "run"
         shutil.copytree(smoke_run, folder, ignore=shutil.ignore_patterns("restart", "report", "metrics.json"))
-        fd = os.open(root / "filler", os.O_WRONLY | os.O_CREAT | os.O_APPEND)
-        try:
-            while True:
-                os.write(fd, b"\0" * 65536)
-        except OSError as exc:
-            assert exc.errno == errno.ENOSPC
-        finally:
-            os.close(fd)
+        fill_disk(root)
         # room for the first pictures, not for all of them
         os.truncate(root / "filler", os.path.getsize(root / "filler") - 300_000)
         before = snapshot(folder)

@@ -6,12 +6,10 @@ import json
 import shutil
 import subprocess
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
-import tomli_w
 
 from post.rundir import compute
 from srmgen import periodic, runfolder
@@ -19,27 +17,21 @@ from srmgen.assess import TOLERANCE
 from srmgen.runfolder import read_history
 from srmgen.run import resume, run
 
-REPO = Path(__file__).resolve().parent.parent
 CYCLES = 2
 
 pytestmark = pytest.mark.liggghts
 
 
-def periodic_case(root: Path, name: str = "periodic_smoke") -> Path:
-    data = tomllib.loads((REPO / "decks" / "diagnose_smoke.toml").read_text())
-    data.update(name=name, cycles=CYCLES)
-    data["material"]["gradation"] = str(REPO / "decks" / data["material"]["gradation"])
+def periodic_edit(data: dict) -> None:
+    data.update(cycles=CYCLES)
     data["specimen"]["cell"] = "periodic"
-    case = root / f"{name}.toml"
-    case.write_text(tomli_w.dumps(data))
-    return case
 
 
 @pytest.fixture(scope="module")
-def periodic_run(tmp_path_factory) -> Path:
+def periodic_run(tmp_path_factory, case_from_deck) -> Path:
     """decks/diagnose_smoke.toml in the periodic cell, two cycles on one rank."""
     root = tmp_path_factory.mktemp("periodic")
-    return run(periodic_case(root), np=1, out=root / "run", show_progress=False, timeout_s=600)
+    return run(case_from_deck(root, "diagnose_smoke.toml", "periodic_smoke", periodic_edit), np=1, out=root / "run", show_progress=False, timeout_s=600)
 
 
 def test_periodic_run_completes_with_sigma3_held(periodic_run):
@@ -111,10 +103,11 @@ def test_resume_of_a_periodic_run_from_a_cycle_restart(periodic_run, tmp_path):
     assert summary["sigma3_error_max"] < TOLERANCE
 
 
-def test_platen_made_anew_after_a_cycle_keeps_the_run_going(tmp_path, monkeypatch):
+def test_platen_made_anew_after_a_cycle_keeps_the_run_going(tmp_path, monkeypatch, case_from_deck):
     """With no drift allowed the platen is made anew after cycle 1 as well (a restart within the run)."""
     monkeypatch.setattr(periodic, "REFIT_TOLERANCE", 0.0)
-    folder = run(periodic_case(tmp_path, "refit"), np=1, out=tmp_path / "run", show_progress=False, timeout_s=600)
+    case = case_from_deck(tmp_path, "diagnose_smoke.toml", "refit", periodic_edit)
+    folder = run(case, np=1, out=tmp_path / "run", show_progress=False, timeout_s=600)
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["status"] == "complete", summary["failure"]
     screen = (folder / "screen.txt").read_text()

@@ -234,7 +234,23 @@ def volumetric_strain(volume) -> np.ndarray:
     return (v[0] - v) / v[0]
 
 
-def cycle_strains(time_s, strain, stress, frequency_hz: float, t0_s: float = 0.0) -> pd.DataFrame:
+def cycle_index(time_s, frequency_hz: float, t0_s: float = 0.0) -> np.ndarray:
+    """Load cycle (1-based) of each sample: cycle k spans ``t0 + (k-1)/f <= t < t0 + k/f``.
+
+    Samples before ``t0`` get 0 or less.
+    """
+    t = np.asarray(time_s, dtype=float)
+    return np.floor((t - t0_s) * frequency_hz).astype(np.int64) + 1
+
+
+def complete_cycles(t_end_s: float, frequency_hz: float, t0_s: float = 0.0) -> int:
+    """How many cycles a record that reaches ``t_end_s`` holds completely."""
+    # 1e-9: a record ending exactly on a cycle boundary (up to rounding) holds that cycle
+    return int(np.floor((t_end_s - t0_s) * frequency_hz + 1e-9))
+
+
+def cycle_strains(time_s, strain, stress, frequency_hz: float, t0_s: float = 0.0,
+                  t_end_s: float | None = None) -> pd.DataFrame:
     """Cumulative plastic and resilient strain per load cycle.
 
     Cycle k (1-based) spans ``t0 + (k-1)/f <= t < t0 + k/f``. Its plastic
@@ -251,6 +267,10 @@ def cycle_strains(time_s, strain, stress, frequency_hz: float, t0_s: float = 0.0
         Loading frequency.
     t0_s : float
         Start of the first cycle.
+    t_end_s : float, optional
+        Time the record reaches (default: its last sample). A record sampled
+        at intervals ends up to one interval before the end of its last
+        cycle; passing the true end keeps that cycle.
 
     Returns
     -------
@@ -258,11 +278,11 @@ def cycle_strains(time_s, strain, stress, frequency_hz: float, t0_s: float = 0.0
         ``N``, ``plastic_strain``, ``resilient_strain``, ``stress_min``, ``stress_max``.
     """
     t = np.asarray(time_s, dtype=float)
-    frame = pd.DataFrame({"cycle": np.floor((t - t0_s) * frequency_hz).astype(np.int64) + 1,
+    frame = pd.DataFrame({"cycle": cycle_index(t, frequency_hz, t0_s),
                           "strain": np.asarray(strain, dtype=float),
                           "stress": np.asarray(stress, dtype=float)})
     frame = frame[frame["cycle"] >= 1]
-    complete = int(np.floor((t[-1] - t0_s) * frequency_hz + 1e-9))
+    complete = complete_cycles(t[-1] if t_end_s is None else t_end_s, frequency_hz, t0_s)
     frame = frame[frame["cycle"] <= complete]
     groups = frame.groupby("cycle", sort=True)
     at_min = frame.loc[groups["stress"].idxmin()]

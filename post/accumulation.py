@@ -143,6 +143,10 @@ class AccumulationFit:
     noise_sd : float
         Scatter of a run about its own curve: for replicates the root mean of
         the replicates' residual variances, else the run's.
+    walk_sd : float
+        Random-walk part of that scatter, per sqrt(cycle): a run's strain
+        wanders from its curve by steps of this sd each cycle (see
+        :func:`random_walk_sd`); for replicates the root mean of theirs.
     autocorrelation : float
         Lag-1 autocorrelation of the residuals within each run.
     inflation : float
@@ -169,6 +173,7 @@ class AccumulationFit:
     n_runs: int
     rss: float
     noise_sd: float
+    walk_sd: float
     autocorrelation: float
     inflation: float
     at_bound: bool
@@ -199,7 +204,7 @@ class AccumulationFit:
     def to_json(self) -> dict:
         """Plain JSON (NaN -> None): parameters, spreads, the criteria, the replicates' parameters."""
         keys = ("law", "formula", "parameters", "parameter_mean", "parameter_spread", "aicc", "first_cycle",
-                "last_cycle", "n_points", "n_runs", "rss", "noise_sd", "autocorrelation", "inflation",
+                "last_cycle", "n_points", "n_runs", "rss", "noise_sd", "walk_sd", "autocorrelation", "inflation",
                 "at_bound", "candidates")
         out = {k: getattr(self, k) for k in keys}
         out["limit"] = self.limit
@@ -216,12 +221,14 @@ class Prediction:
     cycles, value, lower, upper : ndarray, shape (m,)
         N, the law's value and the band (fractions).
     sd : ndarray, shape (m,)
-        sqrt(fit_sd^2 + seed_sd^2 + noise_sd^2).
+        sqrt(fit_sd^2 + seed_sd^2 + noise_sd^2 + walk_sd^2).
     fit_sd, seed_sd : ndarray, shape (m,)
         Uncertainty of the pooled curve, and the spread of the replicates'
         curves about it (0 for one run: not known).
     noise_sd : float
         Scatter of a run about its own curve.
+    walk_sd : ndarray, shape (m,)
+        Its random walk since the last fitted cycle (0 up to that cycle).
     dof : ndarray, shape (m,)
         Welch-Satterthwaite degrees of freedom of ``sd``.
     level : float
@@ -236,6 +243,7 @@ class Prediction:
     fit_sd: np.ndarray
     seed_sd: np.ndarray
     noise_sd: float
+    walk_sd: np.ndarray
     dof: np.ndarray
     level: float
     law: str
@@ -337,8 +345,9 @@ def fit(runs, law: str = "auto", first_cycle: float = DEFAULT_FIRST_CYCLE, last_
     replicates = tuple(_fit_points(LAW[law], [d], first_cycle) for d in data)
     table = np.array([[r.parameters[p] for p in LAW[law].parameters] for r in replicates])
     noise = math.sqrt(np.mean([r.noise_sd ** 2 for r in replicates]))
+    walk = math.sqrt(np.mean([r.walk_sd ** 2 for r in replicates]))
     names = LAW[law].parameters
-    return _replace(pooled, replicates=replicates, noise_sd=noise,
+    return _replace(pooled, replicates=replicates, noise_sd=noise, walk_sd=walk,
                     parameter_mean=dict(zip(names, table.mean(axis=0).tolist())),
                     parameter_spread=dict(zip(names, table.std(axis=0, ddof=1).tolist())))
 
@@ -428,7 +437,8 @@ def _fit_points(law: Law, data, first_cycle) -> AccumulationFit:
     theta, at_bound = least_squares(law, n, eps, first_cycle)
     residual = eps - _value(law, n, theta, first_cycle)
     rss = float(residual @ residual)
-    rho = lag_one_autocorrelation([residual[s] for s in _run_slices([len(d[0]) for d in data])])
+    per_run = [residual[s] for s in _run_slices([len(d[0]) for d in data])]
+    rho = lag_one_autocorrelation(per_run)
     inflation = (1 + rho) / (1 - rho) if rho > 0 else 1.0
     cov = _covariance(_jacobian(law, n, theta, first_cycle), rss / (len(n) - p)) * inflation
     names = law.parameters
@@ -436,7 +446,8 @@ def _fit_points(law: Law, data, first_cycle) -> AccumulationFit:
     nan = dict.fromkeys(names, math.nan)
     return AccumulationFit(law.name, law.formula, params, tuple(map(tuple, cov.tolist())), params, nan, (),
                            aicc(rss, len(n), p), float(first_cycle), float(n.max()), len(n), len(data), rss,
-                           math.sqrt(rss / (len(n) - p)), rho, inflation, at_bound)
+                           math.sqrt(rss / (len(n) - p)), random_walk_sd(per_run, [d[0] for d in data]), rho,
+                           inflation, at_bound)
 
 
 def _run_slices(lengths) -> list[slice]:
@@ -458,6 +469,29 @@ def aicc(rss: float, n: int, p: int) -> float:
     return n * math.log(max(rss, 1e-300) / n) + 2 * k + 2 * k * (k + 1) / (n - k - 1)
 
 
+def random_walk_sd(residuals: Sequence[np.ndarray], cycles: Sequence[np.ndarray]) -> float:
+    """Per-cycle step sd q of the random-walk part of residuals = random walk + white noise.
+
+    In that model (a local-level model) the residual's changes
+    d_j = r_j+1 - r_j over dN_j cycles have variance q^2 dN + 2 sigma^2 and
+    lag-1 autocovariance -sigma^2 (sigma the white noise's sd); so, by the
+    method of moments over the changes of every run, sigma^2 =
+    max(0, -gamma_1) and q^2 = max(0, (gamma_0 - 2 sigma^2) / mean dN).
+    White noise alone gives q near 0; a strain that wanders from its curve
+    (each cycle's permanent increment partly random) gives q > 0, and the
+    wander grows as q sqrt(cycles) beyond the fitted range, which no
+    covariance of the curve expresses.
+    """
+    changes = [(np.diff(r), np.diff(n)) for r, n in zip(residuals, cycles) if len(r) > 2]
+    if not changes:
+        return 0.0
+    d = np.concatenate([c for c, _ in changes])
+    lag = np.concatenate([c[:-1] * c[1:] for c, _ in changes])
+    white = max(0.0, -float(lag.mean())) if len(lag) else 0.0
+    steps = float(np.concatenate([dn for _, dn in changes]).mean())
+    return math.sqrt(max(0.0, (float(np.mean(d ** 2)) - 2.0 * white) / steps))
+
+
 def lag_one_autocorrelation(series: Sequence[np.ndarray]) -> float:
     """Lag-1 autocorrelation of residuals, pairs taken within each series only (0 if there are none)."""
     pairs = [(r[:-1], r[1:]) for r in series if len(r) > 2]
@@ -472,7 +506,7 @@ def lag_one_autocorrelation(series: Sequence[np.ndarray]) -> float:
 def predict(fitted: AccumulationFit, cycles, level: float = LEVEL) -> Prediction:
     """The pooled law at ``cycles`` with a ``level`` band for the strain of a run of this test.
 
-    The band is value +- t_q sd, sd^2 = fit_sd^2 + seed_sd^2 + noise_sd^2:
+    The band is value +- t_q sd, sd^2 = fit_sd^2 + seed_sd^2 + noise_sd^2 + walk_sd^2:
 
     * one run: fit_sd^2 = g^T C g (delta method: g the law's gradient in its
       parameters at N, C the fit's covariance, AR(1)-inflated); seed_sd = 0
@@ -484,7 +518,10 @@ def predict(fitted: AccumulationFit, cycles, level: float = LEVEL) -> Prediction
       max(0, S^2 - v) (a method-of-moments random effect). The seeds, not the
       pooled Jacobian, carry this: their offsets are what the pooled fit's
       residuals are not independent of;
-    * noise_sd^2: a run's scatter about its own curve;
+    * noise_sd^2: a run's scatter about its own curve in the fitted range;
+    * walk_sd^2 = q^2 max(0, N - last fitted cycle): the random walk a run's
+      strain makes away from its curve after the fitted range
+      (:func:`random_walk_sd`), which grows with the horizon;
 
     and t_q the Student quantile for Welch-Satterthwaite degrees of freedom
     (R - 1 for the two seed terms together, both being S^2; n - p for the
@@ -522,12 +559,13 @@ def predict(fitted: AccumulationFit, cycles, level: float = LEVEL) -> Prediction
         fit_var, seed_var = _curve_variance(law, fitted, n), np.zeros_like(n)
         curve_dof = resid_dof
     noise_var = fitted.noise_sd ** 2
-    total = fit_var + seed_var + noise_var
-    denominator = (fit_var + seed_var) ** 2 / curve_dof + noise_var ** 2 / resid_dof
+    walk_var = fitted.walk_sd ** 2 * np.maximum(n - fitted.last_cycle, 0.0)
+    total = fit_var + seed_var + noise_var + walk_var
+    denominator = (fit_var + seed_var) ** 2 / curve_dof + (noise_var + walk_var) ** 2 / resid_dof
     dof = np.divide(total ** 2, denominator, out=np.full_like(total, np.inf), where=denominator > 0)
     half = stats.t.ppf(0.5 + level / 2, dof) * np.sqrt(total)
     return Prediction(n, value, value - half, value + half, np.sqrt(total), np.sqrt(fit_var), np.sqrt(seed_var),
-                      fitted.noise_sd, dof, level, fitted.law)
+                      fitted.noise_sd, np.sqrt(walk_var), dof, level, fitted.law)
 
 
 def _curve_variance(law: Law, fitted: AccumulationFit, n) -> np.ndarray:
@@ -541,13 +579,19 @@ def classify(runs, first_cycle: float = DEFAULT_FIRST_CYCLE, last_cycle: float |
     """Plastic shakedown, plastic creep or incremental collapse, from the per-cycle increments.
 
     The increment rate r = (eps_j+1 - eps_j) / (N_j+1 - N_j) of each run,
-    at N = sqrt(N_j N_j+1), is fitted by r = c N^s (weights N_j+1 - N_j,
-    as the variance of a rate over a longer step is smaller); s < -1: the
-    increments sum to a limit (range A, plastic shakedown); -1 <= s <= 0:
-    the strain grows without bound but slower and slower (B, plastic creep);
-    s > 0: it accelerates (C, incremental collapse). The increments of a
-    cumulative strain are close to independent where its values are not,
-    so the interval of s from the fit's covariance is meaningful.
+    at N = sqrt(N_j N_j+1), is fitted by r = c N^s; s < -1: the increments
+    sum to a limit (range A, plastic shakedown); -1 <= s <= 0: the strain
+    grows without bound but slower and slower (B, plastic creep); s > 0: it
+    accelerates (C, incremental collapse).
+
+    Each increment weighs (N_j+1 - N_j) / N: every decade of N counts the
+    same, so the few large increments of the first cycles do not decide
+    alone a slope that is about the long run (unweighted, a fast early
+    settling reads as shakedown while a slow creep goes on). Those weights
+    are not inverse variances, so the interval of s comes from the sandwich
+    (heteroscedasticity-consistent) covariance, times the AR(1) factor of
+    the residuals; the increments of a cumulative strain are close to
+    independent where its values are not, so that interval is meaningful.
 
     When the data reach N = 5000, Werkmeister's own criterion on
     eps(5000) - eps(3000) is given as well (:data:`WERKMEISTER_A_LIMIT`,
@@ -571,17 +615,17 @@ def classify(runs, first_cycle: float = DEFAULT_FIRST_CYCLE, last_cycle: float |
         rates.append(np.diff(eps) / dn)
         mids.append(np.sqrt(n[:-1] * n[1:]))
         steps.append(dn)
-    rate, mid, weight = (np.concatenate(x) if x else np.zeros(0) for x in (rates, mids, steps))
+    rate, mid, step = (np.concatenate(x) if x else np.zeros(0) for x in (rates, mids, steps))
     if len(rate) < 4:
         raise InputError("cycles", f"{len(rate)} increment(s) from cycle {first_cycle:g} on",
                          ">= 4 increments (5 cycles)")
     law = LAW["power"]
+    weight = step / mid
     theta, _ = least_squares(law, mid, rate, first_cycle, weight)
-    residual = (rate - _value(law, mid, theta, first_cycle)) * np.sqrt(weight)
+    residual = rate - _value(law, mid, theta, first_cycle)
     rho = lag_one_autocorrelation([residual[s] for s in _run_slices([len(r) for r in rates])])
     inflation = (1 + rho) / (1 - rho) if rho > 0 else 1.0
-    jacobian = _jacobian(law, mid, theta, first_cycle) * np.sqrt(weight)[:, None]
-    cov = _covariance(jacobian, float(residual @ residual) / (len(rate) - 2)) * inflation
+    cov = sandwich(_jacobian(law, mid, theta, first_cycle), weight, residual) * inflation
     half = stats.t.ppf(0.5 + level / 2, len(rate) - 2) * math.sqrt(max(cov[1, 1], 0.0))
     slope = float(theta[1])
     low, high = slope - half, slope + half
@@ -590,6 +634,17 @@ def classify(runs, first_cycle: float = DEFAULT_FIRST_CYCLE, last_cycle: float |
                      _range_of_slope(low) == _range_of_slope(high), werkmeister,
                      None if werkmeister is None else _werkmeister_range(werkmeister), float(first_cycle),
                      float(mid.max()) if len(mid) else math.nan, len(rate))
+
+
+def sandwich(jacobian, weights, residual) -> np.ndarray:
+    """Heteroscedasticity-consistent covariance of a weighted least-squares fit (HC1).
+
+    B^-1 (sum_i w_i^2 r_i^2 J_i J_i^T) B^-1 n / (n - p), B = sum_i w_i J_i J_i^T.
+    """
+    n, p = jacobian.shape
+    bread = np.linalg.pinv(jacobian.T @ (weights[:, None] * jacobian))
+    meat = (jacobian * ((weights * residual) ** 2)[:, None]).T @ jacobian
+    return bread @ meat @ bread * n / (n - p)
 
 
 def _range_of_slope(s: float) -> str:

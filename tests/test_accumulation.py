@@ -130,7 +130,8 @@ def test_the_band_widens_with_extrapolation_and_with_the_level():
     band = fitted.predict([100.0, 1e3, 1e4, 1e5])
     assert np.all(np.diff(band.upper - band.lower) > 0)
     assert np.all(fitted.predict([1e4], level=0.99).upper > fitted.predict([1e4], level=0.9).upper)
-    np.testing.assert_allclose(band.sd ** 2, band.fit_sd ** 2 + band.seed_sd ** 2 + band.noise_sd ** 2, rtol=1e-12)
+    np.testing.assert_allclose(band.sd ** 2, band.fit_sd ** 2 + band.seed_sd ** 2 + band.noise_sd ** 2
+                               + band.walk_sd ** 2, rtol=1e-12)
 
 
 # ------------------------------------------------------------------ response classes

@@ -36,12 +36,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from post import measurements  # noqa: E402
+from post import accumulation, cyclic, measurements  # noqa: E402
 from post.rundir import METRICS_FILE, RESOLVED_SPEC, compute, to_json  # noqa: E402
 from srmgen import runfolder  # noqa: E402
+from srmgen.assess import HISTORY_FILE, read_history  # noqa: E402
 from srmgen.errors import InputError, require_range  # noqa: E402
 
-QUANTITIES = measurements.QUANTITIES
+#: The quantities of metrics.json's cycle rows (strains and porosity).
+QUANTITIES = measurements.DEFORMATION_QUANTITIES
+#: Every quantity a run is compared in: those and the cyclic ones (:data:`CYCLIC_COLUMNS`).
+ALL_QUANTITIES = measurements.QUANTITIES
 #: Conditions that decide a default match (the specimen size is not one: DEM specimens are scaled down).
 MATCH_CONDITIONS = ("frequency_hz", "sigma3_kpa", "sigma1_min_kpa", "sigma1_max_kpa", "mode",
                     "rock_content_percent", "n0")
@@ -59,7 +63,13 @@ CLEAR_TREND = 0.7
 _RUN_FIELD = "run folder"
 _RUN_ALLOWED = "a complete run folder made by srmgen run"
 _LABELS = {"plastic_axial_strain": "plastic axial strain", "resilient_axial_strain": "resilient axial strain",
-           "volumetric_strain": "volumetric strain", "porosity": "porosity"}
+           "volumetric_strain": "volumetric strain", "porosity": "porosity",
+           "resilient_modulus": "resilient modulus", "damping_ratio": "damping ratio"}
+#: Plotted as: factor from the stored unit, axis unit.
+_SHOWN = {q: (1.0, "MPa") if measurements.STORED_UNIT[q] == "MPa" else (100.0, "%") for q in ALL_QUANTITIES}
+#: The per-cycle columns of :func:`post.cyclic.cycle_table` (and of metrics.json rows that carry them)
+#: behind the cyclic quantities, in the measurement schema's units.
+CYCLIC_COLUMNS = {"resilient_modulus": "resilient_modulus_mpa", "damping_ratio": "damping_ratio"}
 
 
 # ------------------------------------------------------------------ the simulated side
@@ -76,8 +86,9 @@ class Simulation:
         The test conditions in the measurement schema's names
         (:data:`post.measurements.CONDITIONS`); None where the run does not say.
     cycles : pandas.DataFrame
-        One row per processed cycle: ``cycle`` and the :data:`QUANTITIES`
-        (fractions, NaN where the metrics have none, e.g. resilient strain at N = 0).
+        One row per processed cycle: ``cycle`` and the :data:`ALL_QUANTITIES`
+        (fractions, the resilient modulus in MPa; NaN where the run has none,
+        e.g. resilient strain at N = 0).
     """
 
     path: Path
@@ -95,6 +106,9 @@ def simulation(run_dir) -> Simulation:
 
     The metrics come from ``metrics.json`` if the folder was post-processed,
     else from :func:`post.rundir.compute` (a few seconds per run, cached).
+    The resilient modulus and damping ratio come from the metrics' rows
+    where they carry them (:data:`CYCLIC_COLUMNS`), else from the run's
+    ``history.txt`` (:func:`post.cyclic.cycle_table`).
 
     Raises
     ------
@@ -112,10 +126,33 @@ def simulation(run_dir) -> Simulation:
     if not (path / RESOLVED_SPEC).is_file():
         raise InputError(_RUN_FIELD, f"{path / RESOLVED_SPEC} is missing", _RUN_ALLOWED)
     metrics = _metrics(str(path.resolve()), (path / runfolder.STATUS_FILE).stat().st_mtime_ns)
-    rows = [{"cycle": row["cycle"], **{q: row.get(q) for q in QUANTITIES}} for row in metrics["cycles"]]
+    rows = [{"cycle": row["cycle"], **{q: row.get(CYCLIC_COLUMNS.get(q, q)) for q in ALL_QUANTITIES}}
+            for row in metrics["cycles"]]
     if not rows:
         raise InputError(_RUN_FIELD, f"{path} has no processed cycle", _RUN_ALLOWED)
-    return Simulation(path, path.name, run_conditions(path), pd.DataFrame(rows).astype(float))
+    cycles = pd.DataFrame(rows).astype(float)
+    if cycles[list(CYCLIC_COLUMNS)].isna().all().all():
+        cycles = _with_cyclic(cycles, path)
+    return Simulation(path, path.name, run_conditions(path), cycles)
+
+
+def _with_cyclic(cycles: pd.DataFrame, path: Path) -> pd.DataFrame:
+    """``cycles`` with the cyclic quantities from the run's history (NaN for cycles it lacks)."""
+    history = path / HISTORY_FILE
+    if not history.is_file():
+        return cycles
+    frequency = run_conditions(path)["frequency_hz"]
+    table = _cycle_table(str(history.resolve()), history.stat().st_mtime_ns, frequency).set_index("N")
+    out = cycles.copy()
+    for quantity, column in CYCLIC_COLUMNS.items():
+        out[quantity] = out["cycle"].map(table[column]).astype(float)
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _cycle_table(history: str, mtime_ns: int, frequency_hz: float) -> pd.DataFrame:
+    # keyed on the file's time, like _metrics, so a resumed run is read afresh
+    return cyclic.cycle_table(read_history(history), frequency_hz)
 
 
 @functools.lru_cache(maxsize=64)
@@ -140,13 +177,15 @@ def run_conditions(path: Path) -> dict:
 
 
 def synthetic_measurements(run_dir, series_id: str, noise_rel: float = 0.0, seed: int = 0,
-                           quantities=QUANTITIES) -> pd.DataFrame:
+                           quantities=measurements.DEFORMATION_QUANTITIES) -> pd.DataFrame:
     """A run's per-cycle quantities as a measurement table (tidy schema), with noise.
 
     For twin experiments: a model run stands in for a laboratory test. Each
     value gets Gaussian noise of ``noise_rel`` times its magnitude, which is
     also written as its ``uncertainty``. The run's conditions fill the
-    condition columns, so the table matches runs of the same case.
+    condition columns, so the table matches runs of the same case. By
+    default the strains and porosity (the twin experiments' evidence); pass
+    :data:`ALL_QUANTITIES` for the cyclic moduli too.
     """
     require_range("noise_rel", noise_rel, 0.0, 1.0)
     sim = simulation(run_dir)
@@ -158,7 +197,7 @@ def synthetic_measurements(run_dir, series_id: str, noise_rel: float = 0.0, seed
         sd = noise_rel * known[q].abs().to_numpy()
         values = known[q].to_numpy() + rng.normal(0.0, 1.0, len(known)) * sd
         rows.append(pd.DataFrame({"series_id": series_id, "quantity": q, "cycle": known["cycle"].to_numpy(),
-                                  "value": values, "unit": "fraction", "uncertainty": sd}))
+                                  "value": values, "unit": measurements.STORED_UNIT[q], "uncertainty": sd}))
     table = pd.concat(rows, ignore_index=True)
     for name in measurements.CONDITIONS:
         table[name] = sim.conditions.get(name)
@@ -425,7 +464,7 @@ def errors(pairing: Pairing, quantity: str, tolerance: float = DEFAULT_TOLERANCE
     ----------
     pairing : Pairing
     quantity : str
-        One of :data:`QUANTITIES`.
+        One of :data:`ALL_QUANTITIES`.
     tolerance : float
         Relative error allowed (0.10 = 10 %).
 
@@ -464,8 +503,8 @@ def errors(pairing: Pairing, quantity: str, tolerance: float = DEFAULT_TOLERANCE
 
 
 def _measured(pairing: Pairing, quantity: str) -> pd.DataFrame:
-    if quantity not in QUANTITIES:
-        raise InputError("quantity", f"{quantity!r} is unknown", ", ".join(QUANTITIES))
+    if quantity not in ALL_QUANTITIES:
+        raise InputError("quantity", f"{quantity!r} is unknown", ", ".join(ALL_QUANTITIES))
     rows = pairing.measured[pairing.measured["quantity"] == quantity].sort_values("cycle")
     if rows.empty:
         have = sorted(set(pairing.measured["quantity"]))
@@ -542,6 +581,253 @@ def trends(results: list[SeriesError]) -> list[dict]:
     return out
 
 
+# ------------------------------------------------------------------ beyond the simulated cycles
+#: The quantities an accumulation law describes: permanent strains.
+EXTRAPOLATED_QUANTITIES = ("plastic_axial_strain", "volumetric_strain")
+EXTRAPOLATE_CHOICES = accumulation.LAWS + ("auto",)
+EXTRAPOLATED_PHASE = "extrapolated"
+
+
+@dataclass(frozen=True)
+class Extrapolated:
+    """Measured points beyond the simulated cycles against the accumulation law fitted to the runs.
+
+    Attributes
+    ----------
+    series_id, quantity : str
+    runs : tuple of str
+        The run folders fitted: every run paired with the series (seed
+        replicates of one test), fitted together (:func:`post.accumulation.fit`).
+    fit : post.accumulation.AccumulationFit
+    shakedown : post.accumulation.Shakedown or None
+        The runs' response class (None when they have too few cycles for it).
+    points : pandas.DataFrame
+        ``cycle measured predicted lower upper inside residual rel_residual
+        rel_error phase``: residual = law - meas, relative measures as in
+        :func:`errors`, ``lower upper`` the law's band at ``level``.
+    errors : PhaseError
+        Over the points (phase ``extrapolated``); passed as a late phase
+        passes: max relative error <= tolerance.
+    n_measured : int
+        Measured points of the series for this quantity (in the simulated range too).
+    simulated_to : float
+        The last simulated cycle (the points lie beyond it).
+    level, tolerance : float
+    """
+
+    series_id: str
+    quantity: str
+    runs: tuple
+    fit: accumulation.AccumulationFit
+    shakedown: accumulation.Shakedown | None
+    points: pd.DataFrame
+    errors: PhaseError
+    n_measured: int
+    simulated_to: float
+    level: float
+    tolerance: float
+    pairings: tuple = dataclass_field(repr=False, default=())
+
+    @property
+    def run(self) -> str:
+        return "+".join(self.runs)
+
+    @property
+    def in_band(self) -> int:
+        return int(self.points["inside"].sum())
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.errors.passed)
+
+    def points_json(self) -> dict:
+        return {"series_id": self.series_id, "run": self.run, "quantity": self.quantity,
+                "points": _records(self.points)}
+
+    def fit_json(self) -> dict:
+        return {"series_id": self.series_id, "run": self.run, "quantity": self.quantity, "runs": list(self.runs),
+                **self.fit.to_json(), "shakedown": None if self.shakedown is None else self.shakedown.to_json()}
+
+
+def _check_extrapolation(law, first_cycle, level) -> None:
+    if law not in EXTRAPOLATE_CHOICES:
+        raise InputError("extrapolate", f"{law!r} is unknown", ", ".join(EXTRAPOLATE_CHOICES))
+    require_range("first_cycle", first_cycle, 1.0, None)
+    require_range("level", level, 0.0, 1.0, lo_open=True, hi_open=True)
+
+
+def extrapolated_errors(pairings, quantity: str, law: str = "auto", tolerance: float = DEFAULT_TOLERANCE,
+                        first_cycle: float = accumulation.DEFAULT_FIRST_CYCLE,
+                        level: float = accumulation.LEVEL) -> Extrapolated:
+    """The measured ``quantity`` of one series beyond its runs' last cycle against the fitted law.
+
+    Parameters
+    ----------
+    pairings : sequence of Pairing
+        The series' pairings, one per run: the runs are its seed replicates.
+    quantity : str
+        One of :data:`EXTRAPOLATED_QUANTITIES`.
+    law : str
+        One of :data:`EXTRAPOLATE_CHOICES`.
+    tolerance, first_cycle, level : float
+        As for :func:`compare`.
+
+    Raises
+    ------
+    InputError
+        ``quantity`` not extrapolated or not measured; ``measurements.cycle``
+        when no measured cycle lies beyond the runs; ``cycles`` when the
+        runs have too few cycles from ``first_cycle`` on to fit the law.
+    """
+    if quantity not in EXTRAPOLATED_QUANTITIES:
+        raise InputError("quantity", f"{quantity!r} has no accumulation law", ", ".join(EXTRAPOLATED_QUANTITIES))
+    pairings = tuple(pairings)
+    measured = _measured(pairings[0], quantity)
+    runs = [pairing.run.cycles[["cycle", quantity]].dropna() for pairing in pairings]
+    last = max(float(r["cycle"].max()) for r in runs)
+    beyond = measured[measured["cycle"] > last]
+    if beyond.empty:
+        raise InputError("measurements.cycle", f"series {pairings[0].series_id} {quantity}: no measured cycle beyond "
+                         f"the simulated {last:g}", "measured cycles beyond the runs")
+    data = [(r["cycle"].to_numpy(), r[quantity].to_numpy()) for r in runs]
+    fitted = accumulation.fit(data, law, first_cycle)
+    cycles, values = beyond["cycle"].to_numpy(), beyond["value"].to_numpy()
+    band = fitted.predict(cycles, level)
+    points = residual_table(cycles, values, band.value, RELATIVE_FLOOR * np.abs(measured["value"]).max(), -np.inf)
+    points = points.rename(columns={"simulated": "predicted"}).assign(
+        lower=band.lower, upper=band.upper, inside=band.inside(values), phase=EXTRAPOLATED_PHASE)
+    errors = phase_error(points, EXTRAPOLATED_PHASE, tolerance)
+    return Extrapolated(pairings[0].series_id, quantity, tuple(p.run.name for p in pairings), fitted,
+                        _shakedown(data, first_cycle), points, errors, len(measured), last, level, tolerance,
+                        pairings)
+
+
+def _shakedown(data, first_cycle) -> accumulation.Shakedown | None:
+    try:
+        return accumulation.classify(data, first_cycle)
+    except InputError:
+        return None                   # too few cycles for a slope: the fit alone is reported
+
+
+def extrapolate_all(matching, law: str, tolerance: float, first_cycle: float, level: float):
+    """:func:`extrapolated_errors` for every series (its runs together) and extrapolated quantity it measures.
+
+    Returns
+    -------
+    (list of Extrapolated, dict)
+        The comparisons, and ``"series/runs/quantity"`` -> why one was not made.
+    """
+    series = {}
+    for pairing in matching:
+        series.setdefault(pairing.series_id, []).append(pairing)
+    done, why = [], {}
+    for sid, pairings in series.items():
+        runs = "+".join(p.run.name for p in pairings)
+        for quantity in sorted(set(pairings[0].measured["quantity"]) & set(EXTRAPOLATED_QUANTITIES)):
+            try:
+                done.append(extrapolated_errors(pairings, quantity, law, tolerance, first_cycle, level))
+            except InputError as exc:
+                if exc.field not in ("measurements.cycle", "cycles", "law"):
+                    raise
+                why[f"{sid}/{runs}/{quantity}"] = exc.problem
+    return done, why
+
+
+def extrapolated_table(done: list[Extrapolated]) -> pd.DataFrame:
+    """One row per extrapolated comparison (the table's columns, ``extrapolated`` True, and the law's)."""
+    return pd.DataFrame([{"series_id": e.series_id, "run": e.run, "quantity": e.quantity, **e.errors.__dict__,
+                          "n_measured": e.n_measured, "n_usable": len(e.points), "split_cycle": math.nan,
+                          "tolerance": e.tolerance, "extrapolated": True, "law": e.fit.law,
+                          "in_band": e.in_band, "band_level": e.level} for e in done])
+
+
+def extrapolation_statement(done: list[Extrapolated], why: dict, settings: dict) -> str:
+    """The extrapolation in words, apart from the simulated range's verdict."""
+    if not done:
+        reasons = "; ".join(f"{k}: {v}" for k, v in why.items()) or "no series measures a permanent strain"
+        return f"Nothing was extrapolated ({reasons})."
+    sentences = []
+    for e in done:
+        shape = f", {e.shakedown.response} (range {e.shakedown.range})" if e.shakedown else ""
+        sentences.append(
+            f"Beyond the simulated {e.simulated_to:g} cycles (extrapolated, {e.fit.law} law fitted from cycle "
+            f"{e.fit.first_cycle:g} to {e.fit.last_cycle:g} of {e.fit.n_runs} run(s){shape}), the {_LABELS[e.quantity]} "
+            f"of {e.series_id} has {e.in_band} of {len(e.points)} measured points inside the "
+            f"{100 * e.level:g} % band (N {e.points['cycle'].min():g} .. {e.points['cycle'].max():g}); relative error "
+            f"at the last measured cycle {100 * e.errors.last_rel_error:.0f} %, "
+            f"{'within' if e.passed else 'beyond'} the tolerance.")
+    if settings["law"] == "auto":
+        offered = [law for law in accumulation.LAWS if accumulation.OFFERED.get(law)]
+        sentences.append(f"The law is the lowest AICc among those whose band held in the benchmark "
+                         f"({', '.join(offered)}).")
+    if why:
+        sentences.append("Not extrapolated: " + "; ".join(f"{k} ({v})" for k, v in why.items()) + ".")
+    return " ".join(sentences)
+
+
+def extrapolated_lines(comparison: Comparison) -> list[str]:
+    """The extrapolated rows of ``srmgen compare``'s text, under their own heading."""
+    settings = comparison.extrapolation
+    lines = [f"Extrapolated beyond the simulated cycles ({settings['law']}, fitted from cycle "
+             f"{settings['first_cycle']:g}, {100 * settings['level']:g} % band):",
+             f"{'series':<12} {'runs':<34} {'quantity':<24} {'law':<12} {'n':>3} {'in band':>7} {'max rel':>8} "
+             f"{'last rel':>8} {'mean res':>10}  verdict"]
+    for e in comparison.extrapolated:
+        verdict = "pass" if e.passed else "FAIL"
+        lines.append(f"{e.series_id:<12} {e.run:<34} {e.quantity:<24} {e.fit.law:<12} {len(e.points):>3} "
+                     f"{e.in_band:>3}/{len(e.points):<3} {_pct(e.errors.max_rel_error):>8} "
+                     f"{_pct(e.errors.last_rel_error):>8} {_num(e.errors.mean_residual, '+.3g'):>10}  {verdict}")
+    if not comparison.extrapolated:
+        lines.append("  (none)")
+    return lines
+
+
+def _extrapolated_file_name(e: Extrapolated) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{e.series_id}__{e.run}__{e.quantity}__extrapolated") + ".png"
+
+
+def draw_extrapolated(e: Extrapolated, path: Path, log_cycles: bool = True) -> Path:
+    """The runs, the fitted law with its band out to the last measured cycle, and all measured points (%)."""
+    scale, unit = _SHOWN[e.quantity]
+    measured = e.pairings[0].measured[e.pairings[0].measured["quantity"] == e.quantity]
+    lo = max(e.fit.first_cycle, 1.0)
+    cycles = np.geomspace(lo, max(float(measured["cycle"].max()), e.simulated_to), 200)
+    band = e.fit.predict(cycles, e.level)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, gridspec_kw={"height_ratios": [3, 1.4]})
+    for pairing in e.pairings:
+        sim = pairing.run.cycles[["cycle", e.quantity]].dropna()
+        sim = sim[sim["cycle"] > 0] if log_cycles else sim
+        top.plot(sim["cycle"], scale * sim[e.quantity], "-", color="tab:blue", lw=1.2, alpha=0.8)
+    top.plot([], [], "-", color="tab:blue", label=f"simulated ({len(e.pairings)} run(s))")
+    top.fill_between(cycles, scale * band.lower, scale * band.upper, color="tab:orange", alpha=0.25,
+                     label=f"{100 * e.level:g} % band")
+    top.plot(cycles, scale * band.value, "--", color="tab:orange", lw=1.5, label=f"{e.fit.law} law (extrapolated)")
+    inside = measured["cycle"] <= e.simulated_to
+    top.plot(measured["cycle"][inside], scale * measured["value"][inside], "o", mfc="none", color="0.4",
+             label="measured, simulated range")
+    top.plot(e.points["cycle"], scale * e.points["measured"], "o", color="k", label="measured, extrapolated range")
+    top.axvline(e.simulated_to, color="0.6", ls=":", lw=1, label="end of the simulation")
+    bottom.axhline(0, color="0.5", lw=0.8)
+    bottom.fill_between(cycles, scale * (band.lower - band.value), scale * (band.upper - band.value),
+                        color="tab:orange", alpha=0.25)
+    bottom.plot(e.points["cycle"], scale * e.points["residual"], "s", color="tab:red", ms=4)
+    bottom.axvline(e.simulated_to, color="0.6", ls=":", lw=1)
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+        if log_cycles:
+            ax.set_xscale("log")
+    top.set_title(f"{e.series_id}: {_LABELS[e.quantity]}, extrapolated ({e.in_band}/{len(e.points)} in band)")
+    top.set_ylabel(f"{_LABELS[e.quantity].capitalize()} ({unit})")
+    top.legend(frameon=False, fontsize=8)
+    bottom.set_ylabel(f"law - meas ({unit})")
+    bottom.set_xlabel("Number of load cycles N" + (" (log)" if log_cycles else ""))
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 # ------------------------------------------------------------------ the whole comparison
 @dataclass
 class Comparison:
@@ -564,6 +850,15 @@ class Comparison:
     skipped : dict
         ``"series/run/quantity"`` -> why it was not compared (no cycle overlap).
     tolerance : float
+    extrapolation : dict or None
+        With ``extrapolate``: ``law`` (as asked), ``first_cycle``, ``level``;
+        the table then has a column ``extrapolated`` (True on the rows of
+        :attr:`extrapolated`, phase ``extrapolated``). None without.
+    extrapolated : list of Extrapolated
+        The measured points beyond the simulated cycles against the fitted law.
+    not_extrapolated : dict
+        ``"series/runs/quantity"`` -> why no law was compared (too few cycles
+        to fit, no measured point beyond the runs).
     """
 
     table: pd.DataFrame
@@ -574,22 +869,39 @@ class Comparison:
     matching: Matching
     skipped: dict
     tolerance: float
+    extrapolation: dict | None = None
+    extrapolated: list = dataclass_field(default_factory=list)
+    not_extrapolated: dict = dataclass_field(default_factory=dict)
 
     def to_json(self) -> dict:
         """Plain JSON: ``tolerance series statement trends plots pairings unmatched_series
-        unmatched_runs skipped`` (``series``: the table's records; NaN -> null)."""
-        records = self.table.astype(object).where(self.table.notna(), None).to_dict("records")
+        unmatched_runs skipped`` (``series``: the table's records; NaN -> null), and with
+        extrapolation ``extrapolation``: its settings, ``series`` (the extrapolated rows, apart
+        from the simulated range's), ``points``, ``fits`` and ``not_extrapolated``."""
+        simulated = self.table if self.extrapolation is None else self.table[~self.table["extrapolated"]]
         pairings = [{"series_id": p.series_id, "run": p.run.name, "run_dir": str(p.run.path), "how": p.how,
                      "compared": list(p.compared), "differences": {k: list(v) for k, v in p.differences.items()}}
                     for p in self.matching]
-        return to_json({"tolerance": self.tolerance, "series": records, "statement": self.statement,
-                        "trends": self.trends, "plots": [str(p) for p in self.plots], "pairings": pairings,
-                        "unmatched_series": self.matching.unmatched_series,
-                        "unmatched_runs": self.matching.unmatched_runs, "skipped": self.skipped})
+        out = {"tolerance": self.tolerance, "series": _records(simulated), "statement": self.statement,
+               "trends": self.trends, "plots": [str(p) for p in self.plots], "pairings": pairings,
+               "unmatched_series": self.matching.unmatched_series,
+               "unmatched_runs": self.matching.unmatched_runs, "skipped": self.skipped}
+        if self.extrapolation is not None:
+            out["extrapolation"] = {**self.extrapolation,
+                                    "series": _records(self.table[self.table["extrapolated"]]),
+                                    "points": [e.points_json() for e in self.extrapolated],
+                                    "fits": [e.fit_json() for e in self.extrapolated],
+                                    "not_extrapolated": self.not_extrapolated}
+        return to_json(out)
+
+
+def _records(table: pd.DataFrame) -> list[dict]:
+    return table.astype(object).where(table.notna(), None).to_dict("records")
 
 
 def compare(meas_csv, run_dirs, tolerance: float = DEFAULT_TOLERANCE, out_dir=None,
-            series_map: dict | None = None, log_cycles: bool = True) -> Comparison:
+            series_map: dict | None = None, log_cycles: bool = True, extrapolate: str | None = None,
+            first_cycle: float = accumulation.DEFAULT_FIRST_CYCLE, level: float = accumulation.LEVEL) -> Comparison:
     """Compare a measurement CSV with run folders (``srmgen compare``).
 
     Every paired series is compared for each quantity it measures; a
@@ -611,15 +923,28 @@ def compare(meas_csv, run_dirs, tolerance: float = DEFAULT_TOLERANCE, out_dir=No
         {series_id: run_dir}, overriding the match by conditions.
     log_cycles : bool
         Draw N on a log axis (cycle 0 is then left out).
+    extrapolate : str, optional
+        An accumulation law (:data:`post.accumulation.LAWS`) or ``auto``:
+        the measured points beyond the simulated cycles are compared with
+        the law fitted to the runs, with its band (:func:`extrapolated_errors`),
+        apart from the simulated range. None (default): nothing beyond.
+    first_cycle : float
+        First cycle the law is fitted from (the bedding-in before it is left out).
+    level : float
+        Coverage of the law's band.
 
     Raises
     ------
     InputError
         Of :func:`match`; ``run_dirs`` when none is given or no series is
         paired (the reasons listed); ``measurements.cycle`` when no pairing
-        has a measured cycle in its simulated range.
+        has a measured cycle in its simulated range (nor, with
+        ``extrapolate``, beyond it); ``extrapolate``, ``first_cycle``,
+        ``level`` out of their ranges.
     """
     tolerance = require_range("tolerance", tolerance, 0.0, None, lo_open=True)
+    if extrapolate is not None:
+        _check_extrapolation(extrapolate, first_cycle, level)
     table = measurements.load(meas_csv)
     run_dirs = list(run_dirs)
     if not run_dirs and not series_map:
@@ -638,13 +963,23 @@ def compare(meas_csv, run_dirs, tolerance: float = DEFAULT_TOLERANCE, out_dir=No
                 if exc.field != "measurements.cycle":
                     raise
                 skipped[f"{pairing.series_id}/{pairing.run.name}/{quantity}"] = exc.problem
-    if not results:
+    beyond, not_beyond = ([], {}) if extrapolate is None else extrapolate_all(matching, extrapolate, tolerance,
+                                                                              first_cycle, level)
+    if not results and not beyond:
         raise InputError("measurements.cycle", "no paired series has a measured cycle within its simulated "
                          f"cycles ({'; '.join(skipped.values())})", "measured cycles the simulation reached")
     found = trends(results)
     plots = draw_all(results, Path(out_dir), log_cycles) if out_dir is not None else []
-    return Comparison(results_table(results), results, statement(results, found, matching, skipped), found,
-                      plots, matching, skipped, tolerance)
+    text = statement(results, found, matching, skipped)
+    if extrapolate is None:
+        return Comparison(results_table(results), results, text, found, plots, matching, skipped, tolerance)
+    if out_dir is not None:
+        plots += [draw_extrapolated(e, Path(out_dir) / _extrapolated_file_name(e), log_cycles) for e in beyond]
+    table = pd.concat([results_table(results).assign(extrapolated=False), extrapolated_table(beyond)],
+                      ignore_index=True)
+    settings = {"law": extrapolate, "first_cycle": float(first_cycle), "level": float(level)}
+    return Comparison(table, results, f"{text} {extrapolation_statement(beyond, not_beyond, settings)}", found,
+                      plots, matching, skipped, tolerance, settings, beyond, not_beyond)
 
 
 def results_table(results: list[SeriesError]) -> pd.DataFrame:
@@ -731,6 +1066,8 @@ def _names(ids: list[str]) -> str:
 def main_text(comparison: Comparison) -> str:
     """The human output of ``srmgen compare``: one line per table row, then the statement and the plot paths."""
     table = comparison.table
+    if comparison.extrapolation is not None:
+        table = table[~table["extrapolated"]]
     lines = [f"{'series':<12} {'run':<34} {'quantity':<24} {'phase':<5} {'n':>3} {'rmse':>10} {'max rel':>8} "
              f"{'last rel':>8} {'mean res':>10}  verdict"]
     for row in table.itertuples():
@@ -738,6 +1075,8 @@ def main_text(comparison: Comparison) -> str:
         lines.append(f"{row.series_id:<12} {row.run:<34} {row.quantity:<24} {row.phase:<5} {row.n_points:>3} "
                      f"{_num(row.rmse, '.3g'):>10} {_pct(row.max_rel_error):>8} {_pct(row.last_rel_error):>8} "
                      f"{_num(row.mean_residual, '+.3g'):>10}  {verdict}")
+    if comparison.extrapolation is not None:
+        lines += ["", *extrapolated_lines(comparison)]
     lines += ["", comparison.statement]
     if comparison.plots:
         lines += ["", "Plots:"] + [f"  {p}" for p in comparison.plots]
@@ -778,14 +1117,16 @@ def draw(result: SeriesError, path: Path, log_cycles: bool = True) -> Path:
         sim = sim[sim["cycle"] > 0]
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, gridspec_kw={"height_ratios": [3, 1.4]})
     usable = measured["cycle"].isin(result.points["cycle"])
-    top.plot(measured["cycle"][usable], 100 * measured["value"][usable], "o", color="k", label="measured")
-    top.plot(measured["cycle"][~usable], 100 * measured["value"][~usable], "o", mfc="none", color="0.5",
+    scale, unit = _SHOWN[result.quantity]
+    top.plot(measured["cycle"][usable], scale * measured["value"][usable], "o", color="k", label="measured")
+    top.plot(measured["cycle"][~usable], scale * measured["value"][~usable], "o", mfc="none", color="0.5",
              label="measured, beyond the simulation")
-    top.plot(sim["cycle"], 100 * sim[result.quantity], "-", color="tab:blue", lw=1.6, label=f"simulated ({result.run})")
-    top.plot(result.points["cycle"], 100 * result.points["simulated"], "x", color="tab:blue", ms=7,
+    top.plot(sim["cycle"], scale * sim[result.quantity], "-", color="tab:blue", lw=1.6,
+             label=f"simulated ({result.run})")
+    top.plot(result.points["cycle"], scale * result.points["simulated"], "x", color="tab:blue", ms=7,
              label="simulated at measured N")
     bottom.axhline(0, color="0.5", lw=0.8)
-    bottom.plot(result.points["cycle"], 100 * result.points["residual"], "s-", color="tab:red", ms=4)
+    bottom.plot(result.points["cycle"], scale * result.points["residual"], "s-", color="tab:red", ms=4)
     top.axvline(result.split_cycle, color="0.6", ls=":", lw=1, label="end of the early phase")
     bottom.axvline(result.split_cycle, color="0.6", ls=":", lw=1)
     for ax in (top, bottom):
@@ -795,9 +1136,9 @@ def draw(result: SeriesError, path: Path, log_cycles: bool = True) -> Path:
     verdict = "pass" if result.passed else "FAIL"
     top.set_title(f"{result.series_id}: {_LABELS[result.quantity]} ({verdict}, "
                   f"{result.n_usable}/{result.n_measured} points usable)")
-    top.set_ylabel(f"{_LABELS[result.quantity].capitalize()} (%)")
+    top.set_ylabel(f"{_LABELS[result.quantity].capitalize()} ({unit})")
     top.legend(frameon=False, fontsize=8)
-    bottom.set_ylabel("sim - meas (%)")
+    bottom.set_ylabel(f"sim - meas ({unit})")
     bottom.set_xlabel("Number of load cycles N" + (" (log)" if log_cycles else ""))
     fig.tight_layout()
     fig.savefig(path, dpi=120)

@@ -7,8 +7,10 @@ One row per measured point::
     rock_content_percent, n0, diameter_mm, height_mm
 
 ``quantity`` is one of :data:`QUANTITIES`; ``unit`` is ``fraction`` or
-``percent`` for strains and porosity (values are stored as fractions once
-loaded); ``uncertainty`` (same unit, one standard deviation) may be empty.
+``percent`` for strains, porosity and the damping ratio (values are stored
+as fractions once loaded), ``MPa`` (or ``kPa``, ``GPa``; stored in MPa) for
+the resilient modulus; ``uncertainty`` (same unit, one standard deviation)
+may be empty.
 The condition columns describe the test; each series must have one value
 per condition (``mode`` may be empty when the stresses are given, and the
 stresses may be empty when ``mode`` is given). Empty condition cells mean
@@ -23,8 +25,16 @@ import pandas as pd
 
 from srmgen.errors import InputError
 
-QUANTITIES = ("plastic_axial_strain", "resilient_axial_strain", "volumetric_strain", "porosity")
+#: What the dumps and the platens give per cycle.
+DEFORMATION_QUANTITIES = ("plastic_axial_strain", "resilient_axial_strain", "volumetric_strain", "porosity")
+#: What the cycle's stress-strain loop gives (:mod:`post.cyclic`).
+CYCLIC_QUANTITIES = ("resilient_modulus", "damping_ratio")
+QUANTITIES = DEFORMATION_QUANTITIES + CYCLIC_QUANTITIES
 UNITS = {"fraction": 1.0, "percent": 0.01}
+MODULUS_UNITS = {"MPa": 1.0, "kPa": 1e-3, "GPa": 1e3}
+#: The units each quantity may be given in (factor to the stored unit) and the stored unit.
+QUANTITY_UNITS = {**{q: UNITS for q in QUANTITIES if q != "resilient_modulus"}, "resilient_modulus": MODULUS_UNITS}
+STORED_UNIT = {q: "MPa" if q == "resilient_modulus" else "fraction" for q in QUANTITIES}
 REQUIRED = ("series_id", "quantity", "cycle", "value", "unit")
 CONDITIONS = ("frequency_hz", "sigma3_kpa", "sigma1_min_kpa", "sigma1_max_kpa", "mode", "rock_content_percent",
               "n0", "diameter_mm", "height_mm")
@@ -65,16 +75,16 @@ def validate(table: pd.DataFrame) -> pd.DataFrame:
         if column not in out.columns:
             out[column] = np.nan if column != "mode" else None
     _check_category(out, "quantity", QUANTITIES)
-    _check_category(out, "unit", tuple(UNITS))
+    _check_units(out)
     for column in ("cycle", "value", "uncertainty", *NUMERIC_CONDITIONS):
         out[column] = _numeric(out, column)
     _check_positive(out, "cycle", allow_nan=False)
     if out["value"].isna().any():
         raise InputError("measurements.value", f"row {_first(out['value'].isna())} has no value", "a number")
-    scale = out["unit"].map(UNITS)
+    scale = [QUANTITY_UNITS[q][u] for q, u in zip(out["quantity"], out["unit"])]
     out["value"] = out["value"] * scale
     out["uncertainty"] = out["uncertainty"] * scale
-    out["unit"] = "fraction"
+    out["unit"] = out["quantity"].map(STORED_UNIT)
     if (out["uncertainty"] < 0).any():
         raise InputError("measurements.uncertainty", f"row {_first(out['uncertainty'] < 0)} is negative", ">= 0")
     for column in ("frequency_hz", "sigma3_kpa", "diameter_mm", "height_mm"):
@@ -112,6 +122,14 @@ def _check_category(table: pd.DataFrame, column: str, allowed: tuple[str, ...]) 
     if bad.any():
         raise InputError(f"measurements.{column}", f"row {_first(bad)} has {table[column][bad].iloc[0]!r}",
                          ", ".join(allowed))
+
+
+def _check_units(table: pd.DataFrame) -> None:
+    bad = pd.Series([u not in QUANTITY_UNITS[q] for q, u in zip(table["quantity"], table["unit"])], index=table.index)
+    if bad.any():
+        quantity = table["quantity"][bad].iloc[0]
+        raise InputError("measurements.unit", f"row {_first(bad)} has {table['unit'][bad].iloc[0]!r} for {quantity}",
+                         ", ".join(QUANTITY_UNITS[quantity]))
 
 
 def _numeric(table: pd.DataFrame, column: str) -> pd.Series:

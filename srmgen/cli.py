@@ -317,7 +317,7 @@ def cmd_compare(args) -> int:
             raise InputError("--map", f"{item!r} is not SERIES=RUN_DIR", "SERIES=RUN_DIR, repeatable")
         series_map[series] = run_dir
     result = compare(args.measurements, args.run_dirs, tolerance=args.tolerance, out_dir=args.out,
-                     series_map=series_map or None)
+                     series_map=series_map or None, extrapolate=args.extrapolate, first_cycle=args.fit_from)
     if args.json:
         print(json.dumps(result.to_json(), indent=2, default=str))
     else:
@@ -504,6 +504,12 @@ def build_parser() -> Parser:
     p.add_argument("--out", default="compare", help="folder for the plots (default: compare/)")
     p.add_argument("--map", action="append", metavar="SERIES=RUN_DIR",
                    help="pair a measured series with a run folder explicitly (repeatable)")
+    p.add_argument("--extrapolate", nargs="?", const="auto", default=None, metavar="LAW|auto",
+                   help="compare measured points beyond the simulated cycles with an accumulation law fitted to "
+                        "the runs (logarithmic, power, shakedown; auto, the default LAW: lowest AICc among the "
+                        "laws whose band held in the benchmark), reported apart")
+    p.add_argument("--fit-from", type=float, default=2.0, metavar="N",
+                   help="first cycle the law is fitted from (default 2: cycle 1 is the bedding-in)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_compare)
 

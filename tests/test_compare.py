@@ -188,3 +188,149 @@ def test_a_series_beyond_the_simulation_is_skipped_not_dropped(tmp_path, smoke_r
     assert list(result.skipped) == [f"S/{smoke_run.name}/volumetric_strain"]
     assert "Skipped" in result.statement and result.to_json()["skipped"]
     assert math.isnan(row(result, "S", "porosity", "late").rmse)
+
+
+# ------------------------------------------------------------------ the cyclic quantities
+def test_the_resilient_modulus_and_damping_ratio_pair_with_the_runs_loops(tmp_path, smoke_run):
+    from post.cyclic import cycle_table
+    from srmgen.assess import read_history
+
+    loops = cycle_table(read_history(smoke_run / "history.txt"), SMOKE["frequency_hz"]).set_index("N")
+    # measured in other units than stored: kPa and percent, converted on reading
+    points = [("S", "resilient_modulus", n, 1e3 * loops.at[n, "resilient_modulus_mpa"]) for n in (1, 2)]
+    points += [("S", "damping_ratio", n, 100 * loops.at[n, "damping_ratio"]) for n in (1, 2)]
+    rows = [{"series_id": s, "quantity": q, "cycle": n, "value": v, "unit": "kPa" if q == "resilient_modulus"
+             else "percent", **SMOKE} for s, q, n, v in points]
+    csv = tmp_path / "m.csv"
+    pd.DataFrame(rows).to_csv(csv, index=False)
+    result = cmp.compare(csv, [smoke_run], out_dir=tmp_path / "out")
+    assert set(result.table.quantity) == {"resilient_modulus", "damping_ratio"}
+    assert all(r.passed for r in result.results) and result.table["max_rel_error"].max() < 1e-9
+    modulus = [r for r in result.results if r.quantity == "resilient_modulus"][0]
+    np.testing.assert_allclose(modulus.points["simulated"], loops["resilient_modulus_mpa"].loc[[1, 2]], rtol=1e-12)
+    assert 0.5 < modulus.points["simulated"].min() < 500          # MPa, not Pa or a fraction
+    assert "resilient modulus passes" in result.statement and len(result.plots) == 2
+
+
+def test_a_modulus_in_a_fraction_is_refused(tmp_path):
+    csv = tmp_path / "m.csv"
+    pd.DataFrame([{"series_id": "S", "quantity": "resilient_modulus", "cycle": 1, "value": 0.3,
+                   "unit": "fraction"}]).to_csv(csv, index=False)
+    with pytest.raises(InputError) as caught:
+        cmp.measurements.load(csv)
+    assert caught.value.field == "measurements.unit" and "MPa" in caught.value.allowed
+
+
+# ------------------------------------------------------------------ extrapolation
+@pytest.fixture(scope="module")
+def long_run(tmp_path_factory, repo):
+    """A real run of the diagnosis-scale case with 6 cycles (1 rank, a few minutes): enough to fit a law."""
+    case = (repo / "decks" / "diagnose_smoke.toml").read_text().replace("cycles = 3", "cycles = 6")
+    assert "cycles = 6" in case
+    path = tmp_path_factory.mktemp("long") / "diagnose_long.toml"
+    path.write_text(case)
+    folder = run(path, np=1, runs_root=path.parent, show_progress=False, timeout_s=1800)
+    assert cmp.runfolder.status(folder)["status"] == "complete"
+    return folder
+
+
+def long_csv(path, run_dir, beyond):
+    """Plastic strain of the run at cycles 2 and 4 (in range) and the given (cycle, value) points beyond it."""
+    conditions = cmp.run_conditions(run_dir)
+    sim = cmp.simulation(run_dir).cycles.set_index("cycle")["plastic_axial_strain"]
+    points = [(n, sim[n]) for n in (2.0, 4.0)] + list(beyond)
+    rows = [{"series_id": "S", "quantity": "plastic_axial_strain", "cycle": n, "value": v, "unit": "fraction",
+             **{k: conditions[k] for k in ("frequency_hz", "sigma3_kpa", "sigma1_min_kpa", "sigma1_max_kpa")}}
+            for n, v in points]
+    pd.DataFrame(rows).to_csv(path, index=False)
+    return path
+
+
+@pytest.mark.liggghts
+def test_points_beyond_the_run_are_compared_with_the_fitted_law_and_its_band(tmp_path, long_run):
+    from post import accumulation
+
+    sim = cmp.simulation(long_run).cycles
+    law = accumulation.fit([(sim["cycle"].to_numpy(), sim["plastic_axial_strain"].to_numpy())], "power")
+    far = np.array([10.0, 100.0, 1000.0])
+    band = law.predict(far)
+    width = band.upper - band.lower
+    # on the law at N = 10 and 100; at 1000 twenty band widths off it
+    measured = band.value + np.array([0.0, 0.0, 20.0]) * width
+    csv = long_csv(tmp_path / "m.csv", long_run, zip(far, measured))
+    result = cmp.compare(csv, [long_run], out_dir=tmp_path / "out", extrapolate="power")
+
+    table = result.table
+    standard, beyond = table[~table["extrapolated"]], table[table["extrapolated"]]
+    assert len(beyond) == 1 and beyond.iloc[0]["phase"] == "extrapolated" and beyond.iloc[0]["law"] == "power"
+    assert set(standard["phase"]) == set(cmp.PHASES) and standard.iloc[0]["n_usable"] == 2   # N 2, 4 only
+    done = result.extrapolated[0]
+    np.testing.assert_allclose(done.points["predicted"], band.value, rtol=1e-9)
+    np.testing.assert_allclose(done.points["lower"], band.lower, rtol=1e-9)
+    assert done.points["inside"].tolist() == [True, True, False] and done.in_band == 2
+    assert done.errors.last_rel_error == pytest.approx(20 * width[-1] / abs(measured[-1]), rel=1e-9)
+    assert done.errors.max_rel_error == done.errors.last_rel_error and not done.passed
+    assert done.simulated_to == 6 and done.fit.first_cycle == 2 and done.fit.n_points == 5
+
+    data = result.to_json()
+    assert all(r["extrapolated"] is False for r in data["series"])                 # apart: the simulated range
+    assert [r["phase"] for r in data["extrapolation"]["series"]] == ["extrapolated"]
+    assert data["extrapolation"]["law"] == "power" and data["extrapolation"]["level"] == 0.9
+    assert len(data["extrapolation"]["points"][0]["points"]) == 3
+    assert data["extrapolation"]["fits"][0]["parameters"] == pytest.approx(law.parameters, rel=1e-9)
+    text = cmp.main_text(result)
+    assert "Extrapolated beyond the simulated cycles" in text and "2/3" in text
+    assert "2 of 3 measured points inside the 90 % band" in result.statement
+    extrapolated_plot = [p for p in result.plots if p.name.endswith("__extrapolated.png")]
+    assert len(extrapolated_plot) == 1 and extrapolated_plot[0].read_bytes()[:4] == b"\x89PNG"
+
+    # without the flag: the same standard rows, and nothing beyond
+    plain = cmp.compare(csv, [long_run])
+    assert "extrapolated" not in plain.table and "extrapolation" not in plain.to_json()
+    pd.testing.assert_frame_equal(plain.table, standard.drop(columns=["extrapolated", "law", "in_band", "band_level"])
+                                  .reset_index(drop=True), check_dtype=False)
+    assert plain.statement in result.statement
+
+
+@pytest.mark.liggghts
+def test_auto_takes_the_lowest_aicc_of_the_offered_laws(tmp_path, long_run):
+    from post import accumulation
+
+    csv = long_csv(tmp_path / "m.csv", long_run, [(100.0, 1e-3)])
+    result = cmp.compare(csv, [long_run], extrapolate="auto")
+    fit = result.extrapolated[0].fit
+    offered = {law: aicc for law, aicc in fit.candidates.items() if accumulation.OFFERED[law]}
+    assert set(fit.candidates) == set(accumulation.LAWS) and fit.law == min(offered, key=offered.get)
+    assert "lowest AICc" in result.statement
+
+
+@pytest.mark.liggghts
+def test_the_cli_reports_the_extrapolation_apart(tmp_path, long_run):
+    import json
+    import subprocess
+    import sys
+
+    csv = long_csv(tmp_path / "m.csv", long_run, [(100.0, 1e-3)])
+    args = [sys.executable, "-m", "srmgen.cli", "compare", str(csv), str(long_run), "--out", str(tmp_path / "o")]
+    done = subprocess.run(args + ["--extrapolate", "logarithmic", "--fit-from", "3", "--json"], capture_output=True,
+                          text=True, check=True)
+    data = json.loads(done.stdout)
+    assert data["extrapolation"]["law"] == "logarithmic" and data["extrapolation"]["first_cycle"] == 3
+    assert data["extrapolation"]["fits"][0]["first_cycle"] == 3 and data["extrapolation"]["fits"][0]["n_points"] == 4
+    bad = subprocess.run(args + ["--extrapolate", "gompertz"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "extrapolate" in bad.stderr and "shakedown" in bad.stderr
+
+
+def test_a_run_too_short_to_fit_says_so_and_changes_nothing_else(tmp_path, smoke_run, sim):
+    points = [("S", "plastic_axial_strain", n, sim.at[n, "plastic_axial_strain"]) for n in (1.0, 2.0)]
+    csv = write_csv(tmp_path / "m.csv", points + [("S", "plastic_axial_strain", 1000.0, 0.01)])
+    result = cmp.compare(csv, [smoke_run], extrapolate="power")
+    assert result.extrapolated == [] and not result.table["extrapolated"].any()
+    reason = result.not_extrapolated[f"S/{smoke_run.name}/plastic_axial_strain"]
+    assert "1 point(s) from cycle 2 on" in reason                          # the 2-cycle smoke run: cycle 2 only
+    assert "Nothing was extrapolated" in result.statement
+    plain = cmp.compare(csv, [smoke_run])
+    assert result.statement.startswith(plain.statement)
+    with pytest.raises(InputError) as caught:
+        cmp.compare(csv, [smoke_run], extrapolate="gompertz")
+    assert caught.value.field == "extrapolate"

@@ -107,7 +107,7 @@ def coverage(law, replicates, reps, seed):
 
 def test_the_band_holds_a_new_seed_nine_times_in_ten():
     # 200 draws x 3 cycles: binomial sd of the coverage about 1.2-2 % (the three cycles of a draw correlate);
-    # the band is exact (Student t) only in the seed term, so 0.85 .. 0.95 is near 90 %
+    # the band is exact (Student t) only in the seed term, so 0.85 .. 0.95 is near 90 % (0.915 here)
     assert 0.85 <= coverage("power", 4, 200, 23) <= 0.95
 
 
@@ -121,7 +121,9 @@ def test_the_band_of_one_run_holds_its_own_later_cycles():
         hits.append(band.inside(law_value("logarithmic", TRUE["logarithmic"], targets)
                                 + rng.normal(0.0, NOISE, len(targets))))
         assert np.all(band.seed_sd == 0)                      # one run: no seed spread claimed
-    assert 0.86 <= np.mean(hits) <= 0.94
+    # 900 values (binomial sd 1 %); the random-walk term, clamped at >= 0, finds a little walk in
+    # white noise too, so the band errs slightly wide: 0.937 here
+    assert 0.87 <= np.mean(hits) <= 0.96
 
 
 def test_the_band_widens_with_extrapolation_and_with_the_level():

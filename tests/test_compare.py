@@ -191,6 +191,7 @@ def test_a_series_beyond_the_simulation_is_skipped_not_dropped(tmp_path, smoke_r
 
 
 # ------------------------------------------------------------------ the cyclic quantities
+@pytest.mark.liggghts
 def test_the_resilient_modulus_and_damping_ratio_pair_with_the_runs_loops(tmp_path, smoke_run):
     from post.cyclic import cycle_table
     from srmgen.assess import read_history
@@ -321,6 +322,7 @@ def test_the_cli_reports_the_extrapolation_apart(tmp_path, long_run):
     assert bad.returncode == 2 and "extrapolate" in bad.stderr and "shakedown" in bad.stderr
 
 
+@pytest.mark.liggghts
 def test_a_run_too_short_to_fit_says_so_and_changes_nothing_else(tmp_path, smoke_run, sim):
     points = [("S", "plastic_axial_strain", n, sim.at[n, "plastic_axial_strain"]) for n in (1.0, 2.0)]
     csv = write_csv(tmp_path / "m.csv", points + [("S", "plastic_axial_strain", 1000.0, 0.01)])

@@ -139,9 +139,9 @@ def simulation(run_dir) -> Simulation:
 def _with_cyclic(cycles: pd.DataFrame, path: Path) -> pd.DataFrame:
     """``cycles`` with the cyclic quantities from the run's history (NaN for cycles it lacks)."""
     history = path / HISTORY_FILE
-    if not history.is_file():
-        return cycles
     frequency = run_conditions(path)["frequency_hz"]
+    if not history.is_file() or frequency is None:
+        return cycles                                  # nothing to read the loops from: NaN, as before
     table = _cycle_table(str(history.resolve()), history.stat().st_mtime_ns, frequency).set_index("N")
     out = cycles.copy()
     for quantity, column in CYCLIC_COLUMNS.items():

@@ -139,6 +139,7 @@ def main() -> None:
         runs = series(run_dirs, quantity)
         figures[quantity] = {law: evaluate(runs, law, args.fit_from) for law in (*accumulation.LAWS, "auto")}
     print_table(figures, args.fit_from)
+    print_verdict(figures)
     if args.json:
         args.json.write_text(json.dumps(figures, indent=2))
 
@@ -158,6 +159,16 @@ def print_table(figures: dict, first_cycle: float) -> None:
                 print(f"{name:<18} {scheme:<9} {r['coverage']:>8.2f} {100 * r['last_abs_error']:>12.4f} "
                       f"{100 * r['last_rel_error']:>11.0f}% {r['last_halfwidths']:>16.2f} "
                       f"{r['last_inside']:>8d}/{result['runs']}")
+
+
+def print_verdict(figures: dict) -> None:
+    """Which laws ``auto`` may offer: coverage >= ADEQUATE_COVERAGE in every scheme and quantity."""
+    print(f"\nadequate band (coverage >= {accumulation.ADEQUATE_COVERAGE:g} in every scheme and quantity):")
+    for law in accumulation.LAWS:
+        worst = min(figures[q][law][scheme]["coverage"] for q in figures for scheme in SCHEMES)
+        pooled = min(figures[q][law][scheme]["coverage"] for q in figures for scheme in ("pooled", "new seed"))
+        print(f"  {law:<12} worst {worst:.2f} (seeds only: {pooled:.2f}): "
+              f"{'offered' if worst >= accumulation.ADEQUATE_COVERAGE else 'not offered'}")
 
 
 if __name__ == "__main__":

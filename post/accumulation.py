@@ -51,6 +51,9 @@ LAWS = ("logarithmic", "power", "shakedown")
 #: The first cycle fitted unless told otherwise: cycle 1 holds the bedding-in.
 DEFAULT_FIRST_CYCLE = 2
 LEVEL = 0.90
+#: A law's band is adequate when it held at least this fraction of the later cycles in the benchmark
+#: (nominal 0.90; a few seeds of strongly correlated cycles measure a coverage to about +-0.1).
+ADEQUATE_COVERAGE = 0.80
 #: Laws ``auto`` may choose: those whose 90 % band held the truth in benchmarks/bench_accumulation.py.
 OFFERED = {"logarithmic": True, "power": True, "shakedown": True}
 #: Werkmeister's criterion on eps(5000) - eps(3000) (plastic axial strain): below A_LIMIT range A

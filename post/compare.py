@@ -21,26 +21,21 @@ docs/compare.md.
 from __future__ import annotations
 
 import functools
-import json
 import math
 import re
-import tomllib
 from dataclasses import dataclass, replace
 from dataclasses import field as dataclass_field
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from post import accumulation, cyclic, measurements  # noqa: E402
-from post.rundir import METRICS_FILE, RESOLVED_SPEC, compute, to_json  # noqa: E402
-from srmgen import runfolder  # noqa: E402
-from srmgen.assess import HISTORY_FILE, read_history  # noqa: E402
-from srmgen.errors import InputError, require_range  # noqa: E402
+from post import accumulation, cyclic, measurements
+from post.plots import plt, save
+from post.rundir import compute, to_json
+from srmgen import runfolder
+from srmgen.runfolder import RunFolder
+from srmgen.errors import InputError, require_range
 
 #: The quantities of metrics.json's cycle rows (strains and porosity).
 QUANTITIES = measurements.DEFORMATION_QUANTITIES
@@ -116,33 +111,27 @@ def simulation(run_dir) -> Simulation:
         ``run folder``: not a directory, not a run folder, or not complete
         (a failed run is refused: its last cycles are not a test result).
     """
-    path = Path(run_dir)
-    if not path.is_dir():
-        raise InputError(_RUN_FIELD, f"{path} is not a directory", _RUN_ALLOWED)
-    status = runfolder.status(path)
-    if status.get("status") != "complete":
-        reason = f": {status['reason']}" if status.get("reason") else ""
-        raise InputError(_RUN_FIELD, f"{path} is {status.get('status')!r}{reason}", _RUN_ALLOWED)
-    if not (path / RESOLVED_SPEC).is_file():
-        raise InputError(_RUN_FIELD, f"{path / RESOLVED_SPEC} is missing", _RUN_ALLOWED)
-    metrics = _metrics(str(path.resolve()), (path / runfolder.STATUS_FILE).stat().st_mtime_ns)
+    run = RunFolder.open(run_dir, states=("complete",))
+    metrics = _metrics(str(run.path.resolve()), (run.path / runfolder.STATUS_FILE).stat().st_mtime_ns)
     rows = [{"cycle": row["cycle"], **{q: row.get(CYCLIC_COLUMNS.get(q, q)) for q in ALL_QUANTITIES}}
-            for row in metrics["cycles"]]
+            for row in _cycles(metrics, run.path)]
     if not rows:
-        raise InputError(_RUN_FIELD, f"{path} has no processed cycle", _RUN_ALLOWED)
+        raise InputError(_RUN_FIELD, f"{run.path} has no processed cycle", _RUN_ALLOWED)
     cycles = pd.DataFrame(rows).astype(float)
     if cycles[list(CYCLIC_COLUMNS)].isna().all().all():
-        cycles = _with_cyclic(cycles, path)
-    return Simulation(path, path.name, run_conditions(path), cycles)
+        cycles = _with_cyclic(cycles, run)
+    return Simulation(run.path, run.path.name, run_conditions(run), cycles)
 
 
-def _with_cyclic(cycles: pd.DataFrame, path: Path) -> pd.DataFrame:
-    """``cycles`` with the cyclic quantities from the run's history (NaN for cycles it lacks)."""
-    history = path / HISTORY_FILE
-    frequency = run_conditions(path)["frequency_hz"]
-    if not history.is_file() or frequency is None:
+def _with_cyclic(cycles: pd.DataFrame, run: RunFolder) -> pd.DataFrame:
+    """``cycles`` with the cyclic quantities from the run's history (NaN for cycles it lacks).
+
+    For metrics.json written before it carried them: the loops are read from the history.
+    """
+    frequency = run.spec.loading.frequency_hz
+    if run.history is None or frequency is None:
         return cycles                                  # nothing to read the loops from: NaN, as before
-    table = _cycle_table(str(history.resolve()), history.stat().st_mtime_ns, frequency).set_index("N")
+    table = cyclic.cycle_table(run.history, frequency).set_index("N")
     out = cycles.copy()
     for quantity, column in CYCLIC_COLUMNS.items():
         out[quantity] = out["cycle"].map(table[column]).astype(float)
@@ -150,30 +139,33 @@ def _with_cyclic(cycles: pd.DataFrame, path: Path) -> pd.DataFrame:
 
 
 @functools.lru_cache(maxsize=64)
-def _cycle_table(history: str, mtime_ns: int, frequency_hz: float) -> pd.DataFrame:
-    # keyed on the file's time, like _metrics, so a resumed run is read afresh
-    return cyclic.cycle_table(read_history(history), frequency_hz)
-
-
-@functools.lru_cache(maxsize=64)
 def _metrics(path: str, status_mtime_ns: int) -> dict:
     # Keyed on the status file's time too, so a resumed (rewritten) folder is read afresh.
-    metrics_path = Path(path) / METRICS_FILE
-    return json.loads(metrics_path.read_text()) if metrics_path.is_file() else compute(path)
+    metrics_path = Path(path) / runfolder.METRICS_FILE
+    return runfolder.read_json(metrics_path) if metrics_path.exists() else compute(path)
 
 
-def run_conditions(path: Path) -> dict:
-    """A run's test conditions from ``case.resolved.toml`` (the roller mode from ``case.toml``)."""
-    spec = tomllib.loads((path / RESOLVED_SPEC).read_text())
-    load, material, specimen = (spec.get(k, {}) for k in ("loading", "material", "specimen"))
-    case_path = path / "case.toml"
-    written = tomllib.loads(case_path.read_text()).get("loading", {}) if case_path.is_file() else {}
-    values = {"frequency_hz": load.get("frequency_hz"), "sigma3_kpa": load.get("sigma3_kpa"),
-              "sigma1_min_kpa": load.get("sigma1_min_kpa"), "sigma1_max_kpa": load.get("sigma1_kpa"),
-              "mode": written.get("mode"), "rock_content_percent": material.get("rock_content_percent"),
-              "n0": material.get("n0"), "diameter_mm": specimen.get("diameter_mm"),
-              "height_mm": specimen.get("height_mm")}
-    return {k: v if isinstance(v, str) or v is None else float(v) for k, v in values.items()}
+def _cycles(metrics: dict, path: Path) -> list[dict]:
+    """``metrics.json``'s per-cycle rows, each with its cycle number and numbers (or null) for the quantities."""
+    rows = metrics.get("cycles")
+    number = (int, float)
+    good = isinstance(rows, list) and all(
+        isinstance(row, dict) and isinstance(row.get("cycle"), number) and not isinstance(row.get("cycle"), bool)
+        and all(row.get(c) is None or isinstance(row.get(c), number)
+                for c in (CYCLIC_COLUMNS.get(q, q) for q in ALL_QUANTITIES)) for row in rows)
+    if not good:
+        raise InputError(_RUN_FIELD, f"{path / runfolder.METRICS_FILE}: cycles is not a list of rows with a cycle "
+                         "number", "cycles = [{cycle: N, porosity: ..., ...}], as srmgen post writes it")
+    return rows
+
+
+def run_conditions(run: RunFolder) -> dict:
+    """A run's test conditions, named as in the measurement schema (the roller mode as the user named it)."""
+    load, spec = run.spec.loading, run.spec
+    return {"frequency_hz": load.frequency_hz, "sigma3_kpa": load.sigma3_kpa, "sigma1_min_kpa": load.sigma1_min_kpa,
+            "sigma1_max_kpa": load.sigma1_max_kpa, "mode": run.roller_mode,
+            "rock_content_percent": spec.rock_content_percent, "n0": spec.n0, "diameter_mm": spec.diameter_mm,
+            "height_mm": spec.height_mm}
 
 
 def synthetic_measurements(run_dir, series_id: str, noise_rel: float = 0.0, seed: int = 0,
@@ -822,10 +814,7 @@ def draw_extrapolated(e: Extrapolated, path: Path, log_cycles: bool = True) -> P
     bottom.set_ylabel(f"law - meas ({unit})")
     bottom.set_xlabel("Number of load cycles N" + (" (log)" if log_cycles else ""))
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save(fig, path)
 
 
 # ------------------------------------------------------------------ the whole comparison
@@ -1141,6 +1130,4 @@ def draw(result: SeriesError, path: Path, log_cycles: bool = True) -> Path:
     bottom.set_ylabel(f"sim - meas ({unit})")
     bottom.set_xlabel("Number of load cycles N" + (" (log)" if log_cycles else ""))
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save(fig, path)

@@ -1,6 +1,6 @@
 """Per-cycle quantities of a cyclic triaxial test from the deck's history table.
 
-The deck's ``history.txt`` (read by :func:`srmgen.assess.read_history`)
+The deck's ``history.txt`` (read by :func:`srmgen.runfolder.read_history`)
 samples the cell about 50 times per load cycle: ``step time_s cycle
 height_m area_m2 volume_m3 porosity sig_axial_pa sig_lateral_pa ...``,
 time on the load clock (0 at the start of cycle 1; samples of a ramp
@@ -126,7 +126,7 @@ def cycle_table(history: pd.DataFrame, frequency_hz: float, reference: dict | No
     Parameters
     ----------
     history : pandas.DataFrame
-        As read by :func:`srmgen.assess.read_history`: ``time_s height_m
+        As read by :func:`srmgen.runfolder.read_history`: ``time_s height_m
         area_m2 volume_m3 porosity sig_axial_pa sig_lateral_pa``, in time order.
     frequency_hz : float
         Loading frequency (``loading.frequency_hz`` of the resolved case).

@@ -18,40 +18,27 @@ compression positive.
 """
 from __future__ import annotations
 
-import json
 import math
-import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pandas as pd
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-
-from post import plots, vtk  # noqa: E402
-from post.fabric import (contact_normals, coordination_number, displacements, force_weighted_fabric,  # noqa: E402
+from post import plots, vtk
+from post.plots import plt
+from post.fabric import (contact_normals, coordination_number, displacements, force_weighted_fabric,
                          index_of, mechanical_coordination, normal_force_magnitude, orientation_rose, principal,
                          satake_fabric, strong_weak_split, vertical_force_share)
-from post.geometry import cap_volume, sphere_volume  # noqa: E402
-from post.macro import (axial_strain, cycle_strains, local_porosity, love_weber_stress, overlap_lenses,  # noqa: E402
+from post.geometry import cap_volume, sphere_volume
+from post.macro import (axial_strain, cycle_strains, local_porosity, love_weber_stress, overlap_lenses,
                         section_grid, volumetric_strain)
-from post.readers import contact_table, last_snapshot, read_mesh  # noqa: E402
-from srmgen import runfolder  # noqa: E402
-from srmgen.assess import HISTORY_FILE, read_history  # noqa: E402
-from srmgen.errors import InputError  # noqa: E402
+from post.readers import contact_table, last_snapshot, read_mesh
+from srmgen import runfolder
+from srmgen.errors import InputError
+from srmgen.runfolder import FIGURES_FILE, METRICS_FILE, REPORT_DIR, RunFolder
 
-METRICS_FILE = "metrics.json"
-REPORT_DIR = "report"
 VTK_DIR = "vtk"
-FIGURES_FILE = "figures.json"
-RESOLVED_SPEC = "case.resolved.toml"
-SUMMARY_FILE = "summary.json"
-FINISHED = ("complete", "failed")
-DUMP_KINDS = ("particles", "contacts", "wallcontacts", "mesh")
 
 #: The study's measurement spheres: 9 mm radius in a 50 mm-radius specimen.
 STUDY_PROBE_RADIUS_M = 0.009
@@ -60,116 +47,7 @@ PROBE_RADIUS_FRACTION = 0.18
 STEP_MAPS = 4
 ROSE_BINS = 36
 
-_DUMP_RE = re.compile(r"^(particles|contacts|wallcontacts)_c(\d+)\.txt$")
-_MESH_RE = re.compile(r"^mesh_c(\d+)_(\d+)\.stl$")
 _FOLDER_FIELD = "run folder"
-_FOLDER_ALLOWED = "a folder made by srmgen run whose status is complete or failed"
-
-
-# ------------------------------------------------------------------ the folder
-@dataclass(frozen=True)
-class RunFolder:
-    """The inputs of a finished run folder.
-
-    Attributes
-    ----------
-    path : Path
-    status : dict
-        ``status.json`` (``status``, ``reason``).
-    summary : dict
-        ``summary.json`` written by the runner ({} if absent).
-    spec : dict
-        ``case.resolved.toml``.
-    manifest : dict
-        ``manifest.json`` ({} if absent).
-    history : pandas.DataFrame or None
-        ``history.txt`` (columns of :func:`srmgen.deck.history_columns`).
-    dumps : dict of int to dict of str to Path
-        Per cycle K, the paths of its ``particles``, ``contacts``,
-        ``wallcontacts`` and ``mesh`` dumps; only cycles 0..K with all four
-        files, in order.
-    """
-
-    path: Path
-    status: dict
-    summary: dict
-    spec: dict
-    manifest: dict
-    history: pd.DataFrame | None
-    dumps: dict
-
-    @property
-    def cycles_planned(self) -> int:
-        return int(self.spec.get("cycles", 0))
-
-    @property
-    def specimen_radius_m(self) -> float:
-        return 0.5e-3 * float(self.spec["specimen"]["diameter_mm"])
-
-    @property
-    def frequency_hz(self) -> float:
-        return float(self.spec["loading"]["frequency_hz"])
-
-
-def open_run(run_dir) -> RunFolder:
-    """Read and check a run folder.
-
-    Raises
-    ------
-    srmgen.errors.InputError
-        Not a run folder, not finished (status other than complete or
-        failed), or a complete run lacking a file it must have (named).
-    """
-    path = Path(run_dir)
-    if not path.is_dir():
-        raise InputError(_FOLDER_FIELD, f"{path} is not a directory", _FOLDER_ALLOWED)
-    status = runfolder.status(path)
-    if status.get("status") not in FINISHED:
-        raise InputError(_FOLDER_FIELD, f"{path} is {status.get('status')!r}, not finished", _FOLDER_ALLOWED)
-    spec_path = path / RESOLVED_SPEC
-    if not spec_path.is_file():
-        raise InputError(_FOLDER_FIELD, f"{spec_path} is missing", _FOLDER_ALLOWED)
-    spec = tomllib.loads(spec_path.read_text())
-    complete = status["status"] == "complete"
-    history_path = path / HISTORY_FILE
-    if complete and not history_path.is_file():
-        raise InputError(_FOLDER_FIELD, f"{history_path} is missing from a complete run", _FOLDER_ALLOWED)
-    history = read_history(history_path) if history_path.is_file() else None
-    dumps = _cycle_dumps(path / "dumps", int(spec.get("cycles", 0)) if complete else None)
-    return RunFolder(path, status, _read_optional_json(path / SUMMARY_FILE), spec,
-                     _read_optional_json(path / runfolder.MANIFEST_FILE), history, dumps)
-
-
-def _read_optional_json(path: Path) -> dict:
-    return runfolder.read_json(path) if path.is_file() else {}
-
-
-def _cycle_dumps(folder: Path, cycles_required: int | None) -> dict:
-    """Dump paths per cycle, found by pattern (the cycle tag may be zero-padded).
-
-    With ``cycles_required`` (a complete run) every cycle 0..N must have all
-    four dumps, else InputError names the first missing one; otherwise the
-    leading run of cycles that have them all is returned.
-    """
-    found: dict[int, dict[str, Path]] = {}
-    for file in (folder.iterdir() if folder.is_dir() else ()):
-        dump, mesh = _DUMP_RE.match(file.name), _MESH_RE.match(file.name)
-        if dump:
-            found.setdefault(int(dump.group(2)), {})[dump.group(1)] = file
-        elif mesh:
-            found.setdefault(int(mesh.group(1)), {})["mesh"] = file
-    cycles = {}
-    last = cycles_required if cycles_required is not None else max(found, default=-1)
-    for k in range(last + 1):
-        files = found.get(k, {})
-        missing = [kind for kind in DUMP_KINDS if kind not in files]
-        if missing and cycles_required is not None:
-            name = f"mesh_c{k}_<step>.stl" if missing[0] == "mesh" else f"{missing[0]}_c{k}.txt"
-            raise InputError(_FOLDER_FIELD, f"{folder / name} is missing from a complete run", _FOLDER_ALLOWED)
-        if missing:
-            break
-        cycles[k] = files
-    return cycles
 
 
 # ------------------------------------------------------------------ one cycle
@@ -190,6 +68,10 @@ class CycleState:
         Particle-wall contacts (``wall=True`` table).
     z_bottom_m, z_top_m : float
         Platen planes from the mesh dump.
+    period, origin : numpy.ndarray or None
+        Box lengths along periodic axes (0 along the others) and the box's
+        lower corner of a periodic cell, for minimum-image branch vectors,
+        unwrapped displacements and periodic images; None for the cylinder.
     """
 
     cycle: int
@@ -199,6 +81,8 @@ class CycleState:
     walls: pd.DataFrame
     z_bottom_m: float
     z_top_m: float
+    period: np.ndarray | None = None
+    origin: np.ndarray | None = None      # the periodic cell's lower corner
 
 
 def read_cycle(cycle: int, files: dict) -> CycleState:
@@ -206,15 +90,15 @@ def read_cycle(cycle: int, files: dict) -> CycleState:
     particles = last_snapshot(files["particles"])
     pairs = last_snapshot(files["contacts"])
     walls = last_snapshot(files["wallcontacts"])
-    mesh_step = int(_MESH_RE.match(files["mesh"].name).group(2))
     steps = {files["particles"].name: particles.timestep, files["contacts"].name: pairs.timestep,
-             files["wallcontacts"].name: walls.timestep, files["mesh"].name: mesh_step}
+             files["wallcontacts"].name: walls.timestep, files["mesh"].name: runfolder.mesh_step(files["mesh"])}
     if len(set(steps.values())) != 1:
         raise InputError(_FOLDER_FIELD, f"the dumps of cycle {cycle} are of different timesteps: {steps}",
                          "dumps of one cycle written at the same step")
     z_bottom, z_top = platen_planes(files["mesh"])
     return CycleState(cycle, particles.timestep, particles.data, contact_table(pairs),
-                      contact_table(walls, wall=True), z_bottom, z_top)
+                      contact_table(walls, wall=True), z_bottom, z_top,
+                      *((particles.period, particles.bounds[:, 0]) if particles.periodic.any() else (None, None)))
 
 
 def platen_planes(mesh_path) -> tuple[float, float]:
@@ -250,7 +134,8 @@ def solid_volume(state: CycleState) -> tuple[float, float]:
     """
     ids = state.particles["id"].to_numpy()
     radius = state.particles["radius"].to_numpy(dtype=float)
-    lenses, _ = overlap_lenses(state.contacts, ids, radius) if len(state.contacts) else (np.zeros(0), None)
+    lenses, _ = (overlap_lenses(state.contacts, ids, radius, state.period) if len(state.contacts)
+                 else (np.zeros(0), None))
     deepest = state.walls.groupby(["mesh_id", "particle_id"], sort=False)["delta"].max()
     particle = deepest.index.get_level_values("particle_id").to_numpy()
     caps = cap_volume(radius[index_of(ids, particle)], np.clip(deepest.to_numpy(), 0.0, None))
@@ -267,8 +152,8 @@ def network_metrics(state: CycleState) -> dict:
            "mechanical_coordination_number": z_mech, "rattlers": rattlers}
     if not len(contacts):
         return out
-    normals = contact_normals(contacts)
-    force = normal_force_magnitude(contacts)
+    normals = contact_normals(contacts, state.period)
+    force = normal_force_magnitude(contacts, state.period)
     fabric, weighted = satake_fabric(normals), force_weighted_fabric(normals, force)
     eigen, weighted_eigen = principal(fabric)[0], principal(weighted)[0]
     split = strong_weak_split(normals, force)
@@ -290,7 +175,7 @@ def stress_metrics(state: CycleState, volume_m3: float, wall: dict) -> dict:
     ``sig_lateral_pa`` (panel forces / panel areas) at the dump step. The
     lateral Love-Weber stress is the mean of its xx and yy components.
     """
-    sigma = love_weber_stress(state.contacts, volume_m3, state.walls)
+    sigma = love_weber_stress(state.contacts, volume_m3, state.walls, state.period)
     axial, lateral = float(sigma[2, 2]), float(0.5 * (sigma[0, 0] + sigma[1, 1]))
     return {
         "love_weber_stress_pa": sigma, "love_weber_axial_pa": axial, "love_weber_lateral_pa": lateral,
@@ -403,18 +288,22 @@ class Analysis:
     step_displacements: dict      # cycle K -> displacements from K-1 to K (selected K)
 
 
-def step_map_cycles(last_cycle: int) -> set[int]:
-    """Cycles whose displacement from the previous cycle is drawn (at most STEP_MAPS, last included)."""
-    if last_cycle < 2:
+def step_map_cycles(cycles) -> set[int]:
+    """Dumped cycles K whose displacement from cycle K - 1 (dumped too) is drawn: at most STEP_MAPS,
+    spread evenly, the last such one included."""
+    dumped = sorted(set(cycles))
+    pairs = [k for k in dumped if k >= 1 and k - 1 in set(dumped)]
+    if not pairs or dumped[-1] < 2:
         return set()
-    return {int(k) for k in np.unique(np.linspace(1, last_cycle, min(last_cycle, STEP_MAPS)).round())}
+    picks = np.unique(np.linspace(0, len(pairs) - 1, min(len(pairs), STEP_MAPS)).round().astype(int))
+    return {pairs[i] for i in picks}
 
 
 def analyse(run: RunFolder) -> Analysis:
     """Read every cycle's dumps once; per-cycle metrics plus what the pictures need."""
     cycles = sorted(run.dumps)
     rows, states, first, previous, step_maps = [], [], None, None, {}
-    wanted = step_map_cycles(cycles[-1] if cycles else 0)
+    wanted = step_map_cycles(cycles)
     # Strains, volumes and wall stresses need the history (two samples at least for the load clock).
     usable_history = run.history is not None and len(run.history) >= 2
     state = None
@@ -429,12 +318,12 @@ def analyse(run: RunFolder) -> Analysis:
             states.append({"step": state.step, "z_top_m": state.z_top_m, "z_bottom_m": state.z_bottom_m,
                            "sig_axial_pa": row["platen_axial_stress_pa"]})
         if k in wanted:
-            step_maps[k] = displacements(previous.particles, state.particles)
+            step_maps[k] = displacements(previous.particles, state.particles, state.period)
         first = state if first is None else first
         previous = state
         rows.append(row)
     series = strain_series(run.history, states[0], states[-1]) if states else None
-    _add_strains(rows, series, run.history, run.frequency_hz)
+    _add_strains(rows, series, run.history, run.spec.loading.frequency_hz)
     metrics = {"run": _run_facts(run, cycles), "cycles": rows, "final": _final(rows)}
     return Analysis(metrics, series, first, state, step_maps)
 
@@ -462,20 +351,15 @@ def _get(table: pd.DataFrame, k: int, column: str) -> float | None:
 
 
 def _run_facts(run: RunFolder, cycles: list[int]) -> dict:
-    load, specimen = run.spec.get("loading", {}), run.spec.get("specimen", {})
-    radius = run.specimen_radius_m if "diameter_mm" in specimen else None
+    load, radius = run.spec.loading, run.specimen_radius_m
     return {
-        "name": run.spec.get("name", run.path.name), "status": run.status.get("status"),
+        "name": run.name, "status": run.status.get("status"),
         "reason": run.status.get("reason") or run.summary.get("failure", ""),
-        "cycles_planned": run.cycles_planned, "cycles_processed": cycles[-1] if cycles else None,
-        "frequency_hz": load.get("frequency_hz"), "sigma3_pa": _kpa_to_pa(load.get("sigma3_kpa")),
-        "sigma1_min_pa": _kpa_to_pa(load.get("sigma1_min_kpa")), "sigma1_max_pa": _kpa_to_pa(load.get("sigma1_kpa")),
-        "specimen_radius_m": radius, "probe_radius_m": probe_radius(radius) if radius else None,
+        "cycles_planned": run.spec.cycles, "cycles_processed": cycles[-1] if cycles else None,
+        "frequency_hz": load.frequency_hz, "sigma3_pa": 1e3 * load.sigma3_kpa,
+        "sigma1_min_pa": 1e3 * load.sigma1_min_kpa, "sigma1_max_pa": 1e3 * load.sigma1_max_kpa,
+        "specimen_radius_m": radius, "probe_radius_m": probe_radius(radius),
     }
-
-
-def _kpa_to_pa(value):
-    return None if value is None else 1e3 * float(value)
 
 
 def _final(rows: list[dict]) -> dict:
@@ -501,7 +385,7 @@ def probe_radius(specimen_radius_m: float) -> float:
 
 def compute(run_dir) -> dict:
     """Per-cycle metrics of a finished run folder (see the module docstring and docs/report.md)."""
-    return to_json(analyse(open_run(run_dir)).metrics)
+    return to_json(analyse(RunFolder.open(run_dir)).metrics)
 
 
 def write_metrics(run_dir) -> Path:
@@ -535,7 +419,7 @@ def post_process(run_dir) -> dict:
         ``figures`` and ``vtk`` (lists of ``{"file", "title", "caption"}``
         relative to ``report/``), also written to ``report/figures.json``.
     """
-    run = open_run(run_dir)
+    run = RunFolder.open(run_dir)
     analysis = analyse(run)
     metrics = to_json(analysis.metrics)
     metrics_path = run.path / METRICS_FILE
@@ -591,10 +475,12 @@ def porosity_maps(run: RunFolder, first: CycleState, last: CycleState, areas_m2:
     radius = probe_radius(run.specimen_radius_m)
     maps = []
     for state in (first, last) if last.cycle != first.cycle else (first,):
-        cell_r = math.sqrt(areas_m2[state.cycle] / math.pi)
+        # the equivalent cylinder's radius; a periodic cell's square half side
+        cell_r = math.sqrt(areas_m2[state.cycle] / math.pi) if state.period is None else 0.5 * state.period[0]
         bounds = (-cell_r, cell_r, -cell_r, cell_r, state.z_bottom_m, state.z_top_m)
         centres, (h, v) = section_grid(bounds, probe_radius=radius, plane="xz", offset=0.0)
-        maps.append((state, h, v, local_porosity(state.particles, centres, radius, state.contacts)))
+        maps.append((state, h, v, local_porosity(state.particles, centres, radius, state.contacts, state.period,
+                                                    state.origin)))
     low = min(float(np.nanmin(m[3])) for m in maps)
     high = max(float(np.nanmax(m[3])) for m in maps)
     scaled = (f"the study's 9 mm scaled to {PROBE_RADIUS_FRACTION:g} of the {1e3 * run.specimen_radius_m:g} mm "
@@ -618,7 +504,7 @@ def _with_radius(moved: pd.DataFrame, particles: pd.DataFrame) -> pd.DataFrame:
 def displacement_maps(first: CycleState, last: CycleState, steps: dict, out_dir: Path) -> list[dict]:
     """Displacement maps on the xz section: cycle 0 to the last cycle, then selected single cycles."""
     out = []
-    total = _with_radius(displacements(first.particles, last.particles), last.particles)
+    total = _with_radius(displacements(first.particles, last.particles, last.period), last.particles)
     path = plots.displacement_map(total, out_dir / f"displacement_c{first.cycle}_c{last.cycle}.png", plane="xz",
                                   offset_m=0.0, title=f"Displacement, N = {first.cycle} to {last.cycle}")
     out.append(_entry(path, out_dir, f"Displacement, cycles {first.cycle} to {last.cycle}",
@@ -645,8 +531,8 @@ def contact_roses(first: CycleState, last: CycleState, out_dir: Path) -> list[di
     for state in (first, last):
         if not len(state.contacts):
             continue
-        normals = contact_normals(state.contacts)
-        force = normal_force_magnitude(state.contacts)
+        normals = contact_normals(state.contacts, state.period)
+        force = normal_force_magnitude(state.contacts, state.period)
         edges, mean = orientation_rose(normals, "xz", ROSE_BINS, weights=force, statistic="mean")
         path = plots.contact_rose(edges, mean, out_dir / f"rose_c{state.cycle}.png",
                                   title=f"Mean normal contact force, N = {state.cycle}")
@@ -682,10 +568,7 @@ def strain_per_cycle(rows: list[dict], path: Path, name: str) -> Path:
         ax.grid(alpha=0.3)
         ax.set_xlim(left=0)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+    return plots.save(fig, path)
 
 
 def stress_history(history: pd.DataFrame, series: pd.DataFrame, rows: list[dict], path: Path, title: str) -> Path:
@@ -712,10 +595,7 @@ def stress_history(history: pd.DataFrame, series: pd.DataFrame, rows: list[dict]
     bottom.grid(alpha=0.3)
     bottom.legend(frameon=False, fontsize=8, loc="upper left")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+    return plots.save(fig, path)
 
 
 def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:
@@ -727,7 +607,7 @@ def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:
     root = out_dir.parent
     files = []
     for state in (first, last) if last.cycle != first.cycle else (first,):
-        moved = displacements(first.particles, state.particles)
+        moved = displacements(first.particles, state.particles, state.period)
         path = vtk.write_particles(state.particles, out_dir / f"particles_c{state.cycle}.vtu", displacement=moved)
         files.append(_entry(path, root, f"Particles, N = {state.cycle}",
                             f"{len(state.particles)} particles at the end of cycle {state.cycle}: radius, type, "
@@ -742,4 +622,4 @@ def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:
 def read_figures(run_dir) -> dict | None:
     """``report/figures.json`` of a post-processed folder, or None."""
     path = Path(run_dir) / REPORT_DIR / FIGURES_FILE
-    return json.loads(path.read_text()) if path.is_file() else None
+    return runfolder.read_json(path) if path.exists() else None

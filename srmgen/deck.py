@@ -179,7 +179,8 @@ class DeckInputs:
     overrides the criterion (the step is then shortened to a whole number of
     steps per cycle, as is the criterion's); servo gains default to
     :func:`auto_servo_gains`.  ``dump_cycles``: cycles that also get
-    ``frames_per_dump_cycle - 1`` in-cycle particle dumps.  ``effects``: verbatim
+    ``frames_per_dump_cycle - 1`` in-cycle particle dumps; ``snapshot_cycles``:
+    the cycle ends with full dumps (restarts are written at every one).  ``effects``: verbatim
     fragments at the :data:`HOOKS`.  The ``prep_*`` fields steer the
     preparation (docs/deck.md).
     """
@@ -200,6 +201,7 @@ class DeckInputs:
     seed: int = 5489
     dump_cycles: tuple[int, ...] = ()        # cycles with extra in-cycle particle dumps
     frames_per_dump_cycle: int = 8
+    snapshot_cycles: tuple[int, ...] | None = None   # cycle ends with full dumps (None: every one)
     n_panels: int = 8
     axial_servo: ServoGains | None = None    # None: auto_servo_gains()
     lateral_servo: ServoGains | None = None
@@ -218,6 +220,7 @@ class DeckInputs:
     insertion_packing_fraction: float = 0.30
     timestep_safety: float = 0.5
     coordination: float = 6.0
+    cell: str = "cylinder"                  # "periodic": srmgen.periodic (no lateral walls)
 
     def __post_init__(self) -> None:
         if not self.name or any(c.isspace() for c in self.name):
@@ -255,10 +258,15 @@ class DeckInputs:
             raise ValueError("frequency_hz > 0 and cycles >= 1 required")
         if any(c < 1 or c > self.cycles for c in self.dump_cycles):
             raise ValueError("dump_cycles must lie in 1..cycles")
+        if self.snapshot_cycles is not None and (0 not in self.snapshot_cycles or self.cycles not in self.snapshot_cycles
+                                                 or any(c < 0 or c > self.cycles for c in self.snapshot_cycles)):
+            raise ValueError("snapshot_cycles must lie in 0..cycles and hold 0 and the last cycle")
         if self.n_panels < 3:
             raise ValueError("n_panels must be >= 3")
         if not self.prep_friction_scales or self.prep_friction_scales[0] != 1.0:
             raise ValueError("prep_friction_scales must start at 1.0")
+        if self.cell not in ("cylinder", "periodic"):
+            raise ValueError(f"cell must be 'cylinder' or 'periodic', got {self.cell!r}")
 
     def pair(self, i: int, j: int) -> ContactPair:
         return self.contact[(i, j)] if (i, j) in self.contact else self.contact[(j, i)]
@@ -421,6 +429,50 @@ class Plan:
     lateral_servo: ServoGains
 
 
+#: LIGGGHTS refuses ``run N`` for N above its MAXSMALLINT ("Invalid run command N value").
+MAX_RUN_STEPS = 2**31 - 1
+
+
+def _skin_m(inputs: DeckInputs) -> float:
+    return 0.5 * min(min(pc.radii_m) for pc in inputs.particle_classes)
+
+
+def _servos(inputs: DeckInputs) -> tuple[ServoGains, ServoGains]:
+    """Axial and lateral servo gains: as given, else :func:`auto_servo_gains`."""
+    s_min = min(inputs.sigma3_pa, inputs.sigma1_min_pa)
+    axial = inputs.axial_servo or auto_servo_gains(inputs, inputs.wall_atom_type, s_min)
+    lateral = inputs.lateral_servo or auto_servo_gains(inputs, inputs.panel_atom_type, inputs.sigma3_pa)
+    return axial, lateral
+
+
+def _wall_speeds(inputs: DeckInputs, axial: ServoGains, lateral: ServoGains) -> list[tuple[str, float]]:
+    """The top speeds of the walls: the platen's approach and both servos' ``vel_max``, m/s."""
+    return [("prep_approach_speed_m_s", inputs.prep_approach_speed_m_s),
+            ("axial servo vel_max", axial.vel_max_m_s), ("lateral servo vel_max", lateral.vel_max_m_s)]
+
+
+def timestep_range_s(inputs: DeckInputs) -> tuple[float, float, str]:
+    """The time steps this deck can run with: ``(shortest, longest, what limits the longest)``.
+
+    The longest is the smaller of the stability limit of the criterion
+    (:func:`timestep_choice`, ``dt_crit``) and LIGGGHTS' check that no wall
+    moves half the neighbour skin in one step (``vel_max < skin / (2 dt)``);
+    it is exclusive. The shortest keeps every ``run`` of the deck (a whole
+    cycle, a settling stage of four preparation chunks, a millimetre of
+    approach) within :data:`MAX_RUN_STEPS`.
+    """
+    crit = timestep_choice(inputs).dt_crit_s
+    skin = _skin_m(inputs)
+    name, speed = max(_wall_speeds(inputs, *_servos(inputs)), key=lambda item: item[1])
+    by_speed = skin / (2 * speed)
+    longest_run_s = max(1.0 / inputs.frequency_hz, inputs.prep_stage_time_s, 1e-3 / inputs.prep_approach_speed_m_s)
+    # a few steps of margin for the rounding to whole steps per cycle and per chunk
+    shortest = longest_run_s / (MAX_RUN_STEPS - 4)
+    if crit <= by_speed:
+        return shortest, crit, "the stability limit of the time-step criterion"
+    return shortest, by_speed, f"LIGGGHTS' neighbour-skin limit for the {name} of {speed:.4g} m/s"
+
+
 def plan(inputs: DeckInputs) -> Plan:
     ts = timestep_choice(inputs)
     # An integer number of steps per cycle, so that cycle ends fall on steps
@@ -445,19 +497,15 @@ def plan(inputs: DeckInputs) -> Plan:
     )
     half = 1.2 * geom.platen_radius + 2 * r_max
     box = (-half, half, -half, half, -8 * r_max, panel_top + 8 * r_max)
-    skin = 0.5 * r_min
+    skin = _skin_m(inputs)
     ramp = spc // 2 if abs(inputs.sigma1_min_pa - inputs.sigma3_pa) > 1e-9 * inputs.sigma3_pa else 0
     chunk = max(1, round(inputs.prep_stage_time_s / dt / 4))
     approach_chunk = max(1, round(1e-3 / (inputs.prep_approach_speed_m_s * dt)))
-    if inputs.prep_approach_speed_m_s >= skin / (2 * dt):
-        raise ValueError("prep_approach_speed_m_s must stay below skin/(2 dt)")
-    s_min = min(inputs.sigma3_pa, inputs.sigma1_min_pa)
-    axial = inputs.axial_servo or auto_servo_gains(inputs, inputs.wall_atom_type, s_min)
-    lateral = inputs.lateral_servo or auto_servo_gains(inputs, inputs.panel_atom_type, inputs.sigma3_pa)
-    for name, sg in (("axial", axial), ("lateral", lateral)):
-        if sg.vel_max_m_s >= skin / (2 * dt):
-            raise ValueError(f"{name} servo vel_max {sg.vel_max_m_s} m/s must stay below "
-                             f"skin/(2 dt) = {skin / (2 * dt):.4g} m/s (LIGGGHTS check)")
+    axial, lateral = _servos(inputs)
+    for name, speed in _wall_speeds(inputs, axial, lateral):
+        if speed >= skin / (2 * dt):
+            raise ValueError(f"{name} {speed} m/s must stay below skin/(2 dt) = {skin / (2 * dt):.4g} m/s "
+                             "(LIGGGHTS check)")
     return Plan(
         dt_s=dt, timestep=ts, steps_per_cycle=spc, history_every=every, ramp_steps=ramp,
         prep_compaction_chunks=max(4, math.ceil(
@@ -548,9 +596,8 @@ def render_bare(inputs: DeckInputs, restart: str, steps: int) -> str:
                                                  steps=steps, **_contact_context(inputs))
 
 
-def render(inputs: DeckInputs) -> tuple[str, Plan]:
-    """The deck text and its derived numbers."""
-    p = plan(inputs)
+def render_context(inputs: DeckInputs, p: Plan) -> dict:
+    """Template variables of a cell deck: contact tables, classes, panels, hooks."""
     seeds = _seed_stream(inputs.seed)
     # Stones first, then soil: the soil fills the voids between stones.
     ordered = sorted(inputs.particle_classes, key=lambda pc: (pc.phase != "stone",))
@@ -569,7 +616,7 @@ def render(inputs: DeckInputs) -> tuple[str, Plan]:
             "cos": 0.0 if abs(c) < 1e-15 else c, "sin": 0.0 if abs(s) < 1e-15 else s,
             "com": (g.radius_m * c, g.radius_m * s, g.panel_z_mid_m),
         })
-    ctx = {
+    return {
         **_contact_context(inputs),
         "inp": inputs, "plan": p, "classes": classes, "panels": panels,
         "pairs": [(i, j) for i in range(1, n + 1) for j in range(1, n + 1)],
@@ -578,9 +625,30 @@ def render(inputs: DeckInputs) -> tuple[str, Plan]:
         "sector_area_factor": math.pi / g.n_panels,
         "hist": history_columns(g.n_panels),
         "dump_cycle_condition": " || ".join(f"${{c}} == {c}" for c in sorted(set(inputs.dump_cycles))),
+        "snapshot_condition": snapshot_condition(inputs),
     }
-    text = environment().get_template("in.triaxial.j2").render(**ctx)
+
+
+def snapshot_condition(inputs: DeckInputs) -> str:
+    """The deck's test for a cycle end with full dumps (on the output tag ``co``); '' for every one."""
+    if inputs.snapshot_cycles is None or set(inputs.snapshot_cycles) >= set(range(inputs.cycles + 1)):
+        return ""
+    return " || ".join(f"${{co}} == {c}" for c in sorted(set(inputs.snapshot_cycles)))
+
+
+def render(inputs: DeckInputs) -> tuple[str, Plan]:
+    """The deck text and its derived numbers (the cylinder cell)."""
+    p = plan(inputs)
+    text = environment().get_template("in.triaxial.j2").render(**render_context(inputs, p))
     return text, p
+
+
+def deck_text(inputs: DeckInputs) -> str:
+    """The deck ``write_deck`` writes for ``inputs``, whatever the cell."""
+    if inputs.cell == "periodic":
+        from . import periodic
+        return periodic.render(inputs)[0]
+    return render(inputs)[0]
 
 
 def write_deck(inputs: DeckInputs, out_dir: str | Path) -> list[Path]:
@@ -588,14 +656,24 @@ def write_deck(inputs: DeckInputs, out_dir: str | Path) -> list[Path]:
 
     Returns the written paths (deck first).  Only ``out_dir`` is touched;
     the output folders the run fills (``dumps/``, ``restart/``) are made by
-    the deck itself.
+    the deck itself.  A periodic cell (``inputs.cell``) is written by
+    :func:`srmgen.periodic.write_deck`.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if inputs.cell == "periodic":
+        from . import periodic
+        return periodic.write_deck(inputs, out)
     text, p = render(inputs)
     deck = out / DECK_NAME
     deck.write_text(text, encoding="ascii")
     paths = [deck] + walls.write_cell(p.geometry, out / "meshes")
+    return paths + write_extra_files(inputs, out)
+
+
+def write_extra_files(inputs: DeckInputs, out: Path) -> list[Path]:
+    """The data files the particle kinds need (e.g. clump sphere lists) under ``out``."""
+    paths = []
     for pc in inputs.particle_classes:
         for rel, content in PARTICLE_KINDS[pc.kind].extra_files(pc).items():
             path = out / rel

@@ -24,7 +24,7 @@ from pathlib import Path
 import tomli_w
 
 from . import runfolder
-from .deck import render
+from .deck import deck_text
 from .errors import InputError
 from .resolve import resolve
 from .run import default_workers, run_in_child
@@ -85,8 +85,7 @@ def run_key(data: dict, np: int) -> str:
     """Key of a run of the input spec ``data`` on ``np`` ranks: the spec, the deck this version of
     srmgen writes for it (a run made by another generator is not reused) and the ranks (np = 1 and
     np = 2 are different realisations). Raises InputError for a bad spec."""
-    deck_text, _ = render(resolve(parse_spec(data)).inputs)
-    return case_key({"case": data, "deck": deck_text, "np": np})
+    return case_key({"case": data, "deck": deck_text(resolve(parse_spec(data)).inputs), "np": np})
 
 
 def _outcome(variant: Variant, case_file: Path, run_dir: Path, error: str = "") -> Outcome:
@@ -120,16 +119,19 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
         raise ValueError(f"variant labels must be unique: {labels}")
     if np < 1:
         raise InputError("--np", f"{np} ranks", ">= 1")
+    if workers is not None and workers < 1:
+        raise InputError("--workers", f"{workers} runs at a time", ">= 1")
     work = Path(work_dir)
+    # every variant is checked (a bad one refused) before the work folder is touched
+    keyed = [(v, case_data(base, v)) for v in variants]
+    keyed = [(v, data, run_key(data, np)) for v, data in keyed]
     try:
         (work / CASES_DIR).mkdir(parents=True, exist_ok=True)
         (work / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise runfolder.Unwritable("--work-dir", work, exc) from None
     planned = []
-    for v in variants:
-        data = case_data(base, v)
-        key = run_key(data, np)        # a bad variant is refused here, before anything runs
+    for v, data, key in keyed:
         case_file = work / CASES_DIR / f"{v.label}-{key}.toml"
         if not case_file.exists():
             case_file.write_text(tomli_w.dumps(data))

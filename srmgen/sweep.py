@@ -35,7 +35,6 @@ import os
 import signal
 import sys
 import threading
-import tomllib
 from collections.abc import Callable, Iterator
 from concurrent import futures
 from contextlib import ExitStack, contextmanager
@@ -44,11 +43,11 @@ from pathlib import Path
 
 import tomli_w
 
-from . import runfolder
-from .errors import InputError
+from . import inputfiles, runfolder
+from .errors import InputError, plain
 from .resolve import resolve
-from .run import SUMMARY_FILE, default_workers, run_in_child
-from .spec import parse_spec
+from .run import default_workers, run_in_child
+from .spec import NAME_MAX, SEED_RANGE, check_int, check_name, parse_spec
 
 CAMPAIGNS_ROOT = Path("campaigns")
 CAMPAIGN_FILE = "campaign.toml"
@@ -57,7 +56,6 @@ RUNS_DIR = "runs"
 TABLE_CSV = "results.csv"
 TABLE_JSON = "results.json"
 PLOT_FILE = "plastic_strain.png"
-METRICS_FILE = "metrics.json"
 EXECUTORS = ("local", "dask")
 CAMPAIGN_KEYS = {"name", "base", "seeds", "grid"}
 GRID_ALLOWED = "a table of dotted case keys, each with a non-empty list of values"
@@ -110,9 +108,8 @@ def load_campaign(path: str | Path) -> Campaign:
     unknown = sorted(set(data) - CAMPAIGN_KEYS)
     if unknown:
         raise InputError(unknown[0], "unknown campaign key", ", ".join(sorted(CAMPAIGN_KEYS)))
-    name = data.get("name", path.stem)
-    if not isinstance(name, str) or not name or not all(c.isalnum() or c in "-_." for c in name):
-        raise InputError("name", f"{name!r} is not a plain name", "letters, digits, '-', '_', '.'")
+    # its cases are named <name>-NN, and a case name is at most NAME_MAX long
+    name = check_name("name", data.get("name", path.stem), NAME_MAX - 10)
     base_path = _base_path(data.get("base"), path.parent)
     base = _read_toml(base_path, "base")
     grid = _grid(data.get("grid"))
@@ -128,12 +125,7 @@ def load_campaign(path: str | Path) -> Campaign:
 
 
 def _read_toml(path: Path, field_name: str) -> dict:
-    if not path.is_file():
-        raise InputError(field_name, f"{str(path)!r} does not exist", "an existing .toml file")
-    try:
-        return tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(field_name, f"{path} is not valid TOML: {exc}", "TOML") from None
+    return inputfiles.read_toml(path, field_name, "an existing .toml file")
 
 
 def _base_path(value, campaign_dir: Path) -> Path:
@@ -151,10 +143,12 @@ def _grid(grid) -> dict[str, list]:
     if not isinstance(grid, dict) or not grid:
         raise InputError("grid", "missing or empty" if not grid else f"{grid!r} is not a table", GRID_ALLOWED)
     for key, values in grid.items():
+        if not all(key.split(".")):
+            raise InputError("grid", f"key {key!r} is not a dotted case key", GRID_ALLOWED)
         if key == "name":
             raise InputError("grid.name", "case names are given by the campaign", "any case key but name")
         if not isinstance(values, list) or not values:
-            raise InputError(f"grid.{key}", f"{values!r} is not a non-empty list", GRID_ALLOWED)
+            raise InputError(f"grid.{key}", f"{plain(values)} is not a non-empty list", GRID_ALLOWED)
     return grid
 
 
@@ -163,8 +157,13 @@ def _seeds(seeds, grid: dict) -> tuple:
         return ()
     if "seed" in grid:
         raise InputError("seeds", "cannot be combined with a grid key 'seed'", "one of seeds, grid.seed")
+    allowed = f"a non-empty list of distinct integers in [{SEED_RANGE[0]}, {SEED_RANGE[1]}]"
     if not isinstance(seeds, list) or not seeds:
-        raise InputError("seeds", f"{seeds!r} is not a non-empty list", "a list of integer seeds")
+        raise InputError("seeds", f"{plain(seeds)} is not a non-empty list", allowed)
+    for seed in seeds:
+        check_int("seed", seed, *SEED_RANGE)      # each is a case's seed
+    if len(set(seeds)) != len(seeds):
+        raise InputError("seeds", f"{plain(seeds)} repeats a seed (the cases would be the same)", allowed)
     return tuple(seeds)
 
 
@@ -258,7 +257,7 @@ def run_case(job: CaseJob) -> CaseResult:
 
 def collect(job: CaseJob, reason_if_missing: str) -> CaseResult:
     """A case's row from its run folder: ``summary.json``, and ``metrics.json`` (computed if absent)."""
-    summary_path = job.run_dir / SUMMARY_FILE
+    summary_path = job.run_dir / runfolder.SUMMARY_FILE
     if not summary_path.is_file():
         return CaseResult(job.name, job.values, "failed", reason_if_missing, job.run_dir)
     summary = runfolder.read_json(summary_path)
@@ -280,7 +279,7 @@ def plastic_curve(run_dir: Path) -> list[tuple[int, float, float | None]]:
     # imported here, as matplotlib below: the case processes import this module and need neither
     from post.rundir import write_metrics
 
-    path = run_dir / METRICS_FILE
+    path = run_dir / runfolder.METRICS_FILE
     metrics = runfolder.read_json(path if path.is_file() else write_metrics(run_dir))
     return [(row["cycle"], row["plastic_axial_strain"], row.get("resilient_axial_strain"))
             for row in metrics["cycles"] if row.get("plastic_axial_strain") is not None]
@@ -489,11 +488,9 @@ def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
 
 def plot_plastic_strain(results: list[CaseResult], path: Path, title: str) -> Path:
     """Plastic axial strain (%) against the cycle, one line per complete case (negative = net extension)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
+
+    from post.plots import plt, save
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
     plotted = [r for r in results if r.plastic_strain_by_cycle]
@@ -510,7 +507,5 @@ def plot_plastic_strain(results: list[CaseResult], path: Path, title: str) -> Pa
     ax.grid(alpha=0.3)
     if plotted:
         ax.legend(frameon=False, fontsize=8)
-    fig.savefig(path, dpi=150, bbox_inches="tight", format="png")
-    plt.close(fig)
-    return path
+    return save(fig, path)
 

@@ -1,18 +1,27 @@
-"""Shared fixtures: the study's numbers and the repository paths."""
+"""Shared fixtures: the study's numbers and the repository paths; the fast tier's guard."""
 from __future__ import annotations
 
+import os
+import sys
 import tomllib
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
-PAPER_TOML = REPO.parent / "shared" / "reference" / "paper.toml"
+PAPER_TOML = REPO / "tests" / "data" / "paper.toml"   # a copy of shared/reference/paper.toml (tests/data/README.md)
+
+
+def pytest_configure(config):
+    # The fast tier (-m "not liggghts") must not start LIGGGHTS: with the binary hidden, a test
+    # that needs it and lacks the mark fails at once instead of quietly taking minutes.
+    if "not liggghts" in (config.getoption("markexpr") or ""):
+        os.environ["SRMGEN_LIGGGHTS"] = "/nonexistent/liggghts-is-not-run-in-the-fast-tier"
 
 
 @pytest.fixture(scope="session")
 def paper() -> dict:
-    """The study's tables (external reference; must exist beside the repository)."""
+    """The study's tables (external reference, kept in tests/data with its provenance)."""
     assert PAPER_TOML.is_file(), f"reference numbers missing: {PAPER_TOML}"
     return tomllib.loads(PAPER_TOML.read_text())
 
@@ -29,3 +38,12 @@ def smoke_run(tmp_path_factory) -> Path:
 
     root = tmp_path_factory.mktemp("runs")
     return run(REPO / "decks" / "smoke.toml", np=2, runs_root=root, show_progress=False, timeout_s=1500)
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The fuzz harness's counts (inputs, tracebacks, accepted-invalid), when it ran."""
+    fuzz = sys.modules.get("fuzz_inputs")
+    if fuzz is not None and fuzz.SUMMARY:
+        terminalreporter.write_sep("-", "fuzz harness: malformed inputs (issue 17)")
+        for line in fuzz.SUMMARY:
+            terminalreporter.write_line(line)

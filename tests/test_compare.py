@@ -16,6 +16,8 @@ from srmgen.errors import InputError
 from srmgen.generate import generate
 from srmgen.run import run
 
+pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
+
 COLUMNS = ["series_id", "quantity", "cycle", "value", "unit", "frequency_hz", "sigma3_kpa", "sigma1_min_kpa",
            "sigma1_max_kpa", "rock_content_percent", "n0"]
 #: The loading and material of decks/smoke.toml as its resolved case states them.
@@ -194,7 +196,7 @@ def test_a_series_beyond_the_simulation_is_skipped_not_dropped(tmp_path, smoke_r
 @pytest.mark.liggghts
 def test_the_resilient_modulus_and_damping_ratio_pair_with_the_runs_loops(tmp_path, smoke_run):
     from post.cyclic import cycle_table
-    from srmgen.assess import read_history
+    from srmgen.runfolder import read_history
 
     loops = cycle_table(read_history(smoke_run / "history.txt"), SMOKE["frequency_hz"]).set_index("N")
     # measured in other units than stored: kPa and percent, converted on reading
@@ -237,7 +239,7 @@ def long_run(tmp_path_factory, repo):
 
 def long_csv(path, run_dir, beyond):
     """Plastic strain of the run at cycles 2 and 4 (in range) and the given (cycle, value) points beyond it."""
-    conditions = cmp.run_conditions(run_dir)
+    conditions = cmp.simulation(run_dir).conditions
     sim = cmp.simulation(run_dir).cycles.set_index("cycle")["plastic_axial_strain"]
     points = [(n, sim[n]) for n in (2.0, 4.0)] + list(beyond)
     rows = [{"series_id": "S", "quantity": "plastic_axial_strain", "cycle": n, "value": v, "unit": "fraction",

@@ -26,7 +26,7 @@ import pandas as pd
 import pytest
 
 from post import cyclic
-from srmgen.assess import read_history
+from srmgen.runfolder import read_history
 
 F_HZ = 10.0
 PER_CYCLE = 28082 / 561             # samples per cycle, as the diagnosis-scale deck samples

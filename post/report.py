@@ -43,6 +43,8 @@ _CYCLE_COLUMNS = (
     ("plastic_axial_strain", "ε<sub>p</sub> (%)", 100, "{:.4f}"),
     ("resilient_axial_strain", "ε<sub>r</sub> (%)", 100, "{:.4f}"),
     ("volumetric_strain", "ε<sub>v</sub> (%)", 100, "{:.4f}"),
+    ("resilient_modulus_mpa", "M<sub>r</sub> (MPa)", 1, "{:.3f}"),
+    ("damping_ratio", "D (%)", 100, "{:.3f}"),
     ("porosity", "n (dumps)", 1, "{:.4f}"),
     ("porosity_history", "n (deck)", 1, "{:.4f}"),
     ("coordination_number", "Z", 1, "{:.3f}"),
@@ -195,6 +197,9 @@ def summary_section(metrics: dict, failed: bool) -> str:
     rows = [("Cycles analysed", final.get("cycle")),
             ("Cumulative plastic axial strain", _percent(final.get("plastic_axial_strain"), "{:.4f} %")),
             ("Resilient axial strain, last cycle", _percent(final.get("resilient_axial_strain"), "{:.4f} %")),
+            ("Resilient modulus M<sub>r</sub>, last cycle", _unit(final.get("resilient_modulus_mpa"), "MPa", "{:.3f}")),
+            ("Damping ratio D, last cycle", _percent(final.get("damping_ratio"), "{:.3f} %")),
+            ("Response of the plastic strain", response(metrics.get("accumulation", {}))),
             ("Porosity (dumps; change since N = 0)",
              f"{_number(final.get('porosity'), '{:.4f}')} ({_number(final.get('porosity_change'), '{:+.4f}')})"),
             ("Coordination number Z (change)",
@@ -205,6 +210,16 @@ def summary_section(metrics: dict, failed: bool) -> str:
             ("Love-Weber σ<sub>zz</sub> vs platen σ<sub>1</sub>", _stress_pair(final, "axial")),
             ("Love-Weber (σ<sub>xx</sub>+σ<sub>yy</sub>)/2 vs panel σ<sub>3</sub>", _stress_pair(final, "lateral"))]
     return "<h2>Results</h2>" + note + _table(rows)
+
+
+def response(accumulation: dict) -> str | None:
+    """The shakedown range of the plastic strain in words (None: the row is left out)."""
+    found = accumulation.get("shakedown")
+    if found is None:
+        return accumulation.get("reason") and f"not classified: {accumulation['reason']}"
+    return (f"range {found['range']}, {found['response']} (increment-rate slope {found['slope']:.2f}, "
+            f"{100 * found['level']:.0f} % interval {found['slope_low']:.2f} to {found['slope_high']:.2f}"
+            f"{'' if found['certain'] else ', uncertain'})")
 
 
 def _stress_pair(row: dict, which: str) -> str:
@@ -226,7 +241,9 @@ def cycles_section(rows: list[dict], failed: bool) -> str:
     return ("<h2>Per cycle</h2>" + note +
             "<p>N = 0 is the prepared specimen, N = K the end of load cycle K. Strains are compression positive, "
             "relative to N = 0; n (dumps) subtracts contact overlaps, n (deck) is the deck's own value (sphere "
-            "volumes over the cell volume). Wall stresses are the deck's sensors at the dump step; Δ = "
+            "volumes over the cell volume). M<sub>r</sub> and D are of the cycle's q-ε<sub>a</sub> loop in the "
+            "history, which samples every cycle; the dump quantities (n (dumps), Z, fabric, Love-Weber) exist "
+            "only at the snapshot cycles (– elsewhere). Wall stresses are the deck's sensors at the dump step; Δ = "
             "(Love-Weber − wall) / wall. All quantities with units: <code>metrics.json</code>.</p>"
             f'<div class="scroll"><table><tr>{head}</tr>{body}</table></div>')
 

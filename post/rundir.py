@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from post import plots, vtk
+from post import cyclic, plots, vtk
 from post.plots import plt
 from post.fabric import (contact_normals, coordination_number, displacements, force_weighted_fabric,
                          index_of, mechanical_coordination, normal_force_magnitude, orientation_rose, principal,
@@ -300,16 +300,24 @@ def step_map_cycles(cycles) -> set[int]:
 
 
 def analyse(run: RunFolder) -> Analysis:
-    """Read every cycle's dumps once; per-cycle metrics plus what the pictures need."""
+    """Per-cycle metrics of every cycle the history holds; the dumps' micro metrics at their cycles.
+
+    A long run dumps only at its snapshot cycles (``[output] snapshot_cycles``)
+    but samples its history through every cycle, so there is a row per
+    cycle 0..C: the history's quantities (strains, resilient modulus,
+    damping ratio, the deck's porosity) in every row, the dumps' (porosity
+    with overlaps removed, coordination, fabric, Love-Weber stress) in
+    the rows of the snapshot cycles (``snapshot`` true).
+    """
     cycles = sorted(run.dumps)
-    rows, states, first, previous, step_maps = [], [], None, None, {}
+    snapshots, states, first, previous, step_maps = {}, [], None, None, {}
     wanted = step_map_cycles(cycles)
     # Strains, volumes and wall stresses need the history (two samples at least for the load clock).
     usable_history = run.history is not None and len(run.history) >= 2
     state = None
     for k in cycles:
         state = read_cycle(k, run.dumps[k])
-        row = {"cycle": k, "step": state.step, **network_metrics(state)}
+        row = {"cycle": k, "snapshot": True, "step": state.step, **network_metrics(state)}
         if usable_history:
             cell, wall = cell_state(state, run.history)
             row.update(cell)
@@ -321,41 +329,124 @@ def analyse(run: RunFolder) -> Analysis:
             step_maps[k] = displacements(previous.particles, state.particles, state.period)
         first = state if first is None else first
         previous = state
-        rows.append(row)
+        snapshots[k] = row
     series = strain_series(run.history, states[0], states[-1]) if states else None
+    loops = None
+    if series is not None and 0 in snapshots:
+        loops = history_cycles(run.history, run.spec.loading.frequency_hz, reference(snapshots[0]),
+                               last_cycle=run.spec.cycles)
+    between = [] if loops is None else [int(n) for n in loops["N"] if int(n) not in snapshots]
+    rows = [snapshots[k] if k in snapshots else {"cycle": k, "snapshot": False}
+            for k in sorted(set(snapshots) | set(between))]
     _add_strains(rows, series, run.history, run.spec.loading.frequency_hz)
-    metrics = {"run": _run_facts(run, cycles), "cycles": rows, "final": _final(rows)}
+    _add_cyclic(rows, loops)
+    metrics = {"run": _run_facts(run, cycles, rows), "cycles": rows, "final": _final(rows),
+               "accumulation": accumulation_class(rows)}
     return Analysis(metrics, series, first, state, step_maps)
 
 
+def reference(row0: dict) -> dict:
+    """The prepared specimen (the cycle-0 dump's row) as the reference of the history's strains.
+
+    The same state the plastic strain is measured from (the cycle-0 platens), so
+    every per-cycle strain of metrics.json has one origin.
+    """
+    return {"height_m": row0["height_m"], "area_m2": row0["area_m2"], "volume_m3": row0["volume_m3"]}
+
+
+def history_cycles(history: pd.DataFrame, frequency_hz: float, ref: dict, last_cycle: int) -> pd.DataFrame:
+    """:func:`post.cyclic.cycle_table` of the history from ``ref``, cycles 1..``last_cycle``."""
+    table = cyclic.cycle_table(history, frequency_hz, reference=ref)
+    return table[table["N"] <= last_cycle]
+
+
+#: Per-cycle columns of :func:`post.cyclic.cycle_table` carried into every row of metrics.json.
+CYCLIC_KEYS = ("resilient_modulus_mpa", "damping_ratio", "dissipated_energy_j_m3", "stored_energy_j_m3",
+               "deviator_min_kpa", "deviator_max_kpa", "volumetric_strain", "lateral_strain")
+
+
 def _add_strains(rows: list[dict], series: pd.DataFrame | None, history: pd.DataFrame, frequency_hz: float) -> None:
-    """Axial, plastic, resilient and volumetric strain per cycle row (in place)."""
+    """Load time, axial, plastic and resilient strain per cycle row (in place).
+
+    A snapshot row has its dump's time and platen strain; a row between
+    snapshots the cycle's end ``K / f`` and the history's strain there.
+    """
     if series is None or not rows or "height_m" not in rows[0]:
         return
-    top, bottom, volume = (np.array([r[key] for r in rows]) for key in ("z_top_m", "z_bottom_m", "volume_m3"))
     table = load_cycles(series, frequency_hz, rows[-1]["cycle"]).set_index("N")
-    times = load_clock(history, [r["step"] for r in rows])
-    for row, t, eps_a, eps_v in zip(rows, times, axial_strain(top, bottom), volumetric_strain(volume)):
+    height0 = rows[0]["height_m"]
+    for row in rows:
         k = row["cycle"]
-        row["time_s"] = float(t)
-        row["axial_strain"] = float(eps_a)
-        row["volumetric_strain"] = float(eps_v)
+        if row["snapshot"]:
+            row["time_s"] = float(load_clock(history, [row["step"]])[0])
+            row["axial_strain"] = (height0 - row["height_m"]) / height0
+            # replaced by the history's (_add_cyclic) where the history has the cycle
+            row["volumetric_strain"] = (rows[0]["volume_m3"] - row["volume_m3"]) / rows[0]["volume_m3"]
+        else:
+            row["time_s"] = k / frequency_hz
+            row["axial_strain"] = float(cyclic.at_times([row["time_s"]], series["time_s"], series["axial_strain"])[0])
         row["plastic_axial_strain"] = 0.0 if k == 0 else _get(table, k, "plastic_strain")
         row["resilient_axial_strain"] = None if k == 0 else _get(table, k, "resilient_strain")
         row["axial_stress_min_pa"] = None if k == 0 else _get(table, k, "stress_min")
         row["axial_stress_max_pa"] = None if k == 0 else _get(table, k, "stress_max")
 
 
+def _add_cyclic(rows: list[dict], loops: pd.DataFrame | None) -> None:
+    """The loop quantities of every cycle from the history (in place); cycle 0 has none, its strains 0.
+
+    The volumetric strain comes from the history in every row, snapshot or not: one source for
+    the whole series (the dumps' platen heights, 6 significant digits, would put steps of about
+    1e-5 into it at the snapshot cycles).
+    """
+    if loops is None:
+        return
+    by_cycle = loops.set_index("N")
+    for row in rows:
+        k = row["cycle"]
+        if k == 0:
+            row.update({key: None for key in CYCLIC_KEYS})
+            row["volumetric_strain"] = row["lateral_strain"] = 0.0
+            continue
+        for key in CYCLIC_KEYS:
+            row[key] = float(by_cycle.at[k, key]) if k in by_cycle.index else None
+        if not row["snapshot"] and k in by_cycle.index:
+            row["porosity_history"] = float(by_cycle.at[k, "porosity"])
+
+
+def accumulation_class(rows: list[dict], first_cycle: float | None = None) -> dict:
+    """The response class of the plastic axial strain (:func:`post.accumulation.classify`), or why none.
+
+    Returns
+    -------
+    dict
+        ``quantity``, ``first_cycle`` and ``shakedown`` (the class as JSON, or
+        None with ``reason`` when the run has too few cycles for one).
+    """
+    from post import accumulation          # post.accumulation imports this module (to_json)
+
+    first = accumulation.DEFAULT_FIRST_CYCLE if first_cycle is None else first_cycle
+    points = [(r["cycle"], r["plastic_axial_strain"]) for r in rows
+              if r["cycle"] >= 1 and r.get("plastic_axial_strain") is not None]
+    out = {"quantity": "plastic_axial_strain", "first_cycle": first, "shakedown": None}
+    try:
+        n, eps = (np.array(v, dtype=float) for v in zip(*points)) if points else (np.zeros(0), np.zeros(0))
+        out["shakedown"] = accumulation.classify([(n, eps)], first).to_json()
+    except InputError as exc:
+        out["reason"] = f"{exc.problem} ({exc.allowed})"
+    return out
+
+
 def _get(table: pd.DataFrame, k: int, column: str) -> float | None:
     return float(table.at[k, column]) if k in table.index else None
 
 
-def _run_facts(run: RunFolder, cycles: list[int]) -> dict:
+def _run_facts(run: RunFolder, cycles: list[int], rows: list[dict]) -> dict:
     load, radius = run.spec.loading, run.specimen_radius_m
     return {
         "name": run.name, "status": run.status.get("status"),
         "reason": run.status.get("reason") or run.summary.get("failure", ""),
         "cycles_planned": run.spec.cycles, "cycles_processed": cycles[-1] if cycles else None,
+        "snapshot_cycles": cycles, "cycles_in_history": max((r["cycle"] for r in rows), default=None),
         "frequency_hz": load.frequency_hz, "sigma3_pa": 1e3 * load.sigma3_kpa,
         "sigma1_min_pa": 1e3 * load.sigma1_min_kpa, "sigma1_max_pa": 1e3 * load.sigma1_max_kpa,
         "specimen_radius_m": radius, "probe_radius_m": probe_radius(radius),
@@ -363,13 +454,17 @@ def _run_facts(run: RunFolder, cycles: list[int]) -> dict:
 
 
 def _final(rows: list[dict]) -> dict:
-    """The last cycle's row, plus the changes of porosity and coordination since cycle 0."""
+    """The last cycle's row over the last snapshot's micro metrics, plus the changes of porosity and
+    coordination since cycle 0 (``snapshot_cycle``: the cycle those are of)."""
     if not rows:
         return {}
-    final = dict(rows[-1])
+    snapshots = [r for r in rows if r.get("snapshot")]
+    last_snapshot = snapshots[-1] if snapshots else {}
+    final = {**last_snapshot, **rows[-1], "snapshot_cycle": last_snapshot.get("cycle")}
     for key in ("porosity", "coordination_number", "vertical_force_share"):
-        if rows[-1].get(key) is not None and rows[0].get(key) is not None:
-            final[f"{key}_change"] = rows[-1][key] - rows[0][key]
+        if snapshots and last_snapshot.get(key) is not None and snapshots[0].get(key) is not None:
+            final[key] = last_snapshot[key]
+            final[f"{key}_change"] = last_snapshot[key] - snapshots[0][key]
     return final
 
 
@@ -456,8 +551,10 @@ def pictures(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
                                   "minimum, relative to the prepared specimen, from the platen positions) and "
                                   "resilient strain (maximum minus minimum axial strain within the cycle) against "
                                   "the number of load cycles N; negative plastic strain is a net extension."))
+    if analysis.series is not None and any(r.get("resilient_modulus_mpa") is not None for r in rows):
+        figures += cyclic_figures(run, analysis.metrics, out_dir)
     if first is not None and "height_m" in rows[0]:
-        areas = {r["cycle"]: r["area_m2"] for r in rows}
+        areas = {r["cycle"]: r["area_m2"] for r in rows if r.get("snapshot")}
         figures += porosity_maps(run, first, last, areas, out_dir)
     if first is not None and last is not None and last.cycle > first.cycle:
         figures += displacement_maps(first, last, analysis.step_displacements, out_dir)
@@ -542,6 +639,113 @@ def contact_roses(first: CycleState, last: CycleState, out_dir: Path) -> list[di
                           f"counted), at the end of cycle {state.cycle}; vertical share of the normal force "
                           f"{vertical_force_share(normals, force):.3f} (1/3 isotropic)."))
     return out
+
+
+def loop_cycles(last: int) -> list[int]:
+    """The cycles whose q-eps_a loop is drawn: the first, one in the middle (on a log scale) and the last."""
+    return sorted({1, max(1, round(math.sqrt(last))), last})
+
+
+def cyclic_figures(run: RunFolder, metrics: dict, out_dir: Path) -> list[dict]:
+    """The q-eps_a loops, M_r and D per cycle, and the plastic strain against log N with its class."""
+    rows, name = metrics["cycles"], metrics["run"]["name"]
+    frequency = run.spec.loading.frequency_hz
+    with_loops = [r["cycle"] for r in rows if r.get("resilient_modulus_mpa") is not None]
+    shown = loop_cycles(max(with_loops))
+    loops = {k: cyclic.loop(run.history, k, frequency, reference(rows[0])) for k in shown}
+    out = [_entry(loop_figure(loops, out_dir / "loops.png", name), out_dir, "Stress-strain loops",
+                  "Deviator stress q = σ1 − σ3 (the deck's platen and panel sensors) against the axial strain "
+                  "(relative to N = 0, from the platen positions in history.txt) through load cycles "
+                  f"{', '.join(map(str, shown))}: every history sample of the cycle, in time order. The loop's "
+                  "area is the energy dissipated per unit volume; its slope the resilient modulus.")]
+    out.append(_entry(moduli_figure(rows, out_dir / "resilient_modulus.png", name), out_dir,
+                      "Resilient modulus and damping ratio per cycle",
+                      "Resilient modulus M_r = (q_max − q_min) / resilient axial strain and damping ratio D = "
+                      "W_d / (4π W_s) (loop area over 4π times the energy stored at the single amplitudes, the "
+                      "cycle's net strain drift removed first) of every cycle, from the history "
+                      "(post.cyclic.cycle_table); hollow markers: cycles without full dumps."))
+    shakedown = metrics.get("accumulation", {}).get("shakedown")
+    out.append(_entry(log_strain_figure(rows, shakedown, out_dir / "plastic_strain_log.png", name), out_dir,
+                      "Plastic strain against log N", _class_caption(metrics.get("accumulation", {}))))
+    return out
+
+
+def _class_caption(accumulation: dict) -> str:
+    text = ("Cumulative plastic axial strain of every cycle against the number of load cycles on a log axis "
+            "(linear growth here is the logarithmic accumulation law). ")
+    found = accumulation.get("shakedown")
+    if found is None:
+        return text + f"No response class: {accumulation.get('reason', 'no cycles')}."
+    certainty = "" if found["certain"] else ", not certain: the interval spans more than one range"
+    return text + (f"Response from cycle {found['first_cycle']:g} on: range {found['range']} ({found['response']}; "
+                   f"Werkmeister, Dawson & Wellner 2001), from the slope s = {found['slope']:.2f} of the "
+                   f"increment rate dε/dN ~ N^s ({100 * found['level']:.0f} % interval {found['slope_low']:.2f} "
+                   f"to {found['slope_high']:.2f}{certainty}); s < −1 shakedown, −1 ≤ s ≤ 0 creep, s > 0 collapse.")
+
+
+def loop_figure(loops: dict, path: Path, name: str) -> Path:
+    """q (kPa) against eps_a (%) of a few cycles, one line each."""
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    for k, frame in loops.items():
+        if len(frame):
+            # closed: the last sample joined to the first, as the loop area is measured
+            x, y = np.r_[frame["axial_strain"], frame["axial_strain"][:1]], np.r_[frame["q_kpa"], frame["q_kpa"][:1]]
+            ax.plot(100 * x, y, "-", lw=1.3, label=f"N = {k}")
+    ax.set_xlabel("Axial strain εa (%)")
+    ax.set_ylabel("Deviator stress q (kPa)")
+    ax.set_title(f"{name}: q-εa loops")
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    return plots.save(fig, path)
+
+
+def _series(rows: list[dict], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    kept = [r for r in rows if r["cycle"] >= 1 and r.get(key) is not None]
+    return (np.array([r["cycle"] for r in kept], dtype=float), np.array([r[key] for r in kept], dtype=float),
+            np.array([bool(r.get("snapshot")) for r in kept]))
+
+
+def _log_axis(ax, n) -> None:
+    if len(n) and n.max() >= 20:      # a few cycles read better on a linear axis
+        ax.set_xscale("log")
+
+
+def moduli_figure(rows: list[dict], path: Path, name: str) -> Path:
+    """M_r (MPa) and D (%) per cycle, two panels; filled markers at the snapshot cycles."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True)
+    for ax, key, scale, label, color in ((top, "resilient_modulus_mpa", 1.0, "Resilient modulus M_r (MPa)",
+                                          "tab:blue"),
+                                         (bottom, "damping_ratio", 100.0, "Damping ratio D (%)", "tab:red")):
+        n, value, snap = _series(rows, key)
+        ax.plot(n, scale * value, "-", color=color, lw=1)
+        ax.plot(n[snap], scale * value[snap], "o", color=color, ms=4)
+        ax.plot(n[~snap], scale * value[~snap], "o", mfc="none", color=color, ms=3)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        _log_axis(ax, n)
+    top.set_title(f"{name}: resilient modulus and damping ratio per cycle")
+    bottom.set_xlabel("Number of load cycles N")
+    fig.tight_layout()
+    return plots.save(fig, path)
+
+
+def log_strain_figure(rows: list[dict], shakedown: dict | None, path: Path, name: str) -> Path:
+    """Plastic axial strain (%) against N on a log axis, titled with the response class."""
+    n, value, snap = _series(rows, "plastic_axial_strain")
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    ax.plot(n, 100 * value, "-", color="tab:blue", lw=1.2)
+    ax.plot(n[snap], 100 * value[snap], "o", color="tab:blue", ms=4)
+    ax.set_xscale("log")
+    ax.axhline(0, color="0.5", lw=0.8)
+    ax.set_xlabel("Number of load cycles N (log)")
+    ax.set_ylabel("Cumulative plastic strain εp (%)")
+    verdict = ("no response class" if shakedown is None else
+               f"range {shakedown['range']}: {shakedown['response']}{'' if shakedown['certain'] else ' (uncertain)'}")
+    ax.set_title(f"{name}: {verdict}")
+    ax.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return plots.save(fig, path)
 
 
 def strain_per_cycle(rows: list[dict], path: Path, name: str) -> Path:

@@ -40,6 +40,22 @@ def smoke_run(tmp_path_factory) -> Path:
     return run(REPO / "decks" / "smoke.toml", np=2, runs_root=root, show_progress=False, timeout_s=1500)
 
 
+@pytest.fixture(scope="session")
+def gapped_run(tmp_path_factory) -> Path:
+    """A real run of the diagnosis-scale case, 6 cycles, full dumps only at cycles 0, 3 and 6 (1 rank, ~1 min).
+
+    Its history samples every cycle: the run whose metrics have rows between snapshot cycles, and
+    enough cycles to fit an accumulation law.
+    """
+    from srmgen.run import run
+
+    case = (REPO / "decks" / "diagnose_smoke.toml").read_text().replace("cycles = 3", "cycles = 6")
+    assert "cycles = 6" in case and "[output]" not in case
+    path = tmp_path_factory.mktemp("gapped") / "diagnose_gapped.toml"
+    path.write_text(case + "\n[output]\nsnapshot_cycles = [3]\n")
+    return run(path, np=1, runs_root=path.parent, show_progress=False, timeout_s=1800)
+
+
 def pytest_terminal_summary(terminalreporter):
     """The fuzz harness's counts (inputs, tracebacks, accepted-invalid), when it ran."""
     fuzz = sys.modules.get("fuzz_inputs")

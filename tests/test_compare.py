@@ -198,7 +198,11 @@ def test_the_resilient_modulus_and_damping_ratio_pair_with_the_runs_loops(tmp_pa
     from post.cyclic import cycle_table
     from srmgen.runfolder import read_history
 
-    loops = cycle_table(read_history(smoke_run / "history.txt"), SMOKE["frequency_hz"]).set_index("N")
+    from post.rundir import reference
+
+    # the loops as metrics.json measures them: strains from the cycle-0 dump's state
+    origin = reference(compute(smoke_run)["cycles"][0])
+    loops = cycle_table(read_history(smoke_run / "history.txt"), SMOKE["frequency_hz"], origin).set_index("N")
     # measured in other units than stored: kPa and percent, converted on reading
     points = [("S", "resilient_modulus", n, 1e3 * loops.at[n, "resilient_modulus_mpa"]) for n in (1, 2)]
     points += [("S", "damping_ratio", n, 100 * loops.at[n, "damping_ratio"]) for n in (1, 2)]
@@ -226,15 +230,11 @@ def test_a_modulus_in_a_fraction_is_refused(tmp_path):
 
 # ------------------------------------------------------------------ extrapolation
 @pytest.fixture(scope="module")
-def long_run(tmp_path_factory, repo):
-    """A real run of the diagnosis-scale case with 6 cycles (1 rank, a few minutes): enough to fit a law."""
-    case = (repo / "decks" / "diagnose_smoke.toml").read_text().replace("cycles = 3", "cycles = 6")
-    assert "cycles = 6" in case
-    path = tmp_path_factory.mktemp("long") / "diagnose_long.toml"
-    path.write_text(case)
-    folder = run(path, np=1, runs_root=path.parent, show_progress=False, timeout_s=1800)
-    assert cmp.runfolder.status(folder)["status"] == "complete"
-    return folder
+def long_run(gapped_run):
+    """A real run of the diagnosis-scale case with 6 cycles, dumps at 0, 3 and 6 only: enough to fit a law,
+    and every cycle's plastic strain comes from the history."""
+    assert cmp.runfolder.status(gapped_run)["status"] == "complete"
+    return gapped_run
 
 
 def long_csv(path, run_dir, beyond):

@@ -51,6 +51,11 @@ def _nearest_history(history, step: int):
     return history.iloc[int(np.argmin(np.abs(history["step"].to_numpy() - step)))]
 
 
+def _snapshot_rows(posted) -> list[dict]:
+    """The rows of metrics.json with dump metrics (the snapshot cycles)."""
+    return [row for row in posted["metrics"]["cycles"] if row["snapshot"]]
+
+
 def _strict_json(text: str):
     def refuse(name):
         raise ValueError(f"non-standard JSON constant {name}")
@@ -61,7 +66,8 @@ def _strict_json(text: str):
 def test_metrics_json_is_strict_and_covers_every_dumped_cycle(smoke_run, posted):
     metrics = _strict_json((smoke_run / METRICS_FILE).read_text())
     assert metrics == posted["metrics"]
-    assert [row["cycle"] for row in metrics["cycles"]] == _dump_cycles(smoke_run)
+    assert [row["cycle"] for row in metrics["cycles"] if row["snapshot"]] == _dump_cycles(smoke_run)
+    assert [row["cycle"] for row in metrics["cycles"]] == list(range(metrics["cycles"][-1]["cycle"] + 1))
     if metrics["run"]["status"] == "complete":
         assert metrics["cycles"][-1]["cycle"] == metrics["run"]["cycles_planned"]
     assert metrics["final"]["cycle"] == metrics["cycles"][-1]["cycle"]
@@ -89,7 +95,7 @@ def test_plastic_strain_is_the_platen_displacement_at_each_cycles_stress_minimum
 @pytest.mark.liggghts
 def test_porosity_from_the_dumps_agrees_with_the_decks_column(smoke_run, posted):
     history = read_history(smoke_run / "history.txt")
-    for row in posted["metrics"]["cycles"]:
+    for row in _snapshot_rows(posted):
         deck = _nearest_history(history, row["step"])["porosity"]
         assert abs(row["porosity"] - deck) < 0.01
         # Overlaps and wall caps are solid the deck counts; removing them leaves more pore space.
@@ -98,7 +104,7 @@ def test_porosity_from_the_dumps_agrees_with_the_decks_column(smoke_run, posted)
 
 @pytest.mark.liggghts
 def test_coordination_number_counts_the_contact_dump(smoke_run, posted):
-    for row in posted["metrics"]["cycles"]:
+    for row in _snapshot_rows(posted):
         k = row["cycle"]
         contacts = _header_count(smoke_run / "dumps" / f"contacts_c{k}.txt", "ENTRIES")
         particles = _header_count(smoke_run / "dumps" / f"particles_c{k}.txt", "ATOMS")
@@ -109,7 +115,7 @@ def test_coordination_number_counts_the_contact_dump(smoke_run, posted):
 
 @pytest.mark.liggghts
 def test_fabric_tensors_have_unit_trace(posted):
-    for row in posted["metrics"]["cycles"]:
+    for row in _snapshot_rows(posted):
         for key in ("fabric", "force_fabric"):
             tensor = np.array(row[key])
             assert np.trace(tensor) == pytest.approx(1.0, abs=1e-12)
@@ -122,7 +128,7 @@ def test_fabric_tensors_have_unit_trace(posted):
 @pytest.mark.liggghts
 def test_love_weber_stress_matches_the_wall_stresses(smoke_run, posted):
     history = read_history(smoke_run / "history.txt")
-    for row in posted["metrics"]["cycles"]:
+    for row in _snapshot_rows(posted):
         sigma = np.array(row["love_weber_stress_pa"])
         sample = _nearest_history(history, row["step"])
         assert abs(sigma[2, 2] / sample["sig_axial_pa"] - 1) < 0.05

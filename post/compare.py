@@ -29,11 +29,12 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from post import accumulation, cyclic, measurements
 from post.plots import plt, save
 from post.rundir import compute, to_json
-from srmgen import runfolder
+from srmgen import runfolder, seeds
 from srmgen.runfolder import RunFolder
 from srmgen.errors import InputError, require_range
 
@@ -83,17 +84,30 @@ class Simulation:
     cycles : pandas.DataFrame
         One row per processed cycle: ``cycle`` and the :data:`ALL_QUANTITIES`
         (fractions, the resilient modulus in MPa; NaN where the run has none,
-        e.g. resilient strain at N = 0).
+        e.g. resilient strain at N = 0). For a seed set, the mean over its runs.
+    spread : pandas.DataFrame or None
+        For a seed set (:func:`seed_simulation`): per cycle, the standard
+        deviation over the runs (columns as ``cycles``, plus ``runs``, how many
+        have the cycle); None for one run.
+    members : tuple of Simulation
+        For a seed set, its complete runs; empty for one run.
     """
 
     path: Path
     name: str
     conditions: dict
     cycles: pd.DataFrame
+    spread: pd.DataFrame | None = None
+    members: tuple = ()
 
     @property
     def last_cycle(self) -> int:
         return int(self.cycles["cycle"].max())
+
+    @property
+    def replicates(self) -> tuple:
+        """The runs behind the values: the seed set's members, or this run alone."""
+        return self.members or (self,)
 
 
 def simulation(run_dir) -> Simulation:
@@ -111,6 +125,8 @@ def simulation(run_dir) -> Simulation:
         ``run folder``: not a directory, not a run folder, or not complete
         (a failed run is refused: its last cycles are not a test result).
     """
+    if seeds.is_seed_set(run_dir):
+        return seed_simulation(run_dir)
     run = RunFolder.open(run_dir, states=("complete",))
     metrics = _metrics(str(run.path.resolve()), (run.path / runfolder.STATUS_FILE).stat().st_mtime_ns)
     rows = [{"cycle": row["cycle"], **{q: row.get(CYCLIC_COLUMNS.get(q, q)) for q in ALL_QUANTITIES}}
@@ -121,6 +137,27 @@ def simulation(run_dir) -> Simulation:
     if cycles[list(CYCLIC_COLUMNS)].isna().all().all():
         cycles = _with_cyclic(cycles, run)
     return Simulation(run.path, run.path.name, run_conditions(run), cycles)
+
+
+def seed_simulation(set_dir) -> Simulation:
+    """A seed set (``srmgen run CASE --seeds N``) as one simulation: the mean over its complete runs per
+    cycle, their standard deviation as :attr:`Simulation.spread`.
+
+    Raises
+    ------
+    InputError
+        ``seed set``: not one, or fewer than two complete runs (no spread).
+    """
+    found = seeds.SeedSet.open(set_dir)
+    members = tuple(simulation(r.run_dir) for r in found.complete)
+    if len(members) < 2:
+        raise InputError("seed set", f"{found.path} has {len(members)} complete run(s)",
+                         ">= 2 complete runs (a spread needs two)")
+    stacked = pd.concat([m.cycles for m in members], ignore_index=True)
+    grouped = stacked.groupby("cycle")
+    mean = grouped.mean().reset_index()
+    spread = grouped.std(ddof=1).reset_index().assign(runs=grouped.size().to_numpy())
+    return Simulation(found.path, found.path.name, members[0].conditions, mean, spread, members)
 
 
 def _with_cyclic(cycles: pd.DataFrame, run: RunFolder) -> pd.DataFrame:
@@ -430,6 +467,11 @@ class SeriesError:
     def n_usable(self) -> int:
         return len(self.points)
 
+    @property
+    def n_in_band(self) -> int | None:
+        """Usable points inside the seed set's band (:func:`seed_band`); None against a single run."""
+        return int(self.points["in_band"].sum()) if "in_band" in self.points else None
+
 
 def errors(pairing: Pairing, quantity: str, tolerance: float = DEFAULT_TOLERANCE) -> SeriesError:
     """Errors of the simulated ``quantity`` at the measured cycles of a paired series.
@@ -486,12 +528,39 @@ def errors(pairing: Pairing, quantity: str, tolerance: float = DEFAULT_TOLERANCE
     split = min(EARLY_CYCLES, 0.5 * (lo + hi))
     points = residual_table(meas_n[usable], meas_value[usable], np.interp(meas_n[usable], sim_n, sim_value),
                             RELATIVE_FLOOR * np.abs(meas_value).max(), split)
+    if pairing.run.spread is not None:
+        points = with_seed_band(points, pairing.run, quantity)
     early, late = (phase_error(points[points["phase"] == p], p, tolerance) for p in ("early", "late"))
     overall = phase_error(points, "all", tolerance)
     verdict = overall.last_rel_error <= tolerance and (late.n_points == 0 or late.max_rel_error <= tolerance)
     overall = replace(overall, passed=bool(verdict))
     return SeriesError(pairing.series_id, pairing.run.name, quantity, tolerance, points, len(measured), float(split),
                        (float(lo), float(hi)), {"early": early, "late": late, "all": overall}, bool(verdict), pairing)
+
+
+def seed_band(run: Simulation, quantity: str, cycles, level: float = accumulation.LEVEL):
+    """Half-width of the ``level`` band about a seed set's mean at ``cycles`` (NaN where it has no spread).
+
+    A laboratory specimen is one more draw of the specimen the seeds draw, so
+    the band is the prediction interval of one new replicate from m runs:
+    t(m - 1) x sd x sqrt(1 + 1/m), with the runs' standard deviation sd per
+    cycle interpolated linearly in N like the mean.
+    """
+    spread = run.spread[["cycle", quantity, "runs"]].dropna()
+    spread = spread[spread["runs"] >= 2]
+    cycles = np.asarray(cycles, dtype=float)
+    if spread.empty:
+        return np.full(cycles.shape, np.nan)
+    sd = np.interp(cycles, spread["cycle"], spread[quantity])
+    m = np.interp(cycles, spread["cycle"], spread["runs"]).round()
+    return stats.t.ppf(0.5 + level / 2, m - 1) * sd * np.sqrt(1 + 1 / m)
+
+
+def with_seed_band(points: pd.DataFrame, run: Simulation, quantity: str) -> pd.DataFrame:
+    """``points`` with the seed set's band at each: ``band_lower band_upper in_band``."""
+    half = seed_band(run, quantity, points["cycle"])
+    return points.assign(band_lower=points["simulated"] - half, band_upper=points["simulated"] + half,
+                         in_band=np.abs(points["residual"].to_numpy()) <= half)
 
 
 def _measured(pairing: Pairing, quantity: str) -> pd.DataFrame:
@@ -675,7 +744,8 @@ def extrapolated_errors(pairings, quantity: str, law: str = "auto", tolerance: f
         raise InputError("quantity", f"{quantity!r} has no accumulation law", ", ".join(EXTRAPOLATED_QUANTITIES))
     pairings = tuple(pairings)
     measured = _measured(pairings[0], quantity)
-    runs = [pairing.run.cycles[["cycle", quantity]].dropna() for pairing in pairings]
+    # a seed set's runs are replicates of their own: the law is fitted to each of them, not to their mean
+    runs = [m.cycles[["cycle", quantity]].dropna() for pairing in pairings for m in pairing.run.replicates]
     last = max(float(r["cycle"].max()) for r in runs)
     beyond = measured[measured["cycle"] > last]
     if beyond.empty:
@@ -974,8 +1044,8 @@ def compare(meas_csv, run_dirs, tolerance: float = DEFAULT_TOLERANCE, out_dir=No
 def results_table(results: list[SeriesError]) -> pd.DataFrame:
     """One row per result and phase (columns: see :attr:`Comparison.table`)."""
     rows = [{"series_id": r.series_id, "run": r.run, "quantity": r.quantity, **r.phases[phase].__dict__,
-             "n_measured": r.n_measured, "n_usable": r.n_usable, "split_cycle": r.split_cycle,
-             "tolerance": r.tolerance}
+             "n_measured": r.n_measured, "n_usable": r.n_usable, "n_in_band": r.n_in_band,
+             "split_cycle": r.split_cycle, "tolerance": r.tolerance}
             for r in results for phase in PHASES]
     return pd.DataFrame(rows)
 
@@ -988,6 +1058,11 @@ def statement(results: list[SeriesError], found: list[dict], matching: Matching,
         chosen = [r for r in results if r.quantity == quantity]
         sentences.append(_verdict(quantity, chosen))
         sentences.append(_bias(quantity, chosen))
+        banded = [r for r in chosen if r.n_in_band is not None]
+        if banded:
+            inside, usable = sum(r.n_in_band for r in banded), sum(r.n_usable for r in banded)
+            sentences.append(f"{_LABELS[quantity].capitalize()}: {inside} of {usable} measured points lie in the "
+                             f"{100 * accumulation.LEVEL:.0f} % band of a new seed about the seed sets' mean.")
     sentences += [_trend_sentence(t) for t in found]
     if not found:
         sentences.append("No condition varies across three or more compared series, so no trend is fitted.")
@@ -1111,7 +1186,12 @@ def draw(result: SeriesError, path: Path, log_cycles: bool = True) -> Path:
     top.plot(measured["cycle"][~usable], scale * measured["value"][~usable], "o", mfc="none", color="0.5",
              label="measured, beyond the simulation")
     top.plot(sim["cycle"], scale * sim[result.quantity], "-", color="tab:blue", lw=1.6,
-             label=f"simulated ({result.run})")
+             label=f"simulated ({result.run})" if pairing.run.spread is None else
+             f"simulated, mean of {len(pairing.run.members)} seeds ({result.run})")
+    if pairing.run.spread is not None:
+        half = seed_band(pairing.run, result.quantity, sim["cycle"])
+        top.fill_between(sim["cycle"], scale * (sim[result.quantity] - half), scale * (sim[result.quantity] + half),
+                         color="tab:blue", alpha=0.2, label=f"{100 * accumulation.LEVEL:.0f} % band of a new seed")
     top.plot(result.points["cycle"], scale * result.points["simulated"], "x", color="tab:blue", ms=7,
              label="simulated at measured N")
     bottom.axhline(0, color="0.5", lw=0.8)

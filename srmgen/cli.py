@@ -208,6 +208,10 @@ def cmd_run(args) -> int:
     from . import runfolder
     from .run import resume, run
 
+    if args.seeds is not None:
+        return _run_seeds(args)
+    if args.workers is not None:
+        raise InputError("--workers", f"{args.workers} without --seeds", "--workers only with --seeds N")
     if args.resume:
         folder = resume(args.target, np=args.np, show_progress=not args.quiet, oversubscribe=args.oversubscribe)
     else:
@@ -225,6 +229,25 @@ def cmd_run(args) -> int:
     if summary.get("signal"):
         return 128 + signal.Signals[summary["signal"]].value     # as a shell reports a signalled command
     return 0 if summary["status"] == "complete" else 1
+
+
+def _run_seeds(args) -> int:
+    """``srmgen run CASE --seeds N``: the replicates' statuses and the set's summary."""
+    from .seeds import SEED_METRICS_FILE, run_seeds
+
+    if args.resume:
+        raise InputError("--seeds", "given with --resume", "--seeds N for a case; run it again to continue a set")
+    found = run_seeds(args.target, args.seeds, out=args.out, np=1 if args.np is None else args.np,
+                      workers=args.workers)
+    if args.json:
+        print(json.dumps({"seed_set": str(found.path), "seed_metrics": str(found.path / SEED_METRICS_FILE),
+                          **found.to_json()}, indent=2))
+    else:
+        print(f"{found.path}: {len(found.complete)}/{len(found.replicates)} seeds complete")
+        for r in found.replicates:
+            print(f"  seed {r.seed}: {r.status}" + (f" ({r.reason})" if r.reason else "") + f"  {r.run_dir}")
+        print(f"  mean and spread per cycle: {found.path / SEED_METRICS_FILE}")
+    return 0 if len(found.complete) == len(found.replicates) else 1
 
 
 def cmd_sweep(args) -> int:
@@ -518,6 +541,11 @@ def build_parser() -> Parser:
     p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
     p.add_argument("--oversubscribe", action="store_true", help="allow more ranks than cores")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--seeds", type=int, default=None, metavar="N",
+                   help="run the case at N seeds (the case's, then diagnose's offsets), each its own run folder "
+                        "under the --out folder, with their mean and spread per cycle (seed_metrics.json); "
+                        "--np defaults to 1 then")
+    p.add_argument("--workers", type=int, default=None, help="with --seeds: runs at a time (default cores // np)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_run)
 

@@ -7,8 +7,10 @@ One row per measured point::
     rock_content_percent, n0, diameter_mm, height_mm
 
 ``quantity`` is one of :data:`QUANTITIES`; ``unit`` is ``fraction`` or
-``percent`` for strains and porosity (values are stored as fractions once
-loaded); ``uncertainty`` (same unit, one standard deviation) may be empty.
+``percent`` for strains, porosity and the damping ratio (values are stored
+as fractions once loaded), ``MPa`` (or ``kPa``, ``GPa``; stored in MPa) for
+the resilient modulus; ``uncertainty`` (same unit, one standard deviation)
+may be empty.
 The condition columns describe the test; each series must have one value
 per condition (``mode`` may be empty when the stresses are given, and the
 stresses may be empty when ``mode`` is given). Empty condition cells mean
@@ -26,19 +28,29 @@ import pandas as pd
 from srmgen import inputfiles
 from srmgen.errors import InputError, plain
 
-QUANTITIES = ("plastic_axial_strain", "resilient_axial_strain", "volumetric_strain", "porosity")
+#: What the dumps and the platens give per cycle.
+DEFORMATION_QUANTITIES = ("plastic_axial_strain", "resilient_axial_strain", "volumetric_strain", "porosity")
+#: What the cycle's stress-strain loop gives (:mod:`post.cyclic`).
+CYCLIC_QUANTITIES = ("resilient_modulus", "damping_ratio")
+QUANTITIES = DEFORMATION_QUANTITIES + CYCLIC_QUANTITIES
 UNITS = {"fraction": 1.0, "percent": 0.01}
+MODULUS_UNITS = {"MPa": 1.0, "kPa": 1e-3, "GPa": 1e3}
+#: The units each quantity may be given in (factor to the stored unit) and the stored unit.
+QUANTITY_UNITS = {**{q: UNITS for q in QUANTITIES if q != "resilient_modulus"}, "resilient_modulus": MODULUS_UNITS}
+STORED_UNIT = {q: "MPa" if q == "resilient_modulus" else "fraction" for q in QUANTITIES}
 REQUIRED = ("series_id", "quantity", "cycle", "value", "unit")
 CONDITIONS = ("frequency_hz", "sigma3_kpa", "sigma1_min_kpa", "sigma1_max_kpa", "mode", "rock_content_percent",
               "n0", "diameter_mm", "height_mm")
 OPTIONAL = ("uncertainty", *CONDITIONS)
 NUMERIC_CONDITIONS = tuple(c for c in CONDITIONS if c != "mode")
 MODES = ("strong", "weak")
-#: What a value can be, as a fraction, per quantity: (lo, hi, lo_open, hi_open). Plastic and
+#: What a value can be, in its stored unit, per quantity: (lo, hi, lo_open, hi_open). Plastic and
 #: volumetric strain may be negative (extension, dilation); a resilient strain is an amplitude;
-#: no strain reaches 100 % and a porosity lies strictly between 0 and 1.
+#: no strain reaches 100 % and a porosity lies strictly between 0 and 1; a modulus is positive;
+#: a damping ratio is a fraction of the stored energy (a measured loop has a non-negative area).
 VALUE_RANGES = {"plastic_axial_strain": (-1.0, 1.0, True, True), "volumetric_strain": (-1.0, 1.0, True, True),
-                "resilient_axial_strain": (0.0, 1.0, False, True), "porosity": (0.0, 1.0, True, True)}
+                "resilient_axial_strain": (0.0, 1.0, False, True), "porosity": (0.0, 1.0, True, True),
+                "resilient_modulus": (0.0, np.inf, True, True), "damping_ratio": (0.0, 1.0, False, True)}
 _TOKENIZING = re.compile(r"Expected (\d+) fields in line (\d+), saw (\d+)")
 
 
@@ -88,17 +100,17 @@ def validate(table: pd.DataFrame) -> pd.DataFrame:
         raise InputError("measurements.series_id", f"row {_first(out['series_id'].isna())} has no series id",
                          "a name per row")
     _check_category(out, "quantity", QUANTITIES)
-    _check_category(out, "unit", tuple(UNITS))
+    _check_units(out)
     _check_category(out, "mode", MODES, allow_empty=True)
     for column in ("cycle", "value", "uncertainty", *NUMERIC_CONDITIONS):
         out[column] = _numeric(out, column)
     _check_positive(out, "cycle", allow_nan=False)
     if out["value"].isna().any():
         raise InputError("measurements.value", f"row {_first(out['value'].isna())} has no value", "a number")
-    scale = out["unit"].map(UNITS)
+    scale = [QUANTITY_UNITS[q][u] for q, u in zip(out["quantity"], out["unit"])]
     out["value"] = out["value"] * scale
     out["uncertainty"] = out["uncertainty"] * scale
-    out["unit"] = "fraction"
+    out["unit"] = out["quantity"].map(STORED_UNIT)
     _check_values(out)
     if (out["uncertainty"] < 0).any():
         raise InputError("measurements.uncertainty", f"row {_first(out['uncertainty'] < 0)} is negative", ">= 0")
@@ -141,6 +153,14 @@ def _check_category(table: pd.DataFrame, column: str, allowed: tuple[str, ...], 
                          ", ".join(allowed) + (", or empty" if allow_empty else ""))
 
 
+def _check_units(table: pd.DataFrame) -> None:
+    bad = pd.Series([u not in QUANTITY_UNITS[q] for q, u in zip(table["quantity"], table["unit"])], index=table.index)
+    if bad.any():
+        quantity = table["quantity"][bad].iloc[0]
+        raise InputError("measurements.unit", f"row {_first(bad)} has {plain(table['unit'][bad].iloc[0])} for {quantity}",
+                         ", ".join(QUANTITY_UNITS[quantity]))
+
+
 def _numeric(table: pd.DataFrame, column: str) -> pd.Series:
     """A column as numbers: empty cells are NaN ("not reported"); text and infinities are refused."""
     values = pd.to_numeric(table[column], errors="coerce")
@@ -163,13 +183,15 @@ def _check_positive(table: pd.DataFrame, column: str, allow_nan: bool) -> None:
 
 
 def _check_values(table: pd.DataFrame) -> None:
-    """Each value (a fraction by now) within what its quantity can be (:data:`VALUE_RANGES`)."""
+    """Each value (in its stored unit by now) within what its quantity can be (:data:`VALUE_RANGES`)."""
     for quantity, (lo, hi, lo_open, hi_open) in VALUE_RANGES.items():
         rows = table["quantity"] == quantity
         value = table["value"]
         outside = rows & ((value <= lo if lo_open else value < lo) | (value >= hi if hi_open else value > hi))
         if outside.any():
             row = _first(outside)
+            unit = "as a fraction" if STORED_UNIT[quantity] == "fraction" else f"in {STORED_UNIT[quantity]}"
+            allowed = (f"{quantity} in {'(' if lo_open else '['}{plain(lo)}, {plain(hi)}{')' if hi_open else ']'}"
+                       if np.isfinite(hi) else f"{quantity} {'>' if lo_open else '>='} {plain(lo)}")
             raise InputError("measurements.value", f"row {row} gives {quantity} {plain(value[outside].iloc[0])} "
-                             "(as a fraction)", f"{quantity} in {'(' if lo_open else '['}{plain(lo)}, "
-                             f"{plain(hi)}{')' if hi_open else ']'} as a fraction")
+                             f"({unit})", f"{allowed} {unit}")

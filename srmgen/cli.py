@@ -267,6 +267,10 @@ def cmd_run(args) -> int:
     from . import runfolder
     from .run import resume, run
 
+    if args.seeds is not None:
+        return _run_seeds(args)
+    if args.workers is not None:
+        raise InputError("--workers", f"{args.workers} without --seeds", "--workers only with --seeds N")
     if args.resume:
         folder = resume(args.target, np=args.np, show_progress=not args.quiet, oversubscribe=args.oversubscribe)
     else:
@@ -284,6 +288,26 @@ def cmd_run(args) -> int:
     if summary.get("signal"):
         return 128 + signal.Signals[summary["signal"]].value     # as a shell reports a signalled command
     return 0 if summary["status"] == "complete" else 1
+
+
+def _run_seeds(args) -> int:
+    """``srmgen run CASE --seeds N``: the replicates' statuses and the set's summary."""
+    from .runfolder import SEED_METRICS_FILE
+    from .seeds import run_seeds
+
+    if args.resume:
+        raise InputError("--seeds", "given with --resume", "--seeds N for a case; run it again to continue a set")
+    found = run_seeds(args.target, args.seeds, out=args.out, np=1 if args.np is None else args.np,
+                      workers=args.workers)
+    if args.json:
+        _print_json({"seed_set": str(found.path), "seed_metrics": str(found.path / SEED_METRICS_FILE),
+                     **found.to_json()})
+    else:
+        print(f"{found.path}: {len(found.complete)}/{len(found.replicates)} seeds complete")
+        for r in found.replicates:
+            print(f"  seed {r.seed}: {r.status}" + (f" ({r.reason})" if r.reason else "") + f"  {r.run_dir}")
+        print(f"  mean and spread per cycle: {found.path / SEED_METRICS_FILE}")
+    return 0 if len(found.complete) == len(found.replicates) else 1
 
 
 def cmd_sweep(args) -> int:
@@ -473,7 +497,7 @@ def cmd_compare(args) -> int:
             raise InputError("--map", f"{item!r} is not SERIES=RUN_DIR", "SERIES=RUN_DIR, repeatable")
         series_map[series] = run_dir
     result = compare(args.measurements, args.run_dirs, tolerance=args.tolerance, out_dir=args.out,
-                     series_map=series_map or None)
+                     series_map=series_map or None, extrapolate=args.extrapolate, first_cycle=args.fit_from)
     if args.json:
         _print_json(result.to_json())
     else:
@@ -655,6 +679,11 @@ def build_parser() -> Parser:
     p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
     p.add_argument("--oversubscribe", action="store_true", help="allow more ranks than cores")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--seeds", type=int, default=None, metavar="N",
+                   help="run the case at N seeds (the case's, then diagnose's offsets), each its own run folder "
+                        "under the --out folder, with their mean and spread per cycle (seed_metrics.json); "
+                        "--np defaults to 1 then")
+    p.add_argument("--workers", type=int, default=None, help="with --seeds: runs at a time (default cores // np)")
     _json_option(p)
 
     p = _command(sub, "sweep", "run every case of a campaign (base case x grid of overrides) and tabulate",
@@ -725,6 +754,12 @@ def build_parser() -> Parser:
     p.add_argument("--out", default="compare", help="folder for the plots")
     p.add_argument("--map", action="append", metavar="SERIES=RUN_DIR",
                    help="pair a measured series with a run folder explicitly, repeatable (default: by the runs' settings)")
+    p.add_argument("--extrapolate", nargs="?", const="auto", default=None, metavar="LAW|auto",
+                   help="compare measured points beyond the simulated cycles with an accumulation law fitted to "
+                        "the runs (logarithmic, power, shakedown; auto, the default LAW: lowest AICc among the "
+                        "laws whose band held in the benchmark), reported apart (default: no extrapolation)")
+    p.add_argument("--fit-from", type=float, default=2.0, metavar="N",
+                   help="first cycle the law is fitted from (cycle 1 is the bedding-in)")
     _json_option(p)
 
     p = _command(sub, "diagnose", "which candidate effect explains the misfit to measurements",

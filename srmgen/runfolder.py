@@ -455,3 +455,70 @@ def read_spec(run_dir: Path) -> "CaseSpec":
 
 def _optional_json(path: Path) -> dict:
     return read_json(path) if path.is_file() else {}
+
+
+# ------------------------------------------------------------------ seed sets
+SEEDSET_FILE = "seedset.json"
+SEED_METRICS_FILE = "seed_metrics.json"
+BANDS_FILE = "seed_bands.png"
+_SEED_SET_FIELD = "seed set"
+_SEED_SET_ALLOWED = "a folder made by srmgen run CASE --seeds N"
+
+
+@dataclass(frozen=True)
+class Replicate:
+    """One seed of a set: its folder (absolute) and how its run ended."""
+
+    seed: int
+    run_dir: Path
+    status: str
+    reason: str = ""
+
+
+@dataclass(frozen=True)
+class SeedSet:
+    """A case run at several seeds.
+
+    Attributes
+    ----------
+    path : Path
+        The parent folder.
+    case_name : str
+    replicates : tuple of Replicate
+    """
+
+    path: Path
+    case_name: str
+    replicates: tuple
+
+    @property
+    def complete(self) -> tuple:
+        return tuple(r for r in self.replicates if r.status == "complete")
+
+    @classmethod
+    def open(cls, path) -> "SeedSet":
+        """Read ``seedset.json`` of a parent folder.
+
+        Raises
+        ------
+        InputError
+            ``seed set``: no seedset.json, or one not as :func:`srmgen.seeds.run_seeds` writes it.
+        """
+        path = Path(path)
+        data = read_json(path / SEEDSET_FILE, _SEED_SET_FIELD) if (path / SEEDSET_FILE).is_file() else None
+        try:
+            replicates = tuple(Replicate(int(r["seed"]), path / r["run_dir"], str(r["status"]), str(r.get("reason", "")))
+                               for r in data["replicates"])
+            return cls(path, str(data["case"]), replicates)
+        except (TypeError, KeyError, ValueError):
+            raise InputError(_SEED_SET_FIELD, f"{path / SEEDSET_FILE} is missing or not a seed set",
+                             _SEED_SET_ALLOWED) from None
+
+    def to_json(self) -> dict:
+        return {"case": self.case_name, "seeds": [r.seed for r in self.replicates],
+                "replicates": [{"seed": r.seed, "run_dir": r.run_dir.relative_to(self.path).as_posix(),
+                                "status": r.status, "reason": r.reason} for r in self.replicates]}
+
+
+def is_seed_set(path) -> bool:
+    return (Path(path) / SEEDSET_FILE).is_file()

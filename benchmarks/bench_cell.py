@@ -31,7 +31,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from srmgen import deck, liggghts  # noqa: E402
+from srmgen import deck, deckplan, example, liggghts  # noqa: E402
 
 LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.MULTILINE)
 PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)$", re.MULTILINE)
@@ -68,9 +68,9 @@ def best(samples: list[dict]) -> dict:
 
 
 def bench_case(name: str, out: Path, repeats: int) -> dict:
-    inputs = deck.example_inputs(name)
+    inputs = example.example_inputs(name)
     inputs = dataclasses.replace(inputs, dump_cycles=())       # one run per cycle
-    plan = deck.plan(inputs)
+    plan = deckplan.plan(inputs)
     spc = plan.steps_per_cycle
     folder = out / name
     shutil.rmtree(folder, ignore_errors=True)

@@ -53,7 +53,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from post.rundir import write_metrics  # noqa: E402
-from srmgen import deck, liggghts, runfolder  # noqa: E402
+from srmgen import deck, deckplan, liggghts, runfolder  # noqa: E402
 from srmgen.resolve import resolve  # noqa: E402
 from srmgen.run import resume, run_in_child  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
@@ -87,7 +87,7 @@ def write_case(path: Path, data: dict) -> Path:
 
 def plan_of(case_file: Path):
     case = resolve(load_spec(case_file))
-    return case, deck.plan(case.inputs)
+    return case, deckplan.plan(case.inputs)
 
 
 # ------------------------------------------------------------------ part 1: cost

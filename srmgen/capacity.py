@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import deck
+from . import deckplan
 from .errors import InputError
 from .resolve import ResolvedCase
 
@@ -98,7 +98,7 @@ def capacity(case: ResolvedCase, table: dict) -> Capacity | None:
 
 def estimated_steps(case: ResolvedCase) -> int:
     """Time steps of the loading (cycles x steps per cycle); the preparation comes on top."""
-    return case.spec.cycles * deck.plan(case.inputs).steps_per_cycle
+    return case.spec.cycles * deckplan.plan(case.inputs).steps_per_cycle
 
 
 def estimated_hours(case: ResolvedCase, cost_us_per_particle_step: float) -> float:

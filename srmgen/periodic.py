@@ -51,7 +51,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import deck, walls
+from . import deck, deckplan, walls
+from .deckinputs import DeckInputs
 from .errors import InputError
 from .templating import environment
 
@@ -89,7 +90,7 @@ class PeriodicPlan:
     platen height).  Lengths in m, stresses in Pa.
     """
 
-    base: deck.Plan
+    base: deckplan.Plan
     width_m: float                       # initial box side (x and y)
     box: tuple[float, float, float, float, float, float]
     insertion_block: tuple[float, float, float, float, float, float]
@@ -105,7 +106,7 @@ class PeriodicPlan:
     prep_print_every: int
 
 
-def check(inputs: deck.DeckInputs) -> None:
+def check(inputs: DeckInputs) -> None:
     """Refuse what this build cannot run in a periodic cell.
 
     Raises
@@ -123,14 +124,14 @@ def check(inputs: deck.DeckInputs) -> None:
                          "'cylinder' for clump particle kinds (effects real_shape, breakage)")
 
 
-def configure(inputs: deck.DeckInputs) -> deck.DeckInputs:
+def configure(inputs: DeckInputs) -> DeckInputs:
     """``inputs`` for the periodic cell: the cell flag and its time-step margin; checked."""
     periodic = replace(inputs, cell="periodic", timestep_safety=TIMESTEP_SAFETY)
     check(periodic)
     return periodic
 
 
-def affine_modulus_pa(inputs: deck.DeckInputs) -> float:
+def affine_modulus_pa(inputs: DeckInputs) -> float:
     """Upper bound of the stress raised per unit affine strain along one axis.
 
     Affine strain ``e`` along x shortens a contact of branch length ``d`` and
@@ -148,8 +149,8 @@ def affine_modulus_pa(inputs: deck.DeckInputs) -> float:
     return 3.0 * inputs.coordination * phi * kn / (5.0 * math.pi * d_min)
 
 
-def plan(inputs: deck.DeckInputs) -> PeriodicPlan:
-    base = deck.plan(inputs)
+def plan(inputs: DeckInputs) -> PeriodicPlan:
+    base = deckplan.plan(inputs)
     width = math.sqrt(math.pi) * 0.5 * inputs.diameter_m
     half = 0.5 * width
     r_max, r_min = base.r_max_m, base.r_min_m
@@ -207,7 +208,7 @@ def platen_mesh(width_m: float, z_m: float, normal_up: bool, squares: int = PLAT
     return walls._mesh(vertices, np.array(faces, dtype=np.int64))
 
 
-def render(inputs: deck.DeckInputs) -> tuple[str, PeriodicPlan]:
+def render(inputs: DeckInputs) -> tuple[str, PeriodicPlan]:
     """The deck text of the periodic cell and its derived numbers."""
     p = plan(inputs)
     ctx = deck.render_context(inputs, p.base)
@@ -215,7 +216,7 @@ def render(inputs: deck.DeckInputs) -> tuple[str, PeriodicPlan]:
     return environment().get_template(TEMPLATE).render(**ctx), p
 
 
-def write_deck(inputs: deck.DeckInputs, out_dir: str | Path) -> list[Path]:
+def write_deck(inputs: DeckInputs, out_dir: str | Path) -> list[Path]:
     """Write ``in.triaxial`` (the periodic deck) and the two platen meshes under ``out_dir``."""
     check(inputs)
     out = Path(out_dir)

@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from . import contact, deck, effects, periodic, specimen, timestep
+from . import contact, deckplan, effects, periodic, specimen, timestep
+from .deckinputs import ContactPair, DeckInputs, ParticleClass
+from .particlekinds import PARTICLE_KINDS
 from .errors import InputError, plain
 from .spec import CaseSpec
 
@@ -21,7 +23,7 @@ DAMPING_RATIO = 0.3
 class ResolvedCase:
     spec: CaseSpec
     design: specimen.SpecimenDesign
-    inputs: deck.DeckInputs
+    inputs: DeckInputs
     timestep: timestep.TimestepChoice
 
 
@@ -31,22 +33,22 @@ def atom_types(design: specimen.SpecimenDesign, density_kg_m3: float) -> list[co
     return types + [contact.AtomType(len(types) + 1, "wall")]
 
 
-def particle_classes(design: specimen.SpecimenDesign, density_kg_m3: float) -> tuple[deck.ParticleClass, ...]:
+def particle_classes(design: specimen.SpecimenDesign, density_kg_m3: float) -> tuple[ParticleClass, ...]:
     return tuple(
-        deck.ParticleClass(name=f"{c.phase}{i + 1}", kind="sphere", atom_type=i + 1,
+        ParticleClass(name=f"{c.phase}{i + 1}", kind="sphere", atom_type=i + 1,
                            radii_m=(c.diameter_mm / 2e3,), density_kg_m3=density_kg_m3, phase=c.phase,
                            count=c.count, number_fractions=(1.0,))
         for i, c in enumerate(design.classes)
     )
 
 
-def contact_pairs(types: list[contact.AtomType]) -> dict[tuple[int, int], deck.ContactPair]:
+def contact_pairs(types: list[contact.AtomType]) -> dict[tuple[int, int], ContactPair]:
     laws = contact.contact_table(types, damping_ratio=DAMPING_RATIO)
-    pairs = {key: deck.ContactPair(law.kn_n_per_m, law.kt_n_per_m, law.gamman_per_s, law.gammat_per_s,
+    pairs = {key: ContactPair(law.kn_n_per_m, law.kt_n_per_m, law.gamman_per_s, law.gammat_per_s,
                                    law.friction) for key, law in laws.items()}
     wall = types[-1].atom_type
     # LIGGGHTS wants the full matrix; walls never touch walls, so the entry is inert.
-    pairs[(wall, wall)] = deck.ContactPair(0.0, 0.0, 0.0, 0.0, 0.0)
+    pairs[(wall, wall)] = ContactPair(0.0, 0.0, 0.0, 0.0, 0.0)
     return pairs
 
 
@@ -55,7 +57,7 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     design = specimen.design(spec)
     types = atom_types(design, spec.density_kg_m3)
     load = spec.loading
-    inputs = deck.DeckInputs(
+    inputs = DeckInputs(
         name=spec.name, diameter_m=spec.diameter_mm / 1e3, height_m=spec.height_mm / 1e3,
         particle_classes=particle_classes(design, spec.density_kg_m3), wall_atom_type=types[-1].atom_type,
         contact=contact_pairs(types), target_porosity=spec.n0,
@@ -73,13 +75,13 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     check_deck_limits(spec, inputs)
     if load.monotonic:
         check_quasi_static(inputs)
-    return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deck.plan(inputs).timestep)
+    return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deckplan.plan(inputs).timestep)
 
 
-def check_deck_limits(spec: CaseSpec, inputs: deck.DeckInputs) -> None:
+def check_deck_limits(spec: CaseSpec, inputs: DeckInputs) -> None:
     """Refuse a case whose values lie in their documented ranges but give no deck LIGGGHTS can run.
 
-    The time step must lie in :func:`srmgen.deck.timestep_range_s` (stable,
+    The time step must lie in :func:`srmgen.deckplan.timestep_range_s` (stable,
     walls slower than the neighbour skin allows, every ``run`` within
     LIGGGHTS' step limit); a frequency so low that one cycle needs more
     steps than a ``run`` takes (``frequency_hz = 1e-300`` asked for
@@ -91,7 +93,7 @@ def check_deck_limits(spec: CaseSpec, inputs: deck.DeckInputs) -> None:
         ``resolution.timestep_s`` or ``loading.frequency_hz``, with the
         range this case allows.
     """
-    shortest, longest, why = deck.timestep_range_s(inputs)
+    shortest, longest, why = deckplan.timestep_range_s(inputs)
     given = spec.resolution.timestep_s
     allowed = f"[{_rounded(shortest, math.ceil)}, {_rounded(longest, math.floor)}) s for this case"
     if given is not None and given >= longest:
@@ -99,12 +101,12 @@ def check_deck_limits(spec: CaseSpec, inputs: deck.DeckInputs) -> None:
                          f"{_rounded(longest, math.floor)} s", allowed)
     if given is not None and given < shortest:
         raise InputError("resolution.timestep_s", f"{plain(given)} s is too short: a run would need more than "
-                         f"{deck.MAX_RUN_STEPS} steps, LIGGGHTS' limit", allowed)
-    dt = deck.timestep_choice(inputs).dt_s
-    lowest_hz = 1.0 / (dt * (deck.MAX_RUN_STEPS - 4))
+                         f"{deckplan.MAX_RUN_STEPS} steps, LIGGGHTS' limit", allowed)
+    dt = deckplan.timestep_choice(inputs).dt_s
+    lowest_hz = 1.0 / (dt * (deckplan.MAX_RUN_STEPS - 4))
     if inputs.frequency_hz < lowest_hz:
         raise InputError("loading.frequency_hz", f"{plain(spec.loading.frequency_hz)} Hz needs more than "
-                         f"{deck.MAX_RUN_STEPS} steps per cycle (LIGGGHTS' limit for one run) at the time step "
+                         f"{deckplan.MAX_RUN_STEPS} steps per cycle (LIGGGHTS' limit for one run) at the time step "
                          f"{_rounded(dt, math.floor)} s", f">= {_rounded(lowest_hz, math.ceil)} Hz for this case")
 
 
@@ -113,11 +115,11 @@ def check_deck_limits(spec: CaseSpec, inputs: deck.DeckInputs) -> None:
 INERTIAL_NUMBER_MAX = 1e-3
 
 
-def mean_diameter_m(inputs: deck.DeckInputs) -> float:
+def mean_diameter_m(inputs: DeckInputs) -> float:
     """Solid-volume-weighted mean (bounding) diameter of the particles, m: the grains that carry the load."""
     weights, sizes = [], []
     for pc in inputs.particle_classes:
-        kind = deck.PARTICLE_KINDS[pc.kind]
+        kind = PARTICLE_KINDS[pc.kind]
         scale = kind.max_radius_m(pc) / max(pc.radii_m)      # clumps: the bounding sphere's share
         for f, r in zip(pc.mass_fraction_list(), pc.radii_m):
             weights.append(pc.count * kind.particle_volume_m3(pc) * f)
@@ -125,14 +127,14 @@ def mean_diameter_m(inputs: deck.DeckInputs) -> float:
     return sum(w * d for w, d in zip(weights, sizes)) / sum(weights)
 
 
-def inertial_number(inputs: deck.DeckInputs) -> float:
+def inertial_number(inputs: DeckInputs) -> float:
     """``I = rate d sqrt(rho / sigma3)`` of a monotonic deck, with :func:`mean_diameter_m` and the
     densest class (sigma3 is the smallest mean stress of the compression: the worst case)."""
     rho = max(pc.density_kg_m3 for pc in inputs.particle_classes)
     return inputs.axial_strain_rate_per_s * mean_diameter_m(inputs) * math.sqrt(rho / inputs.sigma3_pa)
 
 
-def check_quasi_static(inputs: deck.DeckInputs) -> None:
+def check_quasi_static(inputs: DeckInputs) -> None:
     """Refuse a monotonic compression too fast to measure the packing's strength.
 
     Raises

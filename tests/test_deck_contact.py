@@ -7,8 +7,8 @@ import re
 
 import pytest
 
-from srmgen import deck, liggghts
-from srmgen.deck import ContactProbe
+from srmgen import contactcheck, example, liggghts
+from srmgen.contactcheck import ContactProbe
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
@@ -17,7 +17,7 @@ PROBE_RE = re.compile(r"^SRMGEN probe (\d+) x (\S+) z (\S+)(?: z_anchor (\S+))?$
 
 @pytest.fixture(scope="module")
 def contact_run(tmp_path_factory):
-    inputs = deck.example_inputs("smoke")
+    inputs = example.example_inputs("smoke")
     soil = next(pc for pc in inputs.particle_classes if pc.phase == "soil")
     stone = next(pc for pc in inputs.particle_classes if pc.phase == "stone")
     rs, rt = min(soil.radii_m), max(stone.radii_m)
@@ -31,7 +31,7 @@ def contact_run(tmp_path_factory):
         ContactProbe("tangential", soil.atom_type, inputs.wall_atom_type, rs, rs, 4.0, 1.0),
     ]
     out = tmp_path_factory.mktemp("contact")
-    deck_path = deck.write_contact_check(inputs, probes, out)
+    deck_path = contactcheck.write_contact_check(inputs, probes, out)
     done = liggghts.run(deck_path.name, cwd=out, np=1, timeout_s=300)
     assert done.ok, done.output[-3000:]
     rows = {int(m.group(1)): m.groups()[1:] for m in PROBE_RE.finditer(done.output)}

@@ -7,13 +7,15 @@ import re
 
 import pytest
 
-from srmgen import deck, timestep
-from srmgen.deck import ContactPair, DeckInputs, Fragment, ParticleClass
+from srmgen import deck, deckplan, example, particlekinds, timestep
+from srmgen.deckinputs import ContactPair, DeckInputs, ParticleClass
+from srmgen.effects import Fragment
+from srmgen.templating import fmt
 
 
 @pytest.fixture()
 def inputs() -> DeckInputs:
-    return deck.example_inputs("smoke")
+    return example.example_inputs("smoke")
 
 
 def files(folder):
@@ -22,7 +24,7 @@ def files(folder):
 
 def test_rendering_twice_is_byte_identical(inputs, tmp_path):
     a = deck.write_deck(inputs, tmp_path / "a")
-    b = deck.write_deck(deck.example_inputs("smoke"), tmp_path / "b")
+    b = deck.write_deck(example.example_inputs("smoke"), tmp_path / "b")
     assert files(tmp_path / "a") == files(tmp_path / "b")
     assert [p.relative_to(tmp_path / "a").as_posix() for p in a] == \
         [p.relative_to(tmp_path / "b").as_posix() for p in b]
@@ -52,7 +54,7 @@ def test_deck_references_every_mesh_and_class(inputs):
     assert text.index("fix ins_stone") < text.index("fix ins_soil")
     assert f"particles_in_region {stone.count} " in text
     assert f"particles_in_region {stone.count + soil.count} " in text
-    assert f"timestep        {deck.fmt(plan.dt_s)}" in text
+    assert f"timestep        {fmt(plan.dt_s)}" in text
     assert f"{plan.steps_per_cycle} steps per cycle" in text
     # no template syntax leaks into the deck
     assert "{{" not in text and "{%" not in text
@@ -111,10 +113,10 @@ def test_inputs_are_checked(inputs):
 
 
 def test_solid_volume_fills_the_specimen_at_the_target_porosity(inputs):
-    vs = deck.solid_volume_m3(inputs)
-    assert vs / deck.specimen_volume_m3(inputs) == pytest.approx(1 - inputs.target_porosity, rel=0.01)
+    vs = deckplan.solid_volume_m3(inputs)
+    assert vs / deckplan.specimen_volume_m3(inputs) == pytest.approx(1 - inputs.target_porosity, rel=0.01)
     stone = next(pc for pc in inputs.particle_classes if pc.phase == "stone")
-    v_stone = stone.count * deck.PARTICLE_KINDS["sphere"].particle_volume_m3(stone)
+    v_stone = stone.count * particlekinds.PARTICLE_KINDS["sphere"].particle_volume_m3(stone)
     assert v_stone / vs == pytest.approx(0.30, rel=0.02)
 
 
@@ -141,13 +143,13 @@ def test_timestep_criterion_matches_the_measured_onsets():
 
 
 def test_plan_has_whole_cycles_and_stable_servos(inputs):
-    plan = deck.plan(inputs)
+    plan = deckplan.plan(inputs)
     assert plan.steps_per_cycle * plan.dt_s * inputs.frequency_hz == pytest.approx(1.0, rel=1e-12)
     assert plan.timestep.margin >= 2.0 - 1e-9
     for sg in (plan.axial_servo, plan.lateral_servo):
         # g = kp vel_max below the damping limit sigma / c_area
-        g_limit = inputs.sigma3_pa / deck.wall_damping_per_area(inputs, inputs.wall_atom_type)
-        assert sg.kp * sg.vel_max_m_s <= deck.SERVO_SAFETY * g_limit * 1.000001
+        g_limit = inputs.sigma3_pa / deckplan.wall_damping_per_area(inputs, inputs.wall_atom_type)
+        assert sg.kp * sg.vel_max_m_s <= deckplan.SERVO_SAFETY * g_limit * 1.000001
         assert sg.vel_max_m_s < plan.skin_m / (2 * plan.dt_s)
     cols = deck.history_columns(inputs.n_panels)
     assert len(cols) == 19 + 3 * inputs.n_panels
@@ -157,9 +159,9 @@ def test_plan_has_whole_cycles_and_stable_servos(inputs):
 def test_a_second_kind_plugs_in_without_changing_the_generator(inputs, tmp_path, monkeypatch):
     # a kind is a registry entry plus a template fragment; here the sphere
     # fragment stands in for it
-    spec = dataclasses.replace(deck.PARTICLE_KINDS["sphere"],
+    spec = dataclasses.replace(particlekinds.PARTICLE_KINDS["sphere"],
                                extra_files=lambda pc: {f"particles/{pc.name}.txt": "data\n"})
-    monkeypatch.setitem(deck.PARTICLE_KINDS, "lumpy", spec)
+    monkeypatch.setitem(particlekinds.PARTICLE_KINDS, "lumpy", spec)
     stone = next(pc for pc in inputs.particle_classes if pc.phase == "stone")
     other = dataclasses.replace(inputs, particle_classes=tuple(
         dataclasses.replace(pc, kind="lumpy") if pc is stone else pc for pc in inputs.particle_classes))

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from srmgen import deck, liggghts
+from srmgen import deck, example, liggghts
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
@@ -20,7 +20,7 @@ NP = 2
 
 
 def run_smoke(folder):
-    inputs = deck.example_inputs("smoke")
+    inputs = example.example_inputs("smoke")
     deck.write_deck(inputs, folder)
     done = liggghts.run(deck.DECK_NAME, cwd=folder, np=NP, timeout_s=900)
     assert done.ok, done.output[-4000:]

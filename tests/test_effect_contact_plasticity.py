@@ -8,15 +8,15 @@ from dataclasses import replace
 
 import pytest
 
-from srmgen import deck, effects, liggghts
-from srmgen.deck import ContactProbe
+from srmgen import contactcheck, deck, deckplan, effects, example, liggghts, timestep
+from srmgen.contactcheck import ContactProbe
 from srmgen.effects import contact_plasticity as cp
 
 PROBE_RE = re.compile(r"^SRMGEN probe (\d+) x (\S+) z (\S+)(?: z_anchor (\S+))?$", re.MULTILINE)
 
 
 def plastic_inputs(overdamped=False, **params):
-    base = deck.example_inputs("smoke")
+    base = example.example_inputs("smoke")
     if overdamped:
         # the strongest damping hooke allows: the probe barely overshoots
         m_eff = min(cp._mean_grain(pc)[1] for pc in base.particle_classes) / 2
@@ -34,7 +34,7 @@ def test_only_grain_contacts_become_hysteretic_and_the_step_shrinks():
     assert "hooke/hysteresis" in pair_style and "hooke/stiffness" in wall
     assert "coefficientMaxElasticStiffness peratomtypepair" in text
     # unloading at 4 k1 halves the critical step
-    assert deck.plan(inputs).timestep.dt_s == pytest.approx(deck.plan(base).timestep.dt_s / 2, rel=0.01)
+    assert deckplan.plan(inputs).timestep.dt_s == pytest.approx(deckplan.plan(base).timestep.dt_s / 2, rel=0.01)
 
 
 def test_matched_moduli_invert_the_hooke_stiffness():
@@ -58,7 +58,7 @@ def run_probes(out, overdamped, **params):
         ContactProbe("pair", stone.atom_type, stone.atom_type, rt, rt, 8.0, density_kg_m3=stone.density_kg_m3),
         ContactProbe("pair", stone.atom_type, soil.atom_type, rt, rs, 4.0, density_kg_m3=soil.density_kg_m3),
     ]
-    path = deck.write_contact_check(inputs, probes, out)
+    path = contactcheck.write_contact_check(inputs, probes, out)
     done = liggghts.run(path.name, cwd=out, np=1, timeout_s=300)
     assert done.ok, done.output[-3000:]
     rows = {int(m.group(1)): m.groups()[1:] for m in PROBE_RE.finditer(done.output)}
@@ -92,8 +92,8 @@ def test_unlike_pairs_follow_the_hooke_formula(plastic_contacts):
     moduli = cp.matched_moduli(base)
     y = [moduli[p.i], moduli[p.j]]
     e_star = 1.0 / sum((1 - cp.POISSON ** 2) / e for e in y)
-    mi = deck.sphere_mass(p.radius_i_m, p.density_kg_m3)
-    mj = deck.sphere_mass(p.radius_j_m, p.density_kg_m3)
+    mi = timestep.sphere_mass(p.radius_i_m, p.density_kg_m3)
+    mj = timestep.sphere_mass(p.radius_j_m, p.density_kg_m3)
     r_eff = p.radius_i_m * p.radius_j_m / (p.radius_i_m + p.radius_j_m)
     expected = cp.hooke_kn(e_star, r_eff, mi * mj / (mi + mj), cp.CHARACTERISTIC_VELOCITY_M_S)
     assert measured_stiffness(p, rows[3]) == pytest.approx(expected, rel=0.01)

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from srmgen import deck, effects, resolve, spec
+from srmgen import deck, deckplan, effects, particlekinds, resolve, spec
 from srmgen.errors import InputError
 
 from test_spec import BASE, DECKS
@@ -76,7 +76,7 @@ def test_rate_damping_scales_the_dashpots_from_the_loading_on():
             assert gamman[(i - 1) * n + j - 1] == pytest.approx(factor * base.inputs.contact_pair(i, j).gamman)
     # preparation keeps the baseline dashpots, and the step keeps its margin under the stronger ones
     assert damped.inputs.contact == base.inputs.contact
-    assert deck.plan(damped.inputs).timestep.dt_s < deck.plan(base.inputs).timestep.dt_s
+    assert deckplan.plan(damped.inputs).timestep.dt_s < deckplan.plan(base.inputs).timestep.dt_s
 
 
 def test_fouling_lubrication_lowers_grain_friction_from_the_loading_on():
@@ -165,6 +165,16 @@ def test_every_effect_conforms(name):
     base, on = resolved([]), resolved([name])
     assert all(f.hook in deck.HOOKS and f.text.strip() for f in on.inputs.effects)
     assert deck.render(on.inputs)[0] != deck.render(base.inputs)[0]
+
+
+def test_real_shape_leaves_the_particle_kinds_as_they_were():
+    """The clump kind is a fixed entry of the kinds table: applying real_shape registers nothing,
+    so building one deck cannot change what another resolves."""
+    before = dict(particlekinds.PARTICLE_KINDS)
+    shaped = resolved(["real_shape"])
+    assert {pc.kind for pc in shaped.inputs.particle_classes} == {"sphere", "multisphere"}
+    assert particlekinds.PARTICLE_KINDS.keys() == before.keys()
+    assert all(particlekinds.PARTICLE_KINDS[kind] is entry for kind, entry in before.items())
 
 
 def test_an_outside_effect_brings_its_own_fragments(tmp_path, repo):

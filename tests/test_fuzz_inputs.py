@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import fuzz_inputs as fuzz
-from srmgen import cli, deck, resolve, spec
+from srmgen import cli, deckplan, resolve, spec
 from srmgen.errors import InputError, require_range
 
 CASES = fuzz.all_cases()
@@ -144,8 +144,8 @@ def test_the_derived_timestep_range_is_the_one_the_deck_can_run():
     for inside in (lo * 1.01, 0.99 * hi):     # inside the range the message gives: a deck is planned
         case = resolve.resolve(spec.parse_spec(fuzz.with_key(fuzz.CASE, "resolution.timestep_s", inside),
                                                fuzz.REPO / "decks"))
-        plan = deck.plan(case.inputs)
-        assert max(plan.steps_per_cycle, plan.settle_steps, plan.approach_chunk_steps) <= deck.MAX_RUN_STEPS
+        plan = deckplan.plan(case.inputs)
+        assert max(plan.steps_per_cycle, plan.settle_steps, plan.approach_chunk_steps) <= deckplan.MAX_RUN_STEPS
 
 
 def test_the_lowest_frequency_allowed_fits_a_cycle_into_one_run():
@@ -154,7 +154,7 @@ def test_the_lowest_frequency_allowed_fits_a_cycle_into_one_run():
     lowest = float(caught.value.allowed.split()[1])
     case = resolve.resolve(spec.parse_spec(fuzz.with_key(fuzz.CASE, "loading.frequency_hz", lowest),
                                            fuzz.REPO / "decks"))
-    assert deck.plan(case.inputs).steps_per_cycle <= deck.MAX_RUN_STEPS
+    assert deckplan.plan(case.inputs).steps_per_cycle <= deckplan.MAX_RUN_STEPS
 
 
 def test_an_all_rattler_packing_prints_n_a_not_none(tmp_path, capsys):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import tomli_w
 
-from srmgen import deck, periodic, spec, walls
+from srmgen import deck, deckplan, example, periodic, spec, walls
 from srmgen.errors import InputError
 from srmgen.generate import generate
 from srmgen.resolve import resolve
@@ -68,7 +68,7 @@ def test_periodic_cell_with_clumps_is_refused_in_one_line(tmp_path):
 def test_check_refuses_any_multisphere_class():
     from srmgen.effects import real_shape
 
-    inputs = deck.example_inputs("smoke")
+    inputs = example.example_inputs("smoke")
     periodic.check(inputs)          # spheres only: fine
     clumped = real_shape.with_stone_clumps(inputs, 1)
     assert any(pc.kind == "multisphere" for pc in clumped.particle_classes)
@@ -105,7 +105,7 @@ def test_periodic_deck_numbers(tmp_path):
     inputs = resolved.inputs
     assert inputs.cell == "periodic" and inputs.timestep_safety == periodic.TIMESTEP_SAFETY
     cylinder = resolve(spec.load_spec(case(tmp_path, "c"))).inputs
-    p, pc = periodic.plan(inputs), deck.plan(cylinder)
+    p, pc = periodic.plan(inputs), deckplan.plan(cylinder)
     # same particles and cross-section area as the cylinder; its own time-step margin
     assert p.width_m ** 2 == pytest.approx(np.pi * (0.5 * inputs.diameter_m) ** 2, rel=1e-12)
     assert p.base.timestep.dt_crit_s == pytest.approx(pc.timestep.dt_crit_s, rel=1e-12)

@@ -7,7 +7,7 @@ deck changes. It defines:
 ``SUMMARY``     a paragraph of physics: what the effect is and what it changes;
 ``PARAMETERS``  a tuple of :class:`Parameter` (default and bounds);
 ``apply(inputs, params) -> DeckInputs``
-                the deck change: a new :class:`srmgen.deck.DeckInputs`, usually with
+                the deck change: a new :class:`srmgen.deckinputs.DeckInputs`, usually with
                 fragments from ``templates/effects/<NAME>/<hook>.j2`` appended to
                 ``effects`` (hooks: :data:`HOOKS`) or with changed
                 contact laws.

@@ -1,7 +1,7 @@
 """Rate-dependent damping: stronger viscous dissipation at the contacts."""
 from dataclasses import replace
 
-from ..deck import timestep_choice
+from ..deckplan import timestep_choice
 from . import Parameter, fragment, pair_matrix, phases, with_fragments
 
 NAME = "rate_damping"

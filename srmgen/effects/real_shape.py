@@ -3,7 +3,7 @@ from dataclasses import replace
 from functools import cache
 
 from . import Parameter
-from .. import deck, multisphere
+from .. import multisphere
 
 NAME = "real_shape"
 SUMMARY = """
@@ -19,25 +19,6 @@ PARAMETERS = (
     Parameter("templates", 10, 1, 10, "-", "how many of the stone templates to use, in equal numbers"),
 )
 CLUMP_GLOB = "stone_*_n20.txt"
-
-
-def _clump_file(template: dict) -> str:
-    return template["file"].rsplit("/", 1)[-1]
-
-
-def _kind() -> deck.ParticleKind:
-    def volume(pc):
-        return sum(f * v for f, v in zip(pc.number_fraction_list(), pc.params["volumes_m3"]))
-
-    return deck.ParticleKind(
-        template="multisphere/particle_class.j2",
-        particle_volume_m3=volume,
-        min_mass_kg=lambda pc: min(pc.params["volumes_m3"]) * pc.density_kg_m3,
-        max_radius_m=lambda pc: max(pc.params["bounding_radii_m"]),
-        # the sphere files travel with the run folder, so it reruns on its own
-        extra_files=lambda pc: {t["file"]: (multisphere.CLUMPS_DIR / _clump_file(t)).read_text()
-                                for t in pc.params["templates"]},
-    )
 
 
 @cache
@@ -58,7 +39,6 @@ def with_stone_clumps(inputs, n: int, pattern: str = CLUMP_GLOB, overlapping: bo
     or with the last when ``integrator_on_last`` (after every class's own
     fixes).
     """
-    deck.register_kind("multisphere", _kind())
     names, clumps = stone_clumps(n, pattern, overlapping)
     files = [f"templates/{name}" for name in names]
     factors = list(size_factors or [1.0] * len(clumps))

@@ -1,0 +1,219 @@
+"""The numbers of a triaxial deck, derived from its :class:`~srmgen.deckinputs.DeckInputs`.
+
+Solid and specimen volumes, the time step (:func:`timestep_choice`, the
+range a deck can run with), the stress servos' gains and the :class:`Plan`
+the templates render: step counts, geometry, box, skin.  No LIGGGHTS syntax
+here: :mod:`srmgen.deck` formats these numbers into the templates.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+from . import walls
+from .deckinputs import DeckInputs, ServoGains
+from .particlekinds import PARTICLE_KINDS
+from .timestep import TimestepChoice, choose_timestep, sphere_mass
+
+
+def solid_volume_m3(inputs: DeckInputs) -> float:
+    return sum(pc.count * PARTICLE_KINDS[pc.kind].particle_volume_m3(pc) for pc in inputs.particle_classes)
+
+
+def specimen_volume_m3(inputs: DeckInputs) -> float:
+    return math.pi * (0.5 * inputs.diameter_m) ** 2 * inputs.height_m
+
+
+def count_for_porosity(diameter_m: float, height_m: float, porosity: float,
+                       volume_share: float, particle_volume_m3: float) -> int:
+    """Particles of one class whose solid volume, at ``porosity``, is the
+    share ``volume_share`` of the solids filling the specimen."""
+    v = math.pi * (0.5 * diameter_m) ** 2 * height_m * (1.0 - porosity) * volume_share
+    return max(1, round(v / particle_volume_m3))
+
+
+def timestep_choice(inputs: DeckInputs) -> TimestepChoice:
+    """:func:`srmgen.timestep.choose_timestep` with the lightest particle,
+    the stiffest contact and the strongest dashpot of ``inputs``."""
+    kinds = [PARTICLE_KINDS[pc.kind] for pc in inputs.particle_classes]
+    m_min = min(k.min_mass_kg(pc) for k, pc in zip(kinds, inputs.particle_classes))
+    n = inputs.n_types
+    pairs = [inputs.contact_pair(i, j) for i in range(1, n + 1) for j in range(i, n + 1)]
+    kn = max(p.kn_n_per_m for p in pairs)
+    kt = max(p.kt_n_per_m for p in pairs)
+    # relative damping: the dashpot is gamma * m_eff, at most gamma * m_min (wall)
+    scale = 1.0 if inputs.absolute_damping else m_min
+    cn = scale * max(p.gamman for p in pairs)
+    ct = scale * max(p.gammat for p in pairs)
+    return choose_timestep(m_min, kn, kt, cn_max=cn, ct_max=ct, safety=inputs.timestep_safety,
+                           coordination=inputs.coordination, override_s=inputs.timestep_s)
+
+
+#: Fraction of a flat wall's area covered by the cross-sections of the
+#: particles touching it (dense random layer); sets the contact density.
+WALL_CONTACT_COVERAGE = 0.6
+#: Servo speed as a fraction of the stability limit of auto_servo_gains().
+SERVO_SAFETY = 0.5
+
+
+def wall_damping_per_area(inputs: DeckInputs, wall_type: int) -> float:
+    """Viscous damping (N s/m per m^2 of wall) of a dense particle layer on a
+    wall of ``wall_type``: contacts per area ``coverage/(pi r^2)`` times the
+    contact dashpot ``gamman * m`` (``gamman_abs`` with absolute damping).
+    The worst (largest) value over the classes and radii is returned."""
+    worst = 0.0
+    for pc in inputs.particle_classes:
+        g = inputs.contact_pair(pc.atom_type, wall_type).gamman
+        kind = PARTICLE_KINDS[pc.kind]
+        for r in pc.radii_m:
+            m = sphere_mass(r, pc.density_kg_m3) if pc.kind == "sphere" else kind.min_mass_kg(pc)
+            c = g if inputs.absolute_damping else g * m
+            worst = max(worst, WALL_CONTACT_COVERAGE * c / (math.pi * r * r))
+    return worst
+
+
+def auto_servo_gains(inputs: DeckInputs, wall_type: int, sigma_min_pa: float) -> ServoGains:
+    """Gains of a stress servo that stays stable on damped contacts.
+
+    The LIGGGHTS servo sets the wall speed ``v = g e / F_t`` (``g = kp *
+    vel_max``, ``e`` the force error).  The contact dashpots answer a wall
+    speed at once with a force ``c v`` (``c`` the summed damping of the
+    wall's contacts), so one step feeds back ``v' = -(g c / F_t) v``: the
+    loop oscillates from step to step (a period-2 limit cycle, seen on this
+    build) once ``g c / F_t > 1``.  With ``F_t = sigma A`` and ``c = A *
+    wall_damping_per_area``, the limit ``g < sigma / c_area`` does not depend
+    on the wall's size.  ``g`` is ``SERVO_SAFETY`` times the limit at the
+    smallest stress the wall targets, with ``kp = 1`` (``vel_max = g``: the
+    free approach speed is ``g`` too).
+    """
+    c_area = wall_damping_per_area(inputs, wall_type)
+    g = SERVO_SAFETY * sigma_min_pa / c_area if c_area > 0 else 1.0
+    return ServoGains(kp=1.0, ki=0.0, kd=0.0, vel_max_m_s=g)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Derived numbers of a deck (also returned for the runner and tests)."""
+
+    dt_s: float
+    timestep: TimestepChoice
+    steps_per_cycle: int
+    history_every: int
+    ramp_steps: int
+    prep_compaction_chunks: int
+    approach_chunk_steps: int
+    approach_chunks: int
+    probe_steps: int
+    prep_chunk_steps: int
+    settle_steps: int
+    radius_m: float
+    r_max_m: float
+    r_min_m: float
+    skin_m: float
+    insertion_top_m: float
+    geometry: walls.CellGeometry
+    box: tuple[float, float, float, float, float, float]
+    solid_volume_m3: float
+    axial_servo: ServoGains
+    lateral_servo: ServoGains
+    monotonic_servo: ServoGains | None = None     # monotonic: the platen's gains (vel_max: its constant speed)
+    monotonic_force_n: float | None = None        # monotonic: the platen's unreachable force target
+
+
+#: The monotonic platen's force target, in sigma3 times the nominal area: the specimen never pushes
+#: back half of it, so the servo (kp = MONOTONIC_KP: kp e / F_target > 1) runs at its speed limit throughout.
+MONOTONIC_FORCE_FACTOR = 1000.0
+MONOTONIC_KP = 2.0
+
+#: LIGGGHTS refuses ``run N`` for N above its MAXSMALLINT ("Invalid run command N value").
+MAX_RUN_STEPS = 2**31 - 1
+
+
+def _skin_m(inputs: DeckInputs) -> float:
+    return 0.5 * min(min(pc.radii_m) for pc in inputs.particle_classes)
+
+
+def _servos(inputs: DeckInputs) -> tuple[ServoGains, ServoGains]:
+    """Axial and lateral servo gains: as given, else :func:`auto_servo_gains`."""
+    s_min = min(inputs.sigma3_pa, inputs.sigma1_min_pa)
+    axial = inputs.axial_servo or auto_servo_gains(inputs, inputs.wall_atom_type, s_min)
+    lateral = inputs.lateral_servo or auto_servo_gains(inputs, inputs.panel_atom_type, inputs.sigma3_pa)
+    return axial, lateral
+
+
+def _wall_speeds(inputs: DeckInputs, axial: ServoGains, lateral: ServoGains) -> list[tuple[str, float]]:
+    """The top speeds of the walls: the platen's approach and both servos' ``vel_max``, m/s."""
+    return [("prep_approach_speed_m_s", inputs.prep_approach_speed_m_s),
+            ("axial servo vel_max", axial.vel_max_m_s), ("lateral servo vel_max", lateral.vel_max_m_s)]
+
+
+def timestep_range_s(inputs: DeckInputs) -> tuple[float, float, str]:
+    """The time steps this deck can run with: ``(shortest, longest, what limits the longest)``.
+
+    The longest is the smaller of the stability limit of the criterion
+    (:func:`timestep_choice`, ``dt_crit``) and LIGGGHTS' check that no wall
+    moves half the neighbour skin in one step (``vel_max < skin / (2 dt)``);
+    it is exclusive. The shortest keeps every ``run`` of the deck (a whole
+    cycle, a settling stage of four preparation chunks, a millimetre of
+    approach) within :data:`MAX_RUN_STEPS`.
+    """
+    crit = timestep_choice(inputs).dt_crit_s
+    skin = _skin_m(inputs)
+    name, speed = max(_wall_speeds(inputs, *_servos(inputs)), key=lambda item: item[1])
+    by_speed = skin / (2 * speed)
+    longest_run_s = max(1.0 / inputs.frequency_hz, inputs.prep_stage_time_s, 1e-3 / inputs.prep_approach_speed_m_s)
+    # a few steps of margin for the rounding to whole steps per cycle and per chunk
+    shortest = longest_run_s / (MAX_RUN_STEPS - 4)
+    if crit <= by_speed:
+        return shortest, crit, "the stability limit of the time-step criterion"
+    return shortest, by_speed, f"LIGGGHTS' neighbour-skin limit for the {name} of {speed:.4g} m/s"
+
+
+def plan(inputs: DeckInputs) -> Plan:
+    ts = timestep_choice(inputs)
+    # An integer number of steps per cycle, so that cycle ends fall on steps
+    # and the load clock (steps * dt) is exact at every cycle boundary.
+    spc = max(20, math.ceil(1.0 / (inputs.frequency_hz * ts.dt_s)))
+    dt = 1.0 / (inputs.frequency_hz * spc)
+    ts = replace(ts, dt_s=dt, margin=ts.dt_crit_s / dt)
+    every = max(1, spc // inputs.history_points_per_cycle)
+    kinds = {pc.name: PARTICLE_KINDS[pc.kind] for pc in inputs.particle_classes}
+    r_max = max(kinds[pc.name].max_radius_m(pc) for pc in inputs.particle_classes)
+    r_min = min(min(pc.radii_m) for pc in inputs.particle_classes)
+    R = 0.5 * inputs.diameter_m
+    vs = solid_volume_m3(inputs)
+    r_ins = R - 0.05 * r_min
+    h_ins = vs / (inputs.insertion_packing_fraction * math.pi * r_ins ** 2)
+    ins_top = max(h_ins, inputs.height_m) + 2 * r_max
+    top_z = ins_top + 0.5 * r_max
+    panel_top = top_z + 4 * r_max
+    geom = walls.CellGeometry(
+        radius_m=R, panel_z_min_m=-4 * r_max, panel_z_max_m=panel_top, top_z_m=top_z,
+        n_panels=inputs.n_panels, facets_per_panel=3, rows=2, overlap=0.15,
+    )
+    half = 1.2 * geom.platen_radius + 2 * r_max
+    box = (-half, half, -half, half, -8 * r_max, panel_top + 8 * r_max)
+    skin = _skin_m(inputs)
+    ramp = spc // 2 if abs(inputs.sigma1_min_pa - inputs.sigma3_pa) > 1e-9 * inputs.sigma3_pa else 0
+    chunk = max(1, round(inputs.prep_stage_time_s / dt / 4))
+    approach_chunk = max(1, round(1e-3 / (inputs.prep_approach_speed_m_s * dt)))
+    axial, lateral = _servos(inputs)
+    for name, speed in _wall_speeds(inputs, axial, lateral):
+        if speed >= skin / (2 * dt):
+            raise ValueError(f"{name} {speed} m/s must stay below skin/(2 dt) = {skin / (2 * dt):.4g} m/s "
+                             "(LIGGGHTS check)")
+    return Plan(
+        dt_s=dt, timestep=ts, steps_per_cycle=spc, history_every=every, ramp_steps=ramp,
+        prep_compaction_chunks=max(4, math.ceil(
+            (2.0 * (top_z - inputs.height_m) / axial.vel_max_m_s + inputs.prep_compaction_time_s)
+            / (chunk * dt))),
+        prep_chunk_steps=chunk, settle_steps=4 * chunk, probe_steps=max(1, spc // 4),
+        approach_chunk_steps=approach_chunk,
+        approach_chunks=max(1, math.ceil((top_z - 0.5 * inputs.height_m) / 1e-3)),
+        radius_m=R, r_max_m=r_max, r_min_m=r_min, skin_m=skin, insertion_top_m=ins_top,
+        geometry=geom, box=box, solid_volume_m3=vs, axial_servo=axial, lateral_servo=lateral,
+        monotonic_servo=(ServoGains(kp=MONOTONIC_KP, vel_max_m_s=inputs.axial_strain_rate_per_s * inputs.height_m)
+                         if inputs.monotonic else None),
+        monotonic_force_n=(MONOTONIC_FORCE_FACTOR * inputs.sigma3_pa * math.pi * R ** 2 if inputs.monotonic
+                           else None),
+    )

@@ -1,31 +1,47 @@
-"""Variants of one case (other seeds, other effects) run side by side, each once.
+"""Many runs of one case, each in its own run folder: the engine of ensembles and sweeps.
 
 Diagnosis and calibration need many runs of one case that differ only in
-the seed, the effects and their parameters. A :class:`Variant` names such a
-difference; :func:`run_all` writes each variant as a self-contained case
-file, runs it in its own run folder and returns the folders. The folder name
-carries a hash of the variant's full input, of the deck this version of
-srmgen writes for it and of the MPI ranks, so asking again for a variant
-that already ran (complete or failed) reuses its folder instead of running
-it twice, a changed generator or another rank count runs anew, and a folder
-is never overwritten.
+the seed, the effects and their parameters; a campaign (:mod:`srmgen.sweep`)
+runs a grid of overrides of one case. Both hand their runs to the same
+engine here: a :class:`Job` is one case file to run into one run folder, an
+executor (:func:`local_executor`, a thread pool on this machine, or
+:func:`dask_executor`, a Dask cluster) runs a task on each job and reports
+each result as it comes.
 
-Each run is a child interpreter (:func:`srmgen.run.run_in_child`),
-``workers`` at a time.
+A :class:`Variant` names a departure from a base case; :func:`run_all`
+writes each variant as a self-contained case file, runs it in its own run
+folder and returns the folders. The folder name carries a hash of the
+variant's full input, of the deck this version of srmgen writes for it and
+of the MPI ranks, so asking again for a variant that already ran (complete
+or failed) reuses its folder instead of running it twice, a changed
+generator or another rank count runs anew, and a folder is never
+overwritten.
+
+Each run is a child interpreter (:func:`srmgen.run.run_in_child`), because
+the runner traps SIGINT/SIGTERM to stop LIGGGHTS cleanly and Python lets
+only an interpreter's main thread do that, while both executors (a thread
+pool, Dask's worker threads) run their tasks on other threads.
 """
 from __future__ import annotations
 
 import hashlib
 import json
-from concurrent.futures import ThreadPoolExecutor
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator
+from concurrent import futures
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import tomli_w
 
 from . import runfolder
 from .deck import deck_text
 from .errors import InputError
+from .extras import require
 from .resolve import resolve
 from .run import default_workers, run_in_child
 from .spec import CaseSpec, parse_spec, to_input_dict
@@ -34,6 +50,133 @@ CASES_DIR = "cases"
 RUNS_DIR = "runs"
 
 
+# ------------------------------------------------------------------ the engine
+@dataclass(frozen=True)
+class Job:
+    """One run to make (plain data, so it pickles to a Dask worker).
+
+    Attributes
+    ----------
+    label : str
+        The run's name in reports and progress lines.
+    case_file : Path
+        The self-contained case spec to run.
+    run_dir : Path
+        The run folder to create.
+    np : int
+        MPI ranks of the run.
+    values : dict
+        What sets this run apart from its base case (dotted key to value), for tables.
+    """
+
+    label: str
+    case_file: Path
+    run_dir: Path
+    np: int
+    values: dict = field(default_factory=dict)
+
+
+def run_job(job: Job) -> str:
+    """Generate and run ``job`` in a child interpreter; its last error line when the child failed, else ""."""
+    return run_in_child(job.case_file, job.run_dir, job.np)
+
+
+#: ``run_jobs(task, jobs, failed, report)``: ``task(job)`` for every job on the executor's workers, each
+#: result passed to ``report(result, done, total)`` as it comes; returns the results in the jobs' order. A job
+#: cancelled, or whose task raised, gets ``failed(job, reason)`` instead: one bad run must not lose the others.
+RunJobs = Callable[[Callable[[Job], Any], list[Job], Callable[[Job, str], Any], Callable[[Any, int, int], None]],
+                   list]
+
+
+def _gather(pending: dict, as_completed: Callable, failed: Callable[[Job, str], Any],
+            report: Callable[[Any, int, int], None], batch: str) -> list:
+    """Wait for every job, in finishing order; results in submission order."""
+    done = {}
+    for future in as_completed(list(pending)):
+        job = pending[future]
+        if future.cancelled():
+            result = failed(job, f"not run: the {batch} was interrupted")
+        else:
+            try:
+                result = future.result()
+            except Exception as exc:   # a lost worker or a crash reading one run must not lose the others
+                result = failed(job, f"{type(exc).__name__}: {exc}")
+        done[job.label] = result
+        report(result, len(done), len(pending))
+    return [done[job.label] for job in pending.values()]
+
+
+@contextmanager
+def _interrupt_cancels(queued: list, batch: str) -> Iterator[None]:
+    """Ctrl-C stops the runs, not the batch, so what ran is still gathered.
+
+    The run processes share the terminal's process group: Ctrl-C reaches
+    each running one, which stops its LIGGGHTS and marks its run failed.
+    The batch cancels the ``queued`` futures not yet started and keeps
+    collecting. A library caller on another thread cannot trap signals and
+    keeps Python's default.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def cancel(signum, frame):
+        for future in queued:
+            future.cancel()   # a running case refuses: it has the SIGINT itself
+        print(f"srmgen {batch}: interrupted; the running cases stop, the queued ones are cancelled",
+              file=sys.stderr, flush=True)
+
+    previous = signal.signal(signal.SIGINT, cancel)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
+def local_executor(workers: int, batch: str = "ensemble", cancel_on_interrupt: bool = False) -> Iterator[RunJobs]:
+    """Jobs on this machine, ``workers`` at a time (threads that wait on the run processes).
+
+    ``batch`` names the runs in messages (``sweep``). With ``cancel_on_interrupt``, Ctrl-C cancels the
+    queued jobs and the running ones end failed (:func:`_interrupt_cancels`); without it, Ctrl-C raises
+    KeyboardInterrupt once the running ones have stopped.
+    """
+    queued = []
+    with futures.ThreadPoolExecutor(max_workers=workers) as pool, ExitStack() as stack:
+        if cancel_on_interrupt:
+            stack.enter_context(_interrupt_cancels(queued, batch))
+
+        def run_jobs(task, jobs, failed, report):
+            pending = {pool.submit(task, job): job for job in jobs}
+            queued.extend(pending)
+            return _gather(pending, futures.as_completed, failed, report, batch)
+
+        yield run_jobs
+
+
+@contextmanager
+def dask_executor(workers: int, scheduler: str | None, batch: str = "ensemble") -> Iterator[RunJobs]:
+    """Jobs on a Dask cluster: the one at ``scheduler``, or a LocalCluster of ``workers`` processes."""
+    distributed = require("distributed", "dask", "--executor", "--executor dask")
+    Client, LocalCluster, as_completed = distributed.Client, distributed.LocalCluster, distributed.as_completed
+
+    with ExitStack() as stack:
+        if scheduler:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout="20s"))
+            except OSError as exc:
+                raise InputError("--scheduler", f"cannot connect to {scheduler}: {exc}",
+                                 "the address of a running Dask scheduler, e.g. tcp://host:8786") from None
+        else:
+            # one thread per worker: a run's parallelism is its MPI ranks, not Dask threads
+            cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                       dashboard_address=None))
+            client = stack.enter_context(Client(cluster))
+        yield lambda task, jobs, failed, report: _gather(
+            {client.submit(task, job, pure=False): job for job in jobs}, as_completed, failed, report, batch)
+
+
+# ------------------------------------------------------------------ variants of one case
 @dataclass(frozen=True)
 class Variant:
     """One departure from a base case.
@@ -136,10 +279,10 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
         if not case_file.exists():
             case_file.write_text(tomli_w.dumps(data))
         planned.append((v, case_file, work / RUNS_DIR / f"{v.label}-{key}"))
-    todo = [(c, d) for _, c, d in planned if not d.exists()]
+    todo = [Job(v.label, c, d, np) for v, c, d in planned if not d.exists()]
     errors = {}
     if todo:
-        with ThreadPoolExecutor(max_workers=min(len(todo), workers or default_workers(np))) as pool:
-            for (_, d), error in zip(todo, pool.map(lambda job: run_in_child(*job, np), todo)):
-                errors[d] = error
+        with local_executor(min(len(todo), workers or default_workers(np))) as run_jobs:
+            for job, error in zip(todo, run_jobs(run_job, todo, lambda job, reason: reason, lambda *_: None)):
+                errors[job.run_dir] = error
     return {v.label: _outcome(v, c, d, errors.get(d, "")) for v, c, d in planned}

@@ -19,11 +19,9 @@ resolved before anything is written, so a bad key or value is one
 ``results.csv``, ``results.json`` and ``plastic_strain.png``. It is never
 overwritten.
 
-Each case runs in a child interpreter (:func:`srmgen.run.run_in_child`),
-because the runner traps SIGINT/SIGTERM to stop LIGGGHTS cleanly and Python
-lets only an interpreter's main thread do that, while both executors (a
-thread pool here, Dask's worker threads) call :func:`run_case` on other
-threads.
+The cases are jobs of the engine of many runs (:mod:`srmgen.ensemble`):
+each runs in a child interpreter on its executor, a thread pool on this
+machine or a Dask cluster, which calls :func:`run_case` for each.
 """
 from __future__ import annotations
 
@@ -32,28 +30,21 @@ import csv
 import itertools
 import json
 import os
-import signal
 import sys
-import threading
-from collections.abc import Callable, Iterator
-from concurrent import futures
-from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import tomli_w
 
 from . import inputfiles, runfolder
+from .ensemble import CASES_DIR, RUNS_DIR, Job, dask_executor, local_executor, run_job
 from .errors import InputError, plain
-from .extras import require
 from .resolve import resolve
-from .run import default_workers, run_in_child
+from .run import default_workers
 from .spec import NAME_MAX, SEED_RANGE, check_int, check_name, parse_spec
 
 CAMPAIGNS_ROOT = Path("campaigns")
 CAMPAIGN_FILE = "campaign.toml"
-CASES_DIR = "cases"
-RUNS_DIR = "runs"
 TABLE_CSV = "results.csv"
 TABLE_JSON = "results.json"
 PLOT_FILE = "plastic_strain.png"
@@ -209,17 +200,6 @@ def describe(values: dict) -> str:
 
 # ------------------------------------------------------------------ one case
 @dataclass(frozen=True)
-class CaseJob:
-    """What a worker needs to run one case (plain data, so it pickles to a Dask worker)."""
-
-    name: str
-    values: dict
-    case_path: Path
-    run_dir: Path
-    np: int
-
-
-@dataclass(frozen=True)
 class CaseResult:
     """One row of the results table, plus the case's plastic strain per cycle for the plot.
 
@@ -247,25 +227,30 @@ class CaseResult:
         return row
 
 
-def run_case(job: CaseJob) -> CaseResult:
+def run_case(job: Job) -> CaseResult:
     """Generate and run one case in a child interpreter, then read its results.
 
     A case that fails (bad deck, LIGGGHTS error, a load not carried) is a
     ``failed`` result, never an exception.
     """
-    return collect(job, run_in_child(job.case_path, job.run_dir, job.np) or "the case left no summary")
+    return collect(job, run_job(job) or "the case left no summary")
 
 
-def collect(job: CaseJob, reason_if_missing: str) -> CaseResult:
+def failed_case(job: Job, reason: str) -> CaseResult:
+    """The row of a case that did not run to a result (cancelled, or its worker lost)."""
+    return CaseResult(job.label, job.values, "failed", reason, job.run_dir)
+
+
+def collect(job: Job, reason_if_missing: str) -> CaseResult:
     """A case's row from its run folder: ``summary.json``, and ``metrics.json`` (computed if absent)."""
     summary_path = job.run_dir / runfolder.SUMMARY_FILE
     if not summary_path.is_file():
-        return CaseResult(job.name, job.values, "failed", reason_if_missing, job.run_dir)
+        return failed_case(job, reason_if_missing)
     summary = runfolder.read_json(summary_path)
     curve = plastic_curve(job.run_dir) if summary["status"] == "complete" else ()
     last = curve[-1] if curve else None
     return CaseResult(
-        job.name, job.values, summary["status"], summary.get("failure", ""), job.run_dir,
+        job.label, job.values, summary["status"], summary.get("failure", ""), job.run_dir,
         achieved_porosity=summary.get("achieved_porosity"),
         achieved_rock_content_percent=summary.get("achieved_rock_content"),
         plastic_axial_strain=None if last is None else last[1],
@@ -284,89 +269,6 @@ def plastic_curve(run_dir: Path) -> list[tuple[int, float, float | None]]:
     metrics = runfolder.read_json(path if path.is_file() else write_metrics(run_dir))
     return [(row["cycle"], row["plastic_axial_strain"], row.get("resilient_axial_strain"))
             for row in metrics["cycles"] if row.get("plastic_axial_strain") is not None]
-
-
-# ------------------------------------------------------------------ executors
-RunCases = Callable[[list[CaseJob], Callable[[CaseResult, int, int], None]], list[CaseResult]]
-
-
-def _gather(pending: dict, as_completed: Callable, report: Callable[[CaseResult, int, int], None]) -> list[CaseResult]:
-    """Wait for every case, in finishing order; results in submission order."""
-    done = {}
-    for future in as_completed(list(pending)):
-        job = pending[future]
-        if future.cancelled():
-            result = CaseResult(job.name, job.values, "failed", "not run: the sweep was interrupted", job.run_dir)
-        else:
-            try:
-                result = future.result()
-            except Exception as exc:   # a lost worker or a crash reading one case must not lose the others
-                result = CaseResult(job.name, job.values, "failed", f"{type(exc).__name__}: {exc}", job.run_dir)
-        done[job.name] = result
-        report(result, len(done), len(pending))
-    return [done[job.name] for job in pending.values()]
-
-
-@contextmanager
-def _interrupt_cancels(queued: list) -> Iterator[None]:
-    """Ctrl-C stops the cases, not the sweep, so the table of what ran is still written.
-
-    The case processes share the terminal's process group: Ctrl-C reaches
-    each running one, which stops its LIGGGHTS and marks its run failed.
-    The sweep cancels the ``queued`` futures not yet started and keeps
-    collecting. A library caller on another thread cannot trap signals and
-    keeps Python's default.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def cancel(signum, frame):
-        for future in queued:
-            future.cancel()   # a running case refuses: it has the SIGINT itself
-        print("srmgen sweep: interrupted; the running cases stop, the queued ones are cancelled",
-              file=sys.stderr, flush=True)
-
-    previous = signal.signal(signal.SIGINT, cancel)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-
-
-@contextmanager
-def local_executor(workers: int) -> Iterator[RunCases]:
-    """Cases on this machine, ``workers`` at a time (threads that wait on the case processes)."""
-    queued = []
-    with futures.ThreadPoolExecutor(max_workers=workers) as pool, _interrupt_cancels(queued):
-        def run_cases(jobs, report):
-            pending = {pool.submit(run_case, job): job for job in jobs}
-            queued.extend(pending)
-            return _gather(pending, futures.as_completed, report)
-
-        yield run_cases
-
-
-@contextmanager
-def dask_executor(workers: int, scheduler: str | None) -> Iterator[RunCases]:
-    """Cases on a Dask cluster: the one at ``scheduler``, or a LocalCluster of ``workers`` processes."""
-    distributed = require("distributed", "dask", "--executor", "--executor dask")
-    Client, LocalCluster, as_completed = distributed.Client, distributed.LocalCluster, distributed.as_completed
-
-    with ExitStack() as stack:
-        if scheduler:
-            try:
-                client = stack.enter_context(Client(scheduler, timeout="20s"))
-            except OSError as exc:
-                raise InputError("--scheduler", f"cannot connect to {scheduler}: {exc}",
-                                 "the address of a running Dask scheduler, e.g. tcp://host:8786") from None
-        else:
-            # one thread per worker: a case's parallelism is its MPI ranks, not Dask threads
-            cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                       dashboard_address=None))
-            client = stack.enter_context(Client(cluster))
-        yield lambda jobs, report: _gather({client.submit(run_case, job, pure=False): job for job in jobs},
-                                           as_completed, report)
 
 
 # ------------------------------------------------------------------ the sweep
@@ -416,17 +318,16 @@ def sweep(campaign_path: str | Path, executor: str = "local", workers: int | Non
     campaign = load_campaign(campaign_path)
     destination = Path(out) if out else runfolder.default_run_dir(CAMPAIGNS_ROOT, campaign.name)
     if executor == "dask":
-        context = dask_executor(workers, scheduler)
+        context = dask_executor(workers, scheduler, "sweep")
     else:
-        context = local_executor(workers)
+        context = local_executor(workers, "sweep", cancel_on_interrupt=True)
     # Connecting to the executor first: an unreachable scheduler leaves no folder behind.
-    with context as run_cases:
+    with context as run_jobs:
         folder = write_campaign(campaign, destination).resolve()
-        jobs = [CaseJob(p.name, p.values, folder / CASES_DIR / f"{p.name}.toml", folder / RUNS_DIR / p.name, np)
+        jobs = [Job(p.name, folder / CASES_DIR / f"{p.name}.toml", folder / RUNS_DIR / p.name, np, p.values)
                 for p in campaign.points]
-        results = run_cases(jobs, _progress if show_progress else lambda *_: None)
+        results = run_jobs(run_case, jobs, failed_case, _progress if show_progress else lambda *_: None)
     return write_results(folder, campaign, results)
-
 
 
 def _check_options(executor: str, workers: int | None, np: int, scheduler: str | None) -> int:

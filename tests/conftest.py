@@ -1,4 +1,6 @@
-"""Shared fixtures: the study's numbers and the repository paths; the fast tier's guard."""
+"""Shared fixtures: the study's numbers and the repository paths, the spec tests' base case and deck
+helpers (kept in support.py, which child interpreters import too), decks rendered from tests/decks and
+run, the suite's real runs; the fast tier's guard."""
 from __future__ import annotations
 
 import os
@@ -7,6 +9,8 @@ import tomllib
 from pathlib import Path
 
 import pytest
+
+import support
 
 REPO = Path(__file__).resolve().parent.parent
 PAPER_TOML = REPO / "tests" / "data" / "paper.toml"   # a copy of shared/reference/paper.toml (tests/data/README.md)
@@ -32,19 +36,90 @@ def repo() -> Path:
 
 
 @pytest.fixture(scope="session")
-def case_from_deck():
-    """``make(root, deck, name, edit)``: ``decks/<deck>`` renamed, its gradation made absolute, changed in
-    place by ``edit(data)``, written as ``root/<name>.toml``; returns that path."""
+def base_case() -> dict:
+    """A small valid case spec (:data:`support.BASE`); a test changes a copy of it."""
+    return support.BASE
+
+
+@pytest.fixture(scope="session")
+def decks() -> Path:
+    """``decks/``: the folder the base case's relative paths are read from."""
+    return support.DECKS
+
+
+@pytest.fixture(scope="session")
+def resolved():
+    """``resolved(effect_names, parameters=None)``: the base case with those effects, resolved."""
+    return support.resolved
+
+
+@pytest.fixture(scope="session")
+def matrix_line():
+    """``matrix_line(text, name, phase="loading")``: a per-type-pair property's values in a deck."""
+    return support.matrix_line
+
+
+#: compute pair/gran/local keywords used by srmgen's decks (22 columns).
+STANDARD_KEYWORDS = ["pos", "id", "force", "force_normal", "force_tangential", "contactPoint", "delta"]
+
+
+@pytest.fixture(scope="session")
+def run_deck():
+    """``run_deck(template, workdir, np_ranks=2, **params)``: render ``tests/decks/<template>`` into
+    ``workdir/in.deck`` and run it with the real LIGGGHTS binary; fails the test on a LIGGGHTS error."""
+    import jinja2
+
+    from post.readers import local_column_names
+    from srmgen import liggghts
+
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(REPO / "tests" / "decks"),
+                             undefined=jinja2.StrictUndefined, keep_trailing_newline=True)
+
+    def run(template: str, workdir: Path, np_ranks: int = 2, **params) -> liggghts.Completed:
+        params.setdefault("keywords", STANDARD_KEYWORDS)
+        params.setdefault("ncols", len(local_column_names(params["keywords"])))
+        deck = workdir / "in.deck"
+        deck.write_text(env.get_template(template).render(**params))
+        done = liggghts.run(deck, workdir, np=np_ranks, timeout_s=120)
+        assert done.ok, "\n".join(done.error_lines) or done.output[-2000:]
+        return done
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def write_plate():
+    """``write_plate(path, z, lo, hi, normal_up)``: a square two-triangle ASCII STL plate at height ``z`` (m)."""
+    import numpy as np
+    import trimesh
+
+    def write(path: Path, z: float, lo: float, hi: float, normal_up: bool) -> None:
+        vertices = np.array([[lo, lo, z], [hi, lo, z], [hi, hi, z], [lo, hi, z]])
+        faces = np.array([[0, 1, 2], [0, 2, 3]]) if normal_up else np.array([[0, 2, 1], [0, 3, 2]])
+        trimesh.Trimesh(vertices, faces, process=False).export(path, file_type="stl_ascii")
+
+    return write
+
+
+@pytest.fixture(scope="session")
+def periodic_run_from_deck():
+    """``periodic_run_from_deck(root, deck, name, edit)``: ``decks/<deck>`` in the periodic cell, renamed
+    ``name``, its gradation made absolute, changed in place by ``edit(data)``, written as
+    ``root/<name>.toml`` and run in this process on one rank into ``root/run`` (at most 10 minutes);
+    returns the run folder."""
     import tomli_w
+
+    from srmgen.run import run
 
     def make(root: Path, deck: str, name: str, edit) -> Path:
         data = tomllib.loads((REPO / "decks" / deck).read_text())
         data["name"] = name
         data["material"]["gradation"] = str(REPO / "decks" / data["material"]["gradation"])
+        data["specimen"]["cell"] = "periodic"
         edit(data)
         case = root / f"{name}.toml"
         case.write_text(tomli_w.dumps(data))
-        return case
+        return run(case, np=1, out=root / "run", show_progress=False, timeout_s=600)
 
     return make
 

@@ -1,31 +1,12 @@
 """The effects library: built-ins change the deck as documented; an outside effect is picked up."""
-import copy
 import os
 import subprocess
 import sys
 
 import pytest
 
-from srmgen import deck, effects, resolve, spec
+from srmgen import deck, effects
 from srmgen.errors import InputError
-
-from test_spec import BASE, DECKS
-
-
-def resolved(effect_names, parameters=None):
-    data = copy.deepcopy(BASE)
-    data["effects"] = effect_names
-    if parameters:
-        data["effect_parameters"] = parameters
-    return resolve.resolve(spec.parse_spec(data, DECKS))
-
-
-def matrix_line(text, name, phase="loading"):
-    """A per-type-pair property as set for the loading (or, phase="prep", for the preparation)."""
-    lines = [l for l in text.splitlines() if f"property/global {name} peratomtypepair" in l]
-    line = lines[-1] if phase == "loading" else lines[0]
-    values = [float(v) for v in line.split("peratomtypepair")[1].split()[1:]]
-    return values
 
 
 def test_every_built_in_effect_documents_itself():
@@ -38,7 +19,7 @@ def test_every_built_in_effect_documents_itself():
             assert p.lo <= p.default <= p.hi and p.unit and p.doc
 
 
-def test_rolling_resistance_enters_pair_and_wall_models():
+def test_rolling_resistance_enters_pair_and_wall_models(resolved, matrix_line):
     case = resolved(["rolling_resistance"], {"rolling_resistance": {"coefficient": 0.2}})
     text, _ = deck.render(case.inputs)
     pair_style = next(l for l in text.splitlines() if l.startswith("pair_style"))
@@ -51,7 +32,7 @@ def test_rolling_resistance_enters_pair_and_wall_models():
     assert text.index("coefficientRollingFriction", text.index("label loading")) > 0
 
 
-def test_cohesion_acts_between_soil_grains_only():
+def test_cohesion_acts_between_soil_grains_only(resolved, matrix_line):
     case = resolved(["cohesion"], {"cohesion": {"energy_density_j_m3": 5e5}})
     text, _ = deck.render(case.inputs)
     values = matrix_line(text, "cohesionEnergyDensity")
@@ -63,7 +44,7 @@ def test_cohesion_acts_between_soil_grains_only():
     assert "cohesion sjkr" in next(l for l in text.splitlines() if l.startswith("pair_style"))
 
 
-def test_rate_damping_scales_the_dashpots_from_the_loading_on():
+def test_rate_damping_scales_the_dashpots_from_the_loading_on(resolved):
     base, damped = resolved([]), resolved(["rate_damping"], {"rate_damping": {"factor": 1.5}})
     text, _ = deck.render(damped.inputs)
     loading = text[text.index("label loading"):]
@@ -79,7 +60,7 @@ def test_rate_damping_scales_the_dashpots_from_the_loading_on():
     assert deck.plan(damped.inputs).timestep.dt_s < deck.plan(base.inputs).timestep.dt_s
 
 
-def test_fouling_lubrication_lowers_grain_friction_from_the_loading_on():
+def test_fouling_lubrication_lowers_grain_friction_from_the_loading_on(resolved, matrix_line):
     base, fouled = resolved([]), resolved(["fouling_lubrication"], {"fouling_lubrication": {"friction_loss": 0.4}})
     text, _ = deck.render(fouled.inputs)
     loading = matrix_line(text, "coefficientFriction")
@@ -98,7 +79,7 @@ def test_fouling_lubrication_lowers_grain_friction_from_the_loading_on():
     assert fouled.inputs.contact == base.inputs.contact
 
 
-def test_soil_softening_softens_every_contact_a_soil_grain_takes_part_in_from_the_loading_on():
+def test_soil_softening_softens_every_contact_a_soil_grain_takes_part_in_from_the_loading_on(resolved, matrix_line):
     base, soft = resolved([]), resolved(["soil_softening"], {"soil_softening": {"stiffness_loss": 0.36}})
     text, _ = deck.render(soft.inputs)
     loading = {name: matrix_line(text, name) for name in ("kn", "kt", "gamman")}
@@ -125,7 +106,7 @@ def test_soil_softening_softens_every_contact_a_soil_grain_takes_part_in_from_th
     (["gravity_waves"], None, "effects"),
     ([], {"cohesion": {}}, "effect_parameters.cohesion"),
 ])
-def test_bad_effect_input(names, parameters, field):
+def test_bad_effect_input(names, parameters, field, resolved):
     with pytest.raises(InputError) as info:
         resolved(names, parameters)
     assert info.value.field == field
@@ -134,7 +115,7 @@ def test_bad_effect_input(names, parameters, field):
 def test_an_effect_defined_outside_the_package_is_picked_up(repo, tmp_path):
     folder = repo / "docs" / "examples" / "effects"
     code = ("import copy, sys; sys.path.insert(0, 'tests');"
-            "from test_effects import resolved, matrix_line; from srmgen import deck;"
+            "from support import resolved, matrix_line; from srmgen import deck;"
             "base = resolved([]); stiff = resolved(['stiffer_stones'], {'stiffer_stones': {'factor': 3.0}});"
             "print(matrix_line(deck.render(base.inputs)[0], 'kn')[0], matrix_line(deck.render(stiff.inputs)[0], 'kn')[0])")
     env = {**os.environ, "SRMGEN_EFFECT_PATH": str(folder)}
@@ -155,7 +136,7 @@ def test_design_values_are_distinct_and_inside_the_bounds():
 
 
 @pytest.mark.parametrize("name", effects.built_in_names())
-def test_every_effect_conforms(name):
+def test_every_effect_conforms(name, resolved):
     """Found by discovery under its module's name; at its defaults it resolves, renders and changes the
     deck; every fragment goes to a known hook; a neutral value lies inside its bounds."""
     effect = effects.available()[name]
@@ -178,7 +159,7 @@ def test_an_outside_effect_brings_its_own_fragments(tmp_path, repo):
         "PARAMETERS = ()\n"
         "def apply(inputs, params):\n"
         "    return effects.with_fragments(inputs, effects.fragment(NAME, 'before_loading', tag='outside-42'))\n")
-    code = ("import sys; sys.path.insert(0, 'tests'); from test_effects import resolved; from srmgen import deck;"
+    code = ("import sys; sys.path.insert(0, 'tests'); from support import resolved; from srmgen import deck;"
             "print('# marker effect: outside-42' in deck.render(resolved(['marker']).inputs)[0])")
     env = {**os.environ, "SRMGEN_EFFECT_PATH": str(tmp_path)}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=repo)

@@ -14,7 +14,6 @@ from post.rundir import write_metrics
 from post.strength import friction_angle_deg
 from srmgen import periodic
 from srmgen.assess import TOLERANCE
-from srmgen.run import run
 from srmgen.runfolder import read_history
 
 STRAIN_PERCENT = 3.0
@@ -29,14 +28,13 @@ def monotonic_edit(data: dict) -> None:
     del data["cycles"]
     data["loading"] = {"kind": "monotonic", "confining_kpa": SIGMA3_KPA, "axial_strain_percent": STRAIN_PERCENT,
                        "strain_rate_per_s": RATE_PER_S}
-    data["specimen"]["cell"] = "periodic"
 
 
 @pytest.fixture(scope="module")
-def monotonic_run(tmp_path_factory, case_from_deck) -> Path:
+def monotonic_run(tmp_path_factory, periodic_run_from_deck) -> Path:
     """3 % strain at 0.2 /s in three 1 % stages, one rank (about 20 s of LIGGGHTS)."""
-    root = tmp_path_factory.mktemp("monotonic")
-    return run(case_from_deck(root, "smoke.toml", "monotonic_periodic", monotonic_edit), np=1, out=root / "run", show_progress=False, timeout_s=600)
+    return periodic_run_from_deck(tmp_path_factory.mktemp("monotonic"), "smoke.toml", "monotonic_periodic",
+                                  monotonic_edit)
 
 
 def test_monotonic_run_completes_at_constant_sigma3_and_speed(monotonic_run):

@@ -15,7 +15,7 @@ from post.rundir import compute
 from srmgen import periodic, runfolder
 from srmgen.assess import TOLERANCE
 from srmgen.runfolder import read_history
-from srmgen.run import resume, run
+from srmgen.run import resume
 
 CYCLES = 2
 
@@ -24,14 +24,13 @@ pytestmark = pytest.mark.liggghts
 
 def periodic_edit(data: dict) -> None:
     data.update(cycles=CYCLES)
-    data["specimen"]["cell"] = "periodic"
 
 
 @pytest.fixture(scope="module")
-def periodic_run(tmp_path_factory, case_from_deck) -> Path:
+def periodic_run(tmp_path_factory, periodic_run_from_deck) -> Path:
     """decks/diagnose_smoke.toml in the periodic cell, two cycles on one rank."""
-    root = tmp_path_factory.mktemp("periodic")
-    return run(case_from_deck(root, "diagnose_smoke.toml", "periodic_smoke", periodic_edit), np=1, out=root / "run", show_progress=False, timeout_s=600)
+    return periodic_run_from_deck(tmp_path_factory.mktemp("periodic"), "diagnose_smoke.toml", "periodic_smoke",
+                                  periodic_edit)
 
 
 def test_periodic_run_completes_with_sigma3_held(periodic_run):
@@ -103,11 +102,10 @@ def test_resume_of_a_periodic_run_from_a_cycle_restart(periodic_run, tmp_path):
     assert summary["sigma3_error_max"] < TOLERANCE
 
 
-def test_platen_made_anew_after_a_cycle_keeps_the_run_going(tmp_path, monkeypatch, case_from_deck):
+def test_platen_made_anew_after_a_cycle_keeps_the_run_going(tmp_path, monkeypatch, periodic_run_from_deck):
     """With no drift allowed the platen is made anew after cycle 1 as well (a restart within the run)."""
     monkeypatch.setattr(periodic, "REFIT_TOLERANCE", 0.0)
-    case = case_from_deck(tmp_path, "diagnose_smoke.toml", "refit", periodic_edit)
-    folder = run(case, np=1, out=tmp_path / "run", show_progress=False, timeout_s=600)
+    folder = periodic_run_from_deck(tmp_path, "diagnose_smoke.toml", "refit", periodic_edit)
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["status"] == "complete", summary["failure"]
     screen = (folder / "screen.txt").read_text()

@@ -18,7 +18,6 @@ from post.geometry import lens_volume, sphere_volume
 from post.macro import box_porosity
 from post.metrics import snapshot_metrics
 from post.readers import contact_table, iter_snapshots, last_snapshot
-from test_post_support import run_deck
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
@@ -34,7 +33,7 @@ LATTICES = {
 
 
 @pytest.fixture(scope="module", params=sorted(LATTICES))
-def lattice(request, tmp_path_factory):
+def lattice(request, tmp_path_factory, run_deck):
     style, neighbour, diameter, per_cell, z = LATTICES[request.param]
     work = tmp_path_factory.mktemp(request.param)
     run_deck("post_lattice.in.j2", work, boundary="f f f", box=[0, 0.07] * 3, lattice=style,
@@ -123,7 +122,7 @@ def test_snapshot_metrics_on_lattice(lattice):
 
 
 @pytest.fixture(scope="module")
-def column(tmp_path_factory):
+def column(tmp_path_factory, run_deck):
     """Six spheres stacked along z, dumped with LIGGGHTS' default pair/gran/local columns."""
     work = tmp_path_factory.mktemp("column")
     run_deck("post_lattice.in.j2", work, boundary="f f f", box=[0, 0.07] * 3, lattice="sc", spacing=SPACING,

@@ -11,13 +11,12 @@ from post.fabric import contact_normals, displacements, normal_force_magnitude, 
 from post.macro import cycle_strains, local_porosity, section_grid
 from post.readers import contact_table, iter_snapshots
 from post.vtk import write_contacts, write_particles
-from test_post_support import run_deck
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, run_deck):
     """FCC block with 2 % overlaps that push the particles apart over 50 steps."""
     work = tmp_path_factory.mktemp("output")
     run_deck("post_lattice.in.j2", work, boundary="f f f", box=[0, 0.07] * 3, lattice="fcc", spacing=0.01,

@@ -10,7 +10,6 @@ from post.geometry import lens_volume, sphere_volume
 from post.macro import box_porosity
 from post.metrics import snapshot_metrics
 from post.readers import contact_table, iter_snapshots, last_snapshot
-from test_post_support import run_deck
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
@@ -19,7 +18,7 @@ SPACING = 0.01
 
 
 @pytest.fixture(scope="module")
-def periodic_run(tmp_path_factory):
+def periodic_run(tmp_path_factory, run_deck):
     """6 x 6 x 6 simple cubic lattice, periodic in x and y, touching across the seams."""
     work = tmp_path_factory.mktemp("periodic")
     run_deck("post_lattice.in.j2", work, boundary="p p f", box=[0, 0.06, 0, 0.06, 0, 0.07], lattice="sc",
@@ -80,7 +79,7 @@ def test_periodic_contacts_use_minimum_image(periodic_run):
     assert key(found) == key(contacts)
 
 
-def test_padded_columns_fall_back_to_the_whitespace_parser(periodic_run, tmp_path):
+def test_padded_columns_fall_back_to_the_whitespace_parser(periodic_run, tmp_path, run_deck):
     """A dump_modify format with padded columns parses to the same values."""
     run_deck("post_lattice.in.j2", tmp_path, boundary="p p f", box=[0, 0.06, 0, 0.06, 0, 0.07], lattice="sc",
              spacing=SPACING, fill=[-0.0001, 0.0599, -0.0001, 0.0599, 0.005, 0.065], diameter=0.01001,
@@ -109,7 +108,7 @@ def test_periodic_porosity_counts_images(periodic_run):
     assert metrics["coordination_number"] == pytest.approx(2 * 612 / 216)
 
 
-def test_full_precision_dump_reads_the_doubles_float_reads(tmp_path):
+def test_full_precision_dump_reads_the_doubles_float_reads(tmp_path, run_deck):
     """A dump_modify format with 17 significant digits: every value is the double float() gives."""
     run_deck("post_lattice.in.j2", tmp_path, boundary="p p f", box=[0, 0.06, 0, 0.06, 0, 0.07], lattice="sc",
              spacing=SPACING, fill=[-0.0001, 0.0599, -0.0001, 0.0599, 0.005, 0.065], diameter=0.01001,

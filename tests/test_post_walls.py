@@ -8,7 +8,6 @@ import pytest
 from post.macro import box_porosity, love_weber_stress
 from post.metrics import snapshot_metrics
 from post.readers import contact_table, iter_snapshots, last_snapshot, read_log, read_mesh
-from test_post_support import run_deck, write_plate
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
@@ -18,7 +17,7 @@ TOP_Z = HEIGHT - SPEED * PRESS_STEPS * DT
 
 
 @pytest.fixture(scope="module")
-def platens(tmp_path_factory):
+def platens(tmp_path_factory, run_deck, write_plate):
     work = tmp_path_factory.mktemp("platens")
     write_plate(work / "top.stl", HEIGHT, -0.0005, WIDTH + 0.0005, normal_up=False)
     write_plate(work / "bottom.stl", 0.0, -0.0005, WIDTH + 0.0005, normal_up=True)

@@ -1,22 +1,13 @@
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import tomli_w
 
 from srmgen import spec, specimen
 from srmgen.errors import InputError
-
-DECKS = Path(__file__).resolve().parent.parent / "decks"
-
-BASE = {
-    "name": "t", "cycles": 3, "seed": 7,
-    "material": {"rock_content_percent": 30, "n0": 0.35},
-    "loading": {"frequency_hz": 10, "confining_kpa": 200, "axial_amplitude_kpa": 50},
-    "resolution": {"preset": "smoke"},
-}
+from support import BASE, DECKS
 
 
 def with_change(path: str, value):

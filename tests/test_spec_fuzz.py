@@ -8,8 +8,6 @@ from hypothesis import strategies as st
 from srmgen import spec
 from srmgen.errors import InputError
 
-from test_spec import BASE, DECKS
-
 # (dotted key, values that must be refused there)
 NUMERIC_FIELDS = {
     "material.rock_content_percent": (0, 100),
@@ -46,17 +44,17 @@ def _set(data, dotted, value):
 
 @settings(max_examples=40, deadline=None)
 @given(out_of_range)
-def test_out_of_range_values_name_their_key(case):
+def test_out_of_range_values_name_their_key(base_case, decks, case):
     key, value = case
     if key == "seed" or key == "cycles":
         # an integer key gets an integer, rounded away from the allowed range (100000.5 -> 100001)
         lo, _ = NUMERIC_FIELDS[key]
         value = (math.floor(value) if value < lo else math.ceil(value)) if value == value and abs(value) < 1e18 \
             else value
-    data = copy.deepcopy(BASE)
+    data = copy.deepcopy(base_case)
     _set(data, key, value)
     try:
-        spec.parse_spec(data, DECKS)
+        spec.parse_spec(data, decks)
     except InputError as exc:
         assert exc.field == key and exc.allowed
     else:
@@ -65,12 +63,12 @@ def test_out_of_range_values_name_their_key(case):
 
 @settings(max_examples=30, deadline=None)
 @given(wrong_type)
-def test_wrong_types_name_their_key(case):
+def test_wrong_types_name_their_key(base_case, decks, case):
     key, value = case
-    data = copy.deepcopy(BASE)
+    data = copy.deepcopy(base_case)
     _set(data, key, value)
     try:
-        spec.parse_spec(data, DECKS)
+        spec.parse_spec(data, decks)
     except InputError as exc:
         assert exc.field == key
     else:
@@ -79,16 +77,16 @@ def test_wrong_types_name_their_key(case):
 
 @settings(max_examples=30, deadline=None)
 @given(unknown_key)
-def test_unknown_keys_are_refused(case):
+def test_unknown_keys_are_refused(base_case, decks, case):
     section, key = case
-    data = copy.deepcopy(BASE)
+    data = copy.deepcopy(base_case)
     known = {"": spec.TOP_KEYS, "material": spec.MATERIAL_KEYS, "loading": spec.LOADING_KEYS,
              "specimen": spec.SPECIMEN_KEYS, "resolution": spec.RESOLUTION_KEYS, "output": spec.OUTPUT_KEYS}[section]
     if key in known:
         return
     _set(data, f"{section}.{key}" if section else key, 1)
     try:
-        spec.parse_spec(data, DECKS)
+        spec.parse_spec(data, decks)
     except InputError as exc:
         assert exc.field == (f"{section}.{key}" if section else key)
     else:

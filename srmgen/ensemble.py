@@ -138,8 +138,8 @@ def local_executor(workers: int, batch: str = "ensemble", cancel_on_interrupt: b
     """Jobs on this machine, ``workers`` at a time (threads that wait on the run processes).
 
     ``batch`` names the runs in messages (``sweep``). With ``cancel_on_interrupt``, Ctrl-C cancels the
-    queued jobs and the running ones end failed (:func:`_interrupt_cancels`); without it, Ctrl-C raises
-    KeyboardInterrupt once the running ones have stopped.
+    queued jobs and the running ones end failed (:func:`_interrupt_cancels`); without it, Ctrl-C is Python's
+    KeyboardInterrupt, raised once the pool has shut down (as a plain ``ThreadPoolExecutor`` does).
     """
     queued = []
     with futures.ThreadPoolExecutor(max_workers=workers) as pool, ExitStack() as stack:

@@ -3,7 +3,7 @@
 For each seed replicate of a long run of the diagnosis-scale specimen
 (decks/diagnose_smoke.toml with more cycles and other seeds), the per-cycle
 plastic axial and volumetric strain are read as ``srmgen compare`` reads
-them (:func:`post.compare.simulation`). Each law of
+them (:func:`post.simulated.simulation`). Each law of
 :mod:`post.accumulation` is fitted to cycles ``--fit-from`` .. 10 % of the
 cycles and predicts the later cycles with its 90 % band, three ways:
 
@@ -40,7 +40,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from post import accumulation, compare  # noqa: E402
+from post import accumulation, simulated  # noqa: E402
 from srmgen import runfolder  # noqa: E402
 from srmgen.run import run_in_child  # noqa: E402
 
@@ -75,7 +75,7 @@ def series(run_dirs, quantity: str) -> list[tuple[np.ndarray, np.ndarray]]:
     """(cycles, values) of ``quantity`` per run, N >= 1."""
     out = []
     for run_dir in run_dirs:
-        table = compare.simulation(run_dir).cycles[["cycle", quantity]].dropna()
+        table = simulated.simulation(run_dir).cycles[["cycle", quantity]].dropna()
         table = table[table["cycle"] >= 1]
         out.append((table["cycle"].to_numpy(), table[quantity].to_numpy()))
     return out

@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 os.environ["SRMGEN_EFFECT_PATH"] = str(ROOT / "docs" / "examples" / "effects")
 
-from post import compare  # noqa: E402
+from post import simulated  # noqa: E402
 from srmgen import diagnose, ensemble  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
 
@@ -46,7 +46,7 @@ def main() -> None:
     run = ensemble.run_all(spec, [lab], out / "lab", np=1, workers=1)["lab"]
     lab_s = time.monotonic() - t0
     measured = out / "measured.csv"
-    compare.synthetic_measurements(run.run_dir, "lab", 0.02, 101).to_csv(measured, index=False)
+    simulated.synthetic_measurements(run.run_dir, "lab", 0.02, 101).to_csv(measured, index=False)
     print(f"one run of {CASE.name} on 1 rank: {lab_s:.1f} s")
     rows = []
     for n in args.counts:

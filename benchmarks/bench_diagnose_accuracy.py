@@ -26,7 +26,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from post import compare  # noqa: E402
+from post import simulated  # noqa: E402
 from srmgen import diagnose, ensemble  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
 
@@ -102,7 +102,7 @@ def main() -> None:
         path = work / f"measured-{case['case']:02d}.csv"
         if case["case"] not in measured:
             label = lab_variant(case).label
-            compare.synthetic_measurements(runs[label].run_dir, label, case["noise"],
+            simulated.synthetic_measurements(runs[label].run_dir, label, case["noise"],
                                            case["noise_seed"]).to_csv(path, index=False)
             measured[case["case"]] = path
         return path

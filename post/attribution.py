@@ -139,7 +139,7 @@ def simulated_at(points: Points, cycles: pd.DataFrame) -> np.ndarray:
     Parameters
     ----------
     cycles : pandas.DataFrame
-        ``cycle`` and one column per quantity (as ``post.compare.Simulation.cycles``).
+        ``cycle`` and one column per quantity (as ``post.simulated.Simulation.cycles``).
 
     Returns
     -------

@@ -39,7 +39,7 @@ import numpy as np
 import pandas as pd
 import tomli_w
 
-from post import attribution, compare, measurements
+from post import attribution, measurements, simulated
 from post.plots import plt, save
 
 from . import diagnose, effects as effect_library, runfolder
@@ -226,7 +226,7 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
             return Sample(value, label, outcome.run_dir, None, math.inf, math.inf)
         y = evidence.values.get(label)
         if y is None:           # a run the search added after the evidence was gathered
-            y = attribution.simulated_at(points, compare.simulation(outcome.run_dir).cycles)
+            y = attribution.simulated_at(points, simulated.simulation(outcome.run_dir).cycles)
         fit = attribution.misfit(points, y, sigma)
         return Sample(value, label, outcome.run_dir, y, fit["rms"], noise.whitened_norm2(y - points.value))
 

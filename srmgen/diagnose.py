@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from post import attribution, compare, measurements
+from post import attribution, matching, measurements, simulated
 from post.attribution import Points
 
 from . import effects as effect_library
@@ -137,7 +137,7 @@ def select_series(table: pd.DataFrame, spec: CaseSpec, series: list[str] | None)
     if series:
         check_series(table, series)
         return table[table["series_id"].isin(series)]
-    matched, unmatched = compare.series_for_conditions(table, compare.spec_conditions(spec))
+    matched, unmatched = matching.series_for_conditions(table, simulated.spec_conditions(spec))
     if not matched:
         why = "; ".join(f"{s}: {r}" for s, r in unmatched.items())
         raise InputError("measurements", f"no series matches the case's conditions ({why})",
@@ -150,7 +150,7 @@ def gather(table: pd.DataFrame, runs: dict[str, Outcome], baseline: list[Variant
     points = attribution.measured_points(table, quantities)
     if len(points) == 0:
         raise InputError("--quantities", "no measured point left", ", ".join(measurements.QUANTITIES))
-    at = {label: attribution.simulated_at(points, compare.simulation(o.run_dir).cycles)
+    at = {label: attribution.simulated_at(points, simulated.simulation(o.run_dir).cycles)
           for label, o in runs.items() if o.ok}
     usable = np.all([np.isfinite(v) for v in at.values()], axis=0)
     if not usable.any():

@@ -11,6 +11,11 @@ import pandas as pd
 import pytest
 
 from post import compare as cmp
+from post import measurements
+from post.matching import match
+from post.misfit import PHASES, errors
+from post.simulated import QUANTITIES, simulation
+from srmgen import runfolder
 from post.rundir import compute
 from srmgen.errors import InputError
 from srmgen.generate import generate
@@ -29,7 +34,7 @@ SMOKE = {"frequency_hz": 10.0, "sigma3_kpa": 200.0, "sigma1_min_kpa": 200.0, "si
 def sim(smoke_run) -> pd.DataFrame:
     """The run's per-cycle quantities straight from post.rundir (cycle-indexed)."""
     rows = compute(smoke_run)["cycles"]
-    table = pd.DataFrame([{k: r.get(k) for k in ("cycle", *cmp.QUANTITIES)} for r in rows]).astype(float)
+    table = pd.DataFrame([{k: r.get(k) for k in ("cycle", *QUANTITIES)} for r in rows]).astype(float)
     assert list(table["cycle"]) == [0, 1, 2]
     return table.set_index("cycle")
 
@@ -90,9 +95,9 @@ def test_error_values_are_those_computed_from_the_runs_metrics(tmp_path, smoke_r
 
 
 def test_a_series_equal_to_the_simulation_passes_with_no_error(tmp_path, smoke_run, sim):
-    points = [("S", q, n, sim.at[n, q]) for q in cmp.QUANTITIES for n in (1.0, 2.0)]
+    points = [("S", q, n, sim.at[n, q]) for q in QUANTITIES for n in (1.0, 2.0)]
     result = cmp.compare(write_csv(tmp_path / "m.csv", points), [smoke_run], out_dir=tmp_path / "out")
-    assert set(result.table.quantity) == set(cmp.QUANTITIES)
+    assert set(result.table.quantity) == set(QUANTITIES)
     assert all(r.passed for r in result.results)
     assert result.table["max_rel_error"].max() < 1e-12
     assert "passes for all 1 series" in result.statement
@@ -122,19 +127,19 @@ def test_match_by_conditions_reports_the_unmatched_and_the_map_overrides(tmp_pat
     points = [(s, "porosity", 1.0, 0.4) for s in ("same", "silent", "other")]
     csv = write_csv(tmp_path / "m.csv", points, silent={"rock_content_percent": None, "n0": None},
                     other={"frequency_hz": 5.0})
-    table = cmp.measurements.load(csv)
-    matching = cmp.match(table, [smoke_run])
+    table = measurements.load(csv)
+    matching = match(table, [smoke_run])
     assert [p.series_id for p in matching] == ["same", "silent"]     # missing conditions do not block
     assert "frequency_hz 5 vs 10" in matching.unmatched_series["other"]
     assert matching.unmatched_runs == {}
-    forced = cmp.match(table, [smoke_run], series_map={"other": smoke_run})
+    forced = match(table, [smoke_run], series_map={"other": smoke_run})
     other = [p for p in forced if p.series_id == "other"][0]
     assert other.how == "series_map" and other.differences == {"frequency_hz": (5.0, 10.0)}
-    nobody = cmp.match(write_csv(tmp_path / "n.csv", points, same={"frequency_hz": 5.0},
+    nobody = match(write_csv(tmp_path / "n.csv", points, same={"frequency_hz": 5.0},
                                  silent={"frequency_hz": 5.0}, other={"frequency_hz": 5.0}), [smoke_run])
     assert list(nobody) == [] and smoke_run.name in nobody.unmatched_runs
     with pytest.raises(InputError) as bad:
-        cmp.match(table, [smoke_run], series_map={"VCI99": smoke_run})
+        match(table, [smoke_run], series_map={"VCI99": smoke_run})
     assert bad.value.field == "series_map"
 
 
@@ -174,12 +179,12 @@ def test_bad_input_names_the_field(tmp_path, smoke_run, failed_run):
         with pytest.raises(InputError) as caught:
             call()
         assert caught.value.field == field and words in caught.value.problem, (field, str(caught.value))
-    pairing = cmp.match(write_csv(tmp_path / "late.csv", [("S", "porosity", 100.0, 0.4)]), [smoke_run])[0]
+    pairing = match(write_csv(tmp_path / "late.csv", [("S", "porosity", 100.0, 0.4)]), [smoke_run])[0]
     with pytest.raises(InputError) as caught:
-        cmp.errors(pairing, "porosity")
+        errors(pairing, "porosity")
     assert caught.value.field == "measurements.cycle" and "0 .. 2" in caught.value.problem
     with pytest.raises(InputError) as caught:
-        cmp.errors(pairing, "volumetric_strain")
+        errors(pairing, "volumetric_strain")
     assert caught.value.field == "quantity"
 
 
@@ -224,7 +229,7 @@ def test_a_modulus_in_a_fraction_is_refused(tmp_path):
     pd.DataFrame([{"series_id": "S", "quantity": "resilient_modulus", "cycle": 1, "value": 0.3,
                    "unit": "fraction"}]).to_csv(csv, index=False)
     with pytest.raises(InputError) as caught:
-        cmp.measurements.load(csv)
+        measurements.load(csv)
     assert caught.value.field == "measurements.unit" and "MPa" in caught.value.allowed
 
 
@@ -233,14 +238,14 @@ def test_a_modulus_in_a_fraction_is_refused(tmp_path):
 def long_run(gapped_run):
     """A real run of the diagnosis-scale case with 6 cycles, dumps at 0, 3 and 6 only: enough to fit a law,
     and every cycle's plastic strain comes from the history."""
-    assert cmp.runfolder.status(gapped_run)["status"] == "complete"
+    assert runfolder.status(gapped_run)["status"] == "complete"
     return gapped_run
 
 
 def long_csv(path, run_dir, beyond):
     """Plastic strain of the run at cycles 2 and 4 (in range) and the given (cycle, value) points beyond it."""
-    conditions = cmp.simulation(run_dir).conditions
-    sim = cmp.simulation(run_dir).cycles.set_index("cycle")["plastic_axial_strain"]
+    conditions = simulation(run_dir).conditions
+    sim = simulation(run_dir).cycles.set_index("cycle")["plastic_axial_strain"]
     points = [(n, sim[n]) for n in (2.0, 4.0)] + list(beyond)
     rows = [{"series_id": "S", "quantity": "plastic_axial_strain", "cycle": n, "value": v, "unit": "fraction",
              **{k: conditions[k] for k in ("frequency_hz", "sigma3_kpa", "sigma1_min_kpa", "sigma1_max_kpa")}}
@@ -253,7 +258,7 @@ def long_csv(path, run_dir, beyond):
 def test_points_beyond_the_run_are_compared_with_the_fitted_law_and_its_band(tmp_path, long_run):
     from post import accumulation
 
-    sim = cmp.simulation(long_run).cycles
+    sim = simulation(long_run).cycles
     law = accumulation.fit([(sim["cycle"].to_numpy(), sim["plastic_axial_strain"].to_numpy())], "power")
     far = np.array([10.0, 100.0, 1000.0])
     band = law.predict(far)
@@ -266,7 +271,7 @@ def test_points_beyond_the_run_are_compared_with_the_fitted_law_and_its_band(tmp
     table = result.table
     standard, beyond = table[~table["extrapolated"]], table[table["extrapolated"]]
     assert len(beyond) == 1 and beyond.iloc[0]["phase"] == "extrapolated" and beyond.iloc[0]["law"] == "power"
-    assert set(standard["phase"]) == set(cmp.PHASES) and standard.iloc[0]["n_usable"] == 2   # N 2, 4 only
+    assert set(standard["phase"]) == set(PHASES) and standard.iloc[0]["n_usable"] == 2   # N 2, 4 only
     done = result.extrapolated[0]
     np.testing.assert_allclose(done.points["predicted"], band.value, rtol=1e-9)
     np.testing.assert_allclose(done.points["lower"], band.lower, rtol=1e-9)

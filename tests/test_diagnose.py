@@ -23,7 +23,7 @@ import json
 import pandas as pd
 import pytest
 
-from post import compare
+from post import simulated
 from srmgen import calibrate, cli, diagnose, ensemble
 from srmgen.spec import load_spec
 
@@ -64,7 +64,7 @@ def twin(repo, tmp_path_factory):
     measured = {}
     for v in lab:
         path = work / f"measured-{v.label}.csv"
-        compare.synthetic_measurements(runs[v.label].run_dir, v.label, NOISE, v.seed).to_csv(path, index=False)
+        simulated.synthetic_measurements(runs[v.label].run_dir, v.label, NOISE, v.seed).to_csv(path, index=False)
         measured[v.label.removeprefix("lab-")] = path
     return case, work, measured
 

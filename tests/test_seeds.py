@@ -12,6 +12,7 @@ from scipy import stats
 
 from post import compare as cmp
 from post import seedset
+from post.simulated import simulation
 from srmgen.runfolder import read_json
 from srmgen.runfolder import BANDS_FILE, SEED_METRICS_FILE, SEEDSET_FILE, SeedSet
 
@@ -62,8 +63,8 @@ def test_the_set_summary_is_the_mean_and_spread_of_the_runs_rows(seed_set):
 @pytest.mark.liggghts
 def test_compare_against_the_set_uses_the_mean_with_the_spread_as_band(seed_set, tmp_path):
     found = SeedSet.open(seed_set)
-    member = cmp.simulation(found.replicates[0].run_dir)
-    sim = cmp.simulation(seed_set)
+    member = simulation(found.replicates[0].run_dir)
+    sim = simulation(seed_set)
     assert len(sim.members) == 2 and sim.spread is not None
     # measured: the first seed's own plastic strain, and one point far outside the spread
     points = member.cycles[["cycle", "plastic_axial_strain"]].dropna()

@@ -33,7 +33,6 @@ import pandas as pd
 
 from post import accumulation, extrapolation, measurements
 from post.comparison_plots import draw_all
-from post.extrapolation import extrapolate_all, extrapolated_table
 from post.matching import Matching, match
 from post.misfit import DEFAULT_TOLERANCE, errors_all, records, results_table, trends
 from post.rundir import to_json
@@ -48,7 +47,7 @@ class Comparison:
     Attributes
     ----------
     table : pandas.DataFrame
-        One row per series x run x quantity x phase (:data:`PHASES`), the
+        One row per series x run x quantity x phase (:data:`post.misfit.PHASES`), the
         fields of :class:`post.misfit.PhaseError` plus ``series_id run quantity
         n_measured n_usable split_cycle tolerance``.
     results : list of post.misfit.SeriesError
@@ -139,8 +138,9 @@ def compare(meas_csv, run_dirs, tolerance: float = DEFAULT_TOLERANCE, out_dir=No
     extrapolate : str, optional
         An accumulation law (:data:`post.accumulation.LAWS`) or ``auto``:
         the measured points beyond the simulated cycles are compared with
-        the law fitted to the runs, with its band (:func:`post.extrapolation.extrapolated_errors`),
-        apart from the simulated range. None (default): nothing beyond.
+        the law fitted to the runs, with its band
+        (:func:`post.extrapolation.extrapolated_errors`), apart from the
+        simulated range. None (default): nothing beyond.
     first_cycle : float
         First cycle the law is fitted from (the bedding-in before it is left out).
     level : float
@@ -149,8 +149,8 @@ def compare(meas_csv, run_dirs, tolerance: float = DEFAULT_TOLERANCE, out_dir=No
     Raises
     ------
     InputError
-        Of :func:`post.matching.match`; ``run_dirs`` when none is given or no series is
-        paired (the reasons listed); ``measurements.cycle`` when no pairing
+        Of :func:`post.matching.match`; ``run_dirs`` when none is given or
+        no series is paired (the reasons listed); ``measurements.cycle`` when no pairing
         has a measured cycle in its simulated range (nor, with
         ``extrapolate``, beyond it); ``extrapolate``, ``first_cycle``,
         ``level`` out of their ranges.
@@ -168,8 +168,8 @@ def compare(meas_csv, run_dirs, tolerance: float = DEFAULT_TOLERANCE, out_dir=No
         raise InputError("run_dirs", f"no run matches any measured series ({why})",
                          "runs whose loading and material agree with a series, or a series map")
     results, skipped = errors_all(matching, tolerance)
-    beyond, not_beyond = ([], {}) if extrapolate is None else extrapolate_all(matching, extrapolate, tolerance,
-                                                                              first_cycle, level)
+    beyond, not_beyond = ([], {}) if extrapolate is None else extrapolation.extrapolate_all(
+        matching, extrapolate, tolerance, first_cycle, level)
     if not results and not beyond:
         raise InputError("measurements.cycle", "no paired series has a measured cycle within its simulated "
                          f"cycles ({'; '.join(skipped.values())})", "measured cycles the simulation reached")
@@ -178,8 +178,8 @@ def compare(meas_csv, run_dirs, tolerance: float = DEFAULT_TOLERANCE, out_dir=No
     text = statement(results, found, matching, skipped)
     if extrapolate is None:
         return Comparison(results_table(results), results, text, found, plots, matching, skipped, tolerance)
-    table = pd.concat([results_table(results).assign(extrapolated=False), extrapolated_table(beyond)],
-                      ignore_index=True)
+    table = pd.concat([results_table(results).assign(extrapolated=False),
+                       extrapolation.extrapolated_table(beyond)], ignore_index=True)
     settings = {"law": extrapolate, "first_cycle": float(first_cycle), "level": float(level)}
     return Comparison(table, results, f"{text} {extrapolation_statement(beyond, not_beyond, settings)}", found,
                       plots, matching, skipped, tolerance, settings, beyond, not_beyond)

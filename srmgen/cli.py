@@ -274,7 +274,7 @@ def cmd_run(args) -> int:
     if args.resume:
         folder = resume(args.target, np=args.np, show_progress=not args.quiet, oversubscribe=args.oversubscribe)
     else:
-        folder = run(args.target, np=2 if args.np is None else args.np, show_progress=not args.quiet, out=args.out,
+        folder = run(args.target, np=args.np, show_progress=not args.quiet, out=args.out,
                      oversubscribe=args.oversubscribe)
     summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
     if args.json:
@@ -674,7 +674,8 @@ def build_parser() -> Parser:
     p = _command(sub, "run", "run a case or a generated run folder in LIGGGHTS",
                  "srmgen run decks/smoke.toml --np 1", cmd_run)
     p.add_argument("target", help="case spec (.toml) or run folder")
-    p.add_argument("--np", type=int, default=None, help="MPI ranks (default: 2; on --resume, as before)")
+    p.add_argument("--np", type=int, default=None,
+                   help="MPI ranks (default: 2 for sphere-only specimens of 5000 particles or more, else 1, as the benchmarks found faster; on --resume, as before)")
     p.add_argument("--resume", action="store_true", help="continue a killed or crashed run from its last restart")
     p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
     p.add_argument("--oversubscribe", action="store_true", help="allow more ranks than cores")

@@ -88,7 +88,7 @@ def demo(out=None, show_progress: bool = True, echo=print) -> dict:
     numbers = closed_form()
     echo("\n".join(closed_form_report(numbers)))
     echo(f"\nSmoke case {case.name} -> {folder}")
-    run(folder, np=2, show_progress=show_progress)
+    run(folder, show_progress=show_progress)
     summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
     echo(f"status: {summary['status']}" + (f" ({summary['failure']})" if summary["failure"] else ""))
     for key in SUMMARY_KEYS:

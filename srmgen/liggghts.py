@@ -61,6 +61,32 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
+#: Particles from which a sphere-only run is faster on 2 ranks than on 1 (benchmarks/bench_cell.py,
+#: README: 2 ranks 1.76x faster at 11,542 particles, no faster at 427, where the ten servo meshes cost
+#: more than the physics; between the two it was not measured, so the threshold sits between them).
+TWO_RANKS_FROM_PARTICLES = 5000
+
+
+def default_ranks(particles: int, clumps: bool) -> int:
+    """The MPI ranks a single run gets when the user names none.
+
+    Two where the benchmarks measured a speed-up (sphere-only specimens of
+    :data:`TWO_RANKS_FROM_PARTICLES` particles or more, on a machine with two
+    cores or more), else one: below that size the mesh walls dominate and 2
+    ranks are slower (0.72x at 427 particles), and multisphere clumps were
+    never faster on 2 ranks (bench_shapes.py).
+
+    Parameters
+    ----------
+    particles : int
+        Particles (clumps counted once) of the specimen.
+    clumps : bool
+        Whether any particle class is a multisphere clump.
+    """
+    wanted = 2 if particles >= TWO_RANKS_FROM_PARTICLES and not clumps else 1
+    return min(wanted, available_cores())
+
+
 def check_ranks(np, oversubscribe: bool = False) -> int:
     """``np`` as an MPI rank count for this machine, or an InputError naming ``--np``.
 

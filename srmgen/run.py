@@ -128,20 +128,36 @@ def prepare(target: str | Path, runs_root: Path = RUNS_ROOT, out: str | Path | N
     return target
 
 
-def run(target: str | Path, np: int = 2, runs_root: Path = RUNS_ROOT, show_progress: bool = True,
+def run(target: str | Path, np: int | None = None, runs_root: Path = RUNS_ROOT, show_progress: bool = True,
         timeout_s: float | None = None, out: str | Path | None = None, oversubscribe: bool = False) -> Path:
     """Run a case (or a generated folder) to completion; returns the run folder.
 
     The folder ends ``complete`` or ``failed``; ``summary.json`` says why.
-    ``np`` may exceed the cores present only with ``oversubscribe``.
+    ``np`` may exceed the cores present only with ``oversubscribe``; without
+    it, the ranks the benchmarks support for the specimen
+    (:func:`srmgen.liggghts.default_ranks`).
     """
-    liggghts.check_ranks(np, oversubscribe)
-    if Path(target).is_file():
-        resolve(load_spec(target))          # a bad case is named as such, before a missing binary is
+    if np is not None:
+        liggghts.check_ranks(np, oversubscribe)
+    target_is_case = Path(target).is_file()
+    # a bad case is named as such, before a missing binary is
+    case = resolve(load_spec(target)) if target_is_case else None
+    if np is None:
+        np = _default_ranks(case, Path(target))
     liggghts.find_launcher(np)
     folder = prepare(target, runs_root, out)
     with _claimed(folder) as lock:
         return _execute(folder, np, {}, runfolder.SCREEN_FILE, show_progress, timeout_s, lock)
+
+
+def _default_ranks(case, target: Path) -> int:
+    """:func:`srmgen.liggghts.default_ranks` of a resolved case, or of a generated folder's manifest."""
+    if case is not None:
+        return liggghts.default_ranks(case.design.particles,
+                                      any(pc.kind != "sphere" for pc in case.inputs.particle_classes))
+    manifest = runfolder.read_json(target / runfolder.MANIFEST_FILE) if target.is_dir() else {}
+    kinds = {t.get("kind", "sphere") for t in manifest.get("atom_types", [])}
+    return liggghts.default_ranks(int(manifest.get("particles", 0)), kinds - {"sphere"} != set())
 
 
 def default_workers(np: int) -> int:

@@ -24,6 +24,10 @@ from matplotlib.patches import Circle  # noqa: E402
 
 MM = 1e3
 _AXIS = {"x": 0, "y": 1, "z": 2}
+#: Perceptually uniform maps (equal steps of value look like equal steps of colour, and read in grey);
+#: jet's bright bands invent gradients that are not in the data.
+SEQUENTIAL_CMAP = "viridis"
+ROSE_COLOUR = "#3b6ea5"
 
 
 DPI = 150
@@ -90,9 +94,9 @@ def porosity_map(horizontal_m, vertical_m, porosity, path, probe_radius_m: float
     levels = np.linspace(vmin if vmin is not None else np.nanmin(values),
                          vmax if vmax is not None else np.nanmax(values), 15)
     if len(h) > 1 and len(v) > 1 and levels[-1] > levels[0]:
-        filled = ax.contourf(h, v, values, levels=levels, cmap="jet", extend="both")
+        filled = ax.contourf(h, v, values, levels=levels, cmap=SEQUENTIAL_CMAP, extend="both")
     else:
-        filled = ax.pcolormesh(h, v, values, cmap="jet", vmin=levels[0], vmax=levels[-1], shading="nearest")
+        filled = ax.pcolormesh(h, v, values, cmap=SEQUENTIAL_CMAP, vmin=levels[0], vmax=levels[-1], shading="nearest")
     if probe_radius_m:
         hh, vv = np.meshgrid(h, v)
         circles = [Circle((a, b), probe_radius_m * MM) for a, b in zip(hh.ravel(), vv.ravel())]
@@ -139,7 +143,8 @@ def displacement_map(displacements: pd.DataFrame, path, plane: str = "xz", offse
     mag = sel["displacement"].to_numpy() * MM
     fig, ax = plt.subplots(figsize=(4.5 + 3 * np.ptp(h) / max(np.ptp(v), 1e-9), 6))
     r = sel["radius"].to_numpy() * MM if radius is not None else np.full(len(sel), 0.5 * slab * MM / 4)
-    discs = PatchCollection([Circle((a, b), c) for a, b, c in zip(h, v, r)], cmap="jet", edgecolor="none")
+    discs = PatchCollection([Circle((a, b), c) for a, b, c in zip(h, v, r)], cmap=SEQUENTIAL_CMAP,
+                            edgecolor="none")
     discs.set_array(mag)
     discs.set_clim(0, vmax_m * MM if vmax_m else (np.percentile(mag, 99) if len(mag) else 1))
     ax.add_collection(discs)
@@ -181,14 +186,28 @@ def contact_rose(edges, values, path, title: str | None = None, label: str = "Me
     fig = plt.figure(figsize=(5.2, 5))
     ax = fig.add_subplot(projection="polar")
     top = values.max() if values.size and values.max() > 0 else 1.0
-    colours = plt.get_cmap("jet")(values / top)
-    ax.bar(edges[:-1], values, width=np.diff(edges), align="edge", color=colours, edgecolor="k", linewidth=0.4)
+    # the bar length alone carries the value (one encoding), read on labelled radial ticks
+    ax.bar(edges[:-1], values, width=np.diff(edges), align="edge", color=ROSE_COLOUR, edgecolor="k", linewidth=0.4)
     ax.set_theta_zero_location("E")
     ax.set_xticks(np.deg2rad([0, 90, 180, 270]))
     ax.set_xticklabels([f"+{plane[0]}", f"+{plane[1]}", f"−{plane[0]}", f"−{plane[1]}"])
-    ax.set_yticklabels([])
-    mappable = plt.cm.ScalarMappable(cmap="jet", norm=plt.Normalize(0, top))
-    fig.colorbar(mappable, ax=ax, label=label, shrink=0.7, pad=0.1)
+    ax.set_ylim(0, top)
+    ax.set_yticks(rose_ticks(top))
+    ax.set_rlabel_position(67.5)
+    ax.tick_params(axis="y", labelsize=7)
+    ax.text(np.deg2rad(67.5), 1.18 * top, label, ha="center", va="bottom", fontsize=8)
     if title:
         ax.set_title(title, pad=14)
     return save(fig, path)
+
+
+def rose_ticks(top: float) -> np.ndarray:
+    """Radial tick values for a rose whose longest bar is ``top`` (> 0): multiples up to ``top`` of
+    the largest round step (1, 2, 2.5 or 5 x 10^k) no larger than ``top / 2``.
+
+    So there are always 2 to 5 ticks (round steps differ by at most 2.5x).
+    """
+    half = top / 2 * (1 + 1e-12)
+    magnitude = 10.0 ** np.floor(np.log10(half))
+    step = max(m * magnitude for m in (1, 2, 2.5, 5) if m * magnitude <= half)
+    return step * np.arange(1, int(np.floor(top / step * (1 + 1e-12))) + 1)

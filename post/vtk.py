@@ -1,14 +1,18 @@
-"""ParaView files: particles as a point cloud, contacts as force-carrying lines.
+"""ParaView files: particles as a point cloud, contacts as force-carrying lines, walls as meshes.
 
-Both are VTK XML unstructured grids (``.vtu``) written with meshio:
+All are VTK XML unstructured grids (``.vtu``) written with meshio:
 particles as vertex cells with point data, contacts as two-point line
-cells with cell data. In ParaView, show particles with the *Point
-Gaussian* representation scaled by ``radius`` (or a Glyph filter), and
-contacts coloured (or tubed) by ``force``.
+cells and walls as triangles, both with cell data; :func:`write_collection`
+writes a ParaView ``.pvd`` collection that puts a series of them on a time
+axis. In ParaView, show particles with the *Point Gaussian* representation
+scaled by ``radius`` (or a Glyph filter), contacts coloured (or tubed) by
+``force``, walls coloured by ``normal_stress_pa``; colour integer codes
+(``phase``, ``panel``) with *Interpret Values As Categories*.
 """
 from __future__ import annotations
 
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 import meshio
 import numpy as np
@@ -19,7 +23,8 @@ from post.fabric import POSITION_1, branch_vectors, normal_force_magnitude
 _VECTOR_FIELDS = {"velocity": ("vx", "vy", "vz"), "force": ("fx", "fy", "fz")}
 
 
-def write_particles(particles: pd.DataFrame, path, displacement: pd.DataFrame | None = None) -> Path:
+def write_particles(particles: pd.DataFrame, path, displacement: pd.DataFrame | None = None,
+                    phase_of_type: dict | None = None) -> Path:
     """Write particles as a VTU point cloud.
 
     Parameters
@@ -31,14 +36,20 @@ def write_particles(particles: pd.DataFrame, path, displacement: pd.DataFrame | 
     displacement : pandas.DataFrame, optional
         From :func:`post.fabric.displacements`; matched by ``id`` (particles
         it lacks get NaN).
+    phase_of_type : dict of int to int, optional
+        Atom type -> phase code (:data:`post.paraview.PHASE_LABELS`); types
+        it lacks get -1.
 
-    Point data: ``id``, ``radius``, ``type``, ``velocity`` and ``force``
-    (if dumped), ``displacement`` (vector) and ``displacement_magnitude``.
+    Point data: ``id``, ``radius``, ``type``, ``phase`` (with
+    ``phase_of_type``), ``velocity`` and ``force`` (if dumped),
+    ``displacement`` (vector) and ``displacement_magnitude``.
     """
     n = len(particles)
     data = {"id": particles["id"].to_numpy(), "radius": particles["radius"].to_numpy(dtype=float)}
     if "type" in particles:
         data["type"] = particles["type"].to_numpy()
+        if phase_of_type is not None:
+            data["phase"] = np.array([phase_of_type.get(int(t), -1) for t in data["type"]], dtype=np.int32)
     for name, cols in _VECTOR_FIELDS.items():
         if set(cols) <= set(particles.columns):
             data[name] = particles[list(cols)].to_numpy(dtype=float)
@@ -73,4 +84,58 @@ def write_contacts(contacts: pd.DataFrame, path, period=None) -> Path:
     mesh = meshio.Mesh(points, [("line", np.arange(2 * n).reshape(n, 2))], cell_data=cell_data)
     path = Path(path)
     mesh.write(path)
+    return path
+
+
+def write_walls(mesh, path, panel, normal_stress_pa) -> Path:
+    """Write wall triangles as a VTU surface.
+
+    Parameters
+    ----------
+    mesh : post.readers.TriangleMesh
+        The cell's walls (``dump mesh/stl``), in metres.
+    path : str or Path
+        Output ``.vtu`` file.
+    panel : array_like of int, shape (m,)
+        Wall code of each triangle.
+    normal_stress_pa : array_like, shape (m,)
+        Normal stress the deck measured on each triangle's wall, Pa.
+
+    Cell data: ``panel``, ``normal_stress_pa``, ``area_m2``.
+    """
+    cell_data = {"panel": [np.asarray(panel, dtype=np.int32)],
+                 "normal_stress_pa": [np.asarray(normal_stress_pa, dtype=float)],
+                 "area_m2": [mesh.areas]}
+    out = meshio.Mesh(mesh.points, [("triangle", mesh.triangles)], cell_data=cell_data)
+    path = Path(path)
+    out.write(path)
+    return path
+
+
+def write_collection(entries, path, legend: tuple | None = None) -> Path:
+    """Write a ParaView ``.pvd`` collection of ``(time_s, file)`` entries.
+
+    Parameters
+    ----------
+    entries : sequence of (float, path)
+        Physical time in seconds and a data file; files are referenced
+        relative to the collection's folder (the collection moves with them).
+    path : str or Path
+        Output ``.pvd`` file.
+    legend : (str, sequence of str), optional
+        An integer array's name and the label of each code, written as an
+        XML comment (ParaView reads integer categories, not their names).
+    """
+    path = Path(path)
+    lines = ['<?xml version="1.0"?>',
+             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">']
+    if legend is not None:
+        name, labels = legend
+        lines.append(f"<!-- {name}: " + ", ".join(f"{k} = {label}" for k, label in enumerate(labels)) + " -->")
+    lines.append("  <Collection>")
+    for time_s, file in entries:
+        relative = Path(file).resolve().relative_to(path.parent.resolve()).as_posix()
+        lines.append(f'    <DataSet timestep="{float(time_s)!r}" group="" part="0" file={quoteattr(relative)}/>')
+    lines += ["  </Collection>", "</VTKFile>", ""]
+    path.write_text("\n".join(lines))
     return path

@@ -54,6 +54,7 @@ SCREEN_FILE = "screen.txt"
 LOG_FILE = "log.liggghts"
 LOCK_FILE = ".lock"
 DUMPS_DIR = "dumps"
+MESHES_DIR = "meshes"                   # the cell's wall meshes (STL), as generated
 RESTART_DIR = "restart"
 REPORT_DIR = "report"
 FIGURES_FILE = "figures.json"          # inside REPORT_DIR

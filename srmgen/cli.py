@@ -431,7 +431,7 @@ def cmd_shapes_show(args) -> int:
     _check_spheres(multisphere, args.spheres)
     paths = shapes.template_paths()
     meshes = shapes.load_templates()
-    fills = None if args.no_fill else [multisphere.fill(m, args.spheres) for m in meshes]
+    fills = None if args.no_fill else _fills(multisphere, meshes, args.spheres)
     image = shapes.render_templates(args.out, meshes=meshes, fills=fills)
     if args.json:
         _print_json({"image": str(image), "templates": [
@@ -442,6 +442,17 @@ def cmd_shapes_show(args) -> int:
     else:
         print(image)
     return 0
+
+
+def _fills(multisphere, meshes, spheres: int) -> list:
+    """The stones' sphere fills, a progress line each on stderr (filling takes most of ``shapes show``)."""
+    from .progress import Tally
+
+    tally, fills = Tally(len(meshes), "stone filled", prefix="shapes show"), []
+    for mesh in meshes:
+        fills.append(multisphere.fill(mesh, spheres))
+        tally.finished(f"{len(fills[-1].radii_m)} spheres, volume error {100 * fills[-1].volume_error:.1f} %")
+    return fills
 
 
 def cmd_shapes_import(args) -> int:

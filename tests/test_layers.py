@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parent.parent
 EFFECT_MODULES = [f"srmgen.effects.{p.stem}" for p in sorted((ROOT / "srmgen" / "effects").glob("*.py"))
                   if not p.stem.startswith("_")]
 LAYERS = {
-    0: ["srmgen.errors", "srmgen.inputfiles", "srmgen.resources", "srmgen.extras", "srmgen.templating", "srmgen.gradation", "srmgen.roller",
+    0: ["srmgen.errors", "srmgen.inputfiles", "srmgen.progress", "srmgen.resources", "srmgen.extras", "srmgen.templating", "srmgen.gradation", "srmgen.roller",
         "srmgen.spec", "srmgen.runfolder", "srmgen.effects"],
     1: ["srmgen.contact", "srmgen.porosity", "srmgen.specimen", "srmgen.timestep", "srmgen.walls",
         "srmgen.multisphere", "srmgen.shapes", "srmgen.deck", "srmgen.periodic", *EFFECT_MODULES, "srmgen.resolve",

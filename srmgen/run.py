@@ -37,6 +37,9 @@ NAN_RE = re.compile(r"\b(-?nan|-?inf)\b", re.IGNORECASE)
 
 
 PREPARED_RE = re.compile(r"^SRMGEN prepared ")
+#: The preparation's stage lines (insertion, compaction, friction scaling, stiffness probe, prepared):
+#: a long preparation shows where it stands before the first cycle's line.
+STAGE_RE = re.compile(r"^SRMGEN (inserted|prep|probe|prepared)\b ?(.*)$")
 
 
 @dataclass
@@ -68,8 +71,10 @@ class Progress:
         if match:
             self.cycle, self.sim_time_s = int(match.group(1)), float(match.group(3))
             self.draw()
-        elif PREPARED_RE.match(line):
-            self.loading_started = time.monotonic()
+        elif STAGE_RE.match(line):
+            if PREPARED_RE.match(line):
+                self.loading_started = time.monotonic()
+            self.draw_stage(STAGE_RE.match(line))
         elif ERROR_RE.match(line):
             self.errors.append(line.strip())
         elif line.startswith("SRMGEN") and NAN_RE.search(line):
@@ -80,6 +85,13 @@ class Progress:
         if self.loading_started is None or done <= 0 or now <= self.loading_started:
             return math.nan
         return 3600.0 * done / (now - self.loading_started)
+
+    def draw_stage(self, match: re.Match) -> None:
+        """One line per preparation stage: its name and numbers as the deck printed them."""
+        if self.show:
+            stage, numbers = match.group(1), match.group(2).strip()
+            print(f"preparing: {stage}" + (f" {numbers}" if numbers else "")
+                  + f"  elapsed {time.monotonic() - self.started:.0f} s", file=sys.stderr, flush=True)
 
     def draw(self) -> None:
         if not self.show:

@@ -31,3 +31,24 @@ def test_shapes_show_reports_each_stone_it_fills(capsys):
     lines = capsys.readouterr().err.splitlines()
     assert [line.split(" done")[0] for line in lines] == ["shapes show: stone filled 1/2", "shapes show: stone filled 2/2"]
     assert all(f"{len(f.radii_m)} spheres" in line for f, line in zip(fills, lines))
+
+
+def test_a_run_reports_each_preparation_stage_before_the_first_cycle(capsys):
+    """The deck's stage lines as they appear in a real screen.txt (smoke run), fed to the run's progress."""
+    from srmgen.run import Progress
+
+    progress = Progress(cycles_total=2)
+    for line in ["SRMGEN inserted 400 of 400\n", "Step Atoms KinEng\n",
+                 "SRMGEN prep compacted porosity 0.4214 height_m 0.1041 sig_ax_pa 188405.05\n",
+                 "SRMGEN prep friction_scale 1 porosity 0.3968\n",
+                 "SRMGEN probe stiffness_n_per_m 69722.26 lag_s 0.0047 cmd_p -60000 cmd_q 17738.8\n",
+                 "SRMGEN prepared porosity 0.3973 target 0.4 height_m 0.1052\n"]:
+        progress.feed(line)
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split("  elapsed")[0] for line in lines] == [
+        "preparing: inserted 400 of 400",
+        "preparing: prep compacted porosity 0.4214 height_m 0.1041 sig_ax_pa 188405.05",
+        "preparing: prep friction_scale 1 porosity 0.3968",
+        "preparing: probe stiffness_n_per_m 69722.26 lag_s 0.0047 cmd_p -60000 cmd_q 17738.8",
+        "preparing: prepared porosity 0.3973 target 0.4 height_m 0.1052"]
+    assert progress.loading_started is not None and progress.cycle == 0

@@ -274,7 +274,7 @@ def cmd_run(args) -> int:
     if args.resume:
         folder = resume(args.target, np=args.np, show_progress=not args.quiet, oversubscribe=args.oversubscribe)
     else:
-        folder = run(args.target, np=2 if args.np is None else args.np, show_progress=not args.quiet, out=args.out,
+        folder = run(args.target, np=args.np, show_progress=not args.quiet, out=args.out,
                      oversubscribe=args.oversubscribe)
     summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
     if args.json:
@@ -431,7 +431,7 @@ def cmd_shapes_show(args) -> int:
     _check_spheres(multisphere, args.spheres)
     paths = shapes.template_paths()
     meshes = shapes.load_templates()
-    fills = None if args.no_fill else [multisphere.fill(m, args.spheres) for m in meshes]
+    fills = None if args.no_fill else _fills(multisphere, meshes, args.spheres)
     image = shapes.render_templates(args.out, meshes=meshes, fills=fills)
     if args.json:
         _print_json({"image": str(image), "templates": [
@@ -442,6 +442,17 @@ def cmd_shapes_show(args) -> int:
     else:
         print(image)
     return 0
+
+
+def _fills(multisphere, meshes, spheres: int) -> list:
+    """The stones' sphere fills, a progress line each on stderr (filling takes most of ``shapes show``)."""
+    from .progress import Tally
+
+    tally, fills = Tally(len(meshes), "stone filled", prefix="shapes show"), []
+    for mesh in meshes:
+        fills.append(multisphere.fill(mesh, spheres))
+        tally.finished(f"{len(fills[-1].radii_m)} spheres, volume error {100 * fills[-1].volume_error:.1f} %")
+    return fills
 
 
 def cmd_shapes_import(args) -> int:
@@ -674,7 +685,8 @@ def build_parser() -> Parser:
     p = _command(sub, "run", "run a case or a generated run folder in LIGGGHTS",
                  "srmgen run decks/smoke.toml --np 1", cmd_run)
     p.add_argument("target", help="case spec (.toml) or run folder")
-    p.add_argument("--np", type=int, default=None, help="MPI ranks (default: 2; on --resume, as before)")
+    p.add_argument("--np", type=int, default=None,
+                   help="MPI ranks (default: 2 for sphere-only specimens of 5000 particles or more, else 1, as the benchmarks found faster; on --resume, as before)")
     p.add_argument("--resume", action="store_true", help="continue a killed or crashed run from its last restart")
     p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
     p.add_argument("--oversubscribe", action="store_true", help="allow more ranks than cores")

@@ -37,6 +37,9 @@ NAN_RE = re.compile(r"\b(-?nan|-?inf)\b", re.IGNORECASE)
 
 
 PREPARED_RE = re.compile(r"^SRMGEN prepared ")
+#: The preparation's stage lines (insertion, compaction, friction scaling, stiffness probe, prepared):
+#: a long preparation shows where it stands before the first cycle's line.
+STAGE_RE = re.compile(r"^SRMGEN (inserted|prep|probe|prepared)\b ?(.*)$")
 
 
 @dataclass
@@ -68,8 +71,10 @@ class Progress:
         if match:
             self.cycle, self.sim_time_s = int(match.group(1)), float(match.group(3))
             self.draw()
-        elif PREPARED_RE.match(line):
-            self.loading_started = time.monotonic()
+        elif STAGE_RE.match(line):
+            if PREPARED_RE.match(line):
+                self.loading_started = time.monotonic()
+            self.draw_stage(STAGE_RE.match(line))
         elif ERROR_RE.match(line):
             self.errors.append(line.strip())
         elif line.startswith("SRMGEN") and NAN_RE.search(line):
@@ -80,6 +85,13 @@ class Progress:
         if self.loading_started is None or done <= 0 or now <= self.loading_started:
             return math.nan
         return 3600.0 * done / (now - self.loading_started)
+
+    def draw_stage(self, match: re.Match) -> None:
+        """One line per preparation stage: its name and numbers as the deck printed them."""
+        if self.show:
+            stage, numbers = match.group(1), match.group(2).strip()
+            print(f"preparing: {stage}" + (f" {numbers}" if numbers else "")
+                  + f"  elapsed {time.monotonic() - self.started:.0f} s", file=sys.stderr, flush=True)
 
     def draw(self) -> None:
         if not self.show:
@@ -128,20 +140,36 @@ def prepare(target: str | Path, runs_root: Path = RUNS_ROOT, out: str | Path | N
     return target
 
 
-def run(target: str | Path, np: int = 2, runs_root: Path = RUNS_ROOT, show_progress: bool = True,
+def run(target: str | Path, np: int | None = None, runs_root: Path = RUNS_ROOT, show_progress: bool = True,
         timeout_s: float | None = None, out: str | Path | None = None, oversubscribe: bool = False) -> Path:
     """Run a case (or a generated folder) to completion; returns the run folder.
 
     The folder ends ``complete`` or ``failed``; ``summary.json`` says why.
-    ``np`` may exceed the cores present only with ``oversubscribe``.
+    ``np`` may exceed the cores present only with ``oversubscribe``; without
+    it, the ranks the benchmarks support for the specimen
+    (:func:`srmgen.liggghts.default_ranks`).
     """
-    liggghts.check_ranks(np, oversubscribe)
-    if Path(target).is_file():
-        resolve(load_spec(target))          # a bad case is named as such, before a missing binary is
+    if np is not None:
+        liggghts.check_ranks(np, oversubscribe)
+    target_is_case = Path(target).is_file()
+    # a bad case is named as such, before a missing binary is
+    case = resolve(load_spec(target)) if target_is_case else None
+    if np is None:
+        np = _default_ranks(case, Path(target))
     liggghts.find_launcher(np)
     folder = prepare(target, runs_root, out)
     with _claimed(folder) as lock:
         return _execute(folder, np, {}, runfolder.SCREEN_FILE, show_progress, timeout_s, lock)
+
+
+def _default_ranks(case, target: Path) -> int:
+    """:func:`srmgen.liggghts.default_ranks` of a resolved case, or of a generated folder's manifest."""
+    if case is not None:
+        return liggghts.default_ranks(case.design.particles,
+                                      any(pc.kind != "sphere" for pc in case.inputs.particle_classes))
+    manifest = runfolder.read_json(target / runfolder.MANIFEST_FILE) if target.is_dir() else {}
+    kinds = {t.get("kind", "sphere") for t in manifest.get("atom_types", [])}
+    return liggghts.default_ranks(int(manifest.get("particles", 0)), kinds - {"sphere"} != set())
 
 
 def default_workers(np: int) -> int:

@@ -54,8 +54,11 @@ LEVEL = 0.90
 #: A law's band is adequate when it held at least this fraction of the later cycles in the benchmark
 #: (nominal 0.90; a few seeds of strongly correlated cycles measure a coverage to about +-0.1).
 ADEQUATE_COVERAGE = 0.80
-#: Laws ``auto`` may choose: those whose 90 % band held the truth in benchmarks/bench_accumulation.py.
-OFFERED = {"logarithmic": True, "power": True, "shakedown": True}
+#: Laws ``auto`` may choose: those whose 90 % band held at least ADEQUATE_COVERAGE of the later cycles in
+#: every scheme of benchmarks/bench_accumulation.py. Measured on 4 seeds x 200 cycles of the diagnosis
+#: specimen (docs/post.md): worst coverage 0.71 (logarithmic), 0.68 (power), 0.47 (shakedown), so none is
+#: offered and ``auto`` asks for a law by name until a longer benchmark shows one holds its band.
+OFFERED = {"logarithmic": False, "power": False, "shakedown": False}
 #: Werkmeister's criterion on eps(5000) - eps(3000) (plastic axial strain): below A_LIMIT range A
 #: (plastic shakedown), up to B_LIMIT range B (plastic creep), above it range C (incremental collapse).
 WERKMEISTER_A_LIMIT = 0.045e-3
@@ -363,7 +366,8 @@ def fit_all(runs, first_cycle: float = DEFAULT_FIRST_CYCLE, last_cycle: float | 
 def _auto(runs, first_cycle, last_cycle, offered) -> AccumulationFit:
     allowed = [name for name in LAWS if offered.get(name)]
     if not allowed:
-        raise InputError("law", "auto: no law is offered (none held its band in the benchmark)",
+        raise InputError("law", "auto: no law is offered (none held its 90 % band in >= "
+                         f"{ADEQUATE_COVERAGE:.0%} of the later cycles in benchmarks/bench_accumulation.py)",
                          "a law named explicitly: " + ", ".join(LAWS))
     fits = fit_all(runs, first_cycle, last_cycle)
     best = min(allowed, key=lambda name: fits[name].aicc)

@@ -89,9 +89,15 @@ class Extrapolated:
 
 
 def check(law, first_cycle, level) -> None:
-    """Refuse an unknown ``law`` (:data:`EXTRAPOLATE_CHOICES`), ``first_cycle`` < 1 or ``level`` outside (0, 1)."""
+    """Refuse an unknown ``law`` (:data:`EXTRAPOLATE_CHOICES`), ``auto`` while no law is offered
+    (:data:`post.accumulation.OFFERED`), ``first_cycle`` < 1 or ``level`` outside (0, 1)."""
     if law not in EXTRAPOLATE_CHOICES:
         raise InputError("extrapolate", f"{law!r} is unknown", ", ".join(EXTRAPOLATE_CHOICES))
+    if law == "auto" and not any(accumulation.OFFERED.values()):
+        # refused up front, not series by series: auto has nothing to choose from (docs/post.md)
+        raise InputError("extrapolate", "auto offers no law: none held its 90 % band in >= "
+                         f"{accumulation.ADEQUATE_COVERAGE:.0%} of the later cycles in benchmarks/bench_accumulation.py",
+                         "a law named explicitly: " + ", ".join(accumulation.LAWS))
     require_range("first_cycle", first_cycle, 1.0, None)
     require_range("level", level, 0.0, 1.0, lo_open=True, hi_open=True)
 

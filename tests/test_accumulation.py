@@ -73,22 +73,33 @@ def test_replicates_give_the_mean_and_spread_of_the_seeds():
 @pytest.mark.parametrize("law", acc.LAWS)
 def test_aicc_picks_the_law_that_made_the_data(law):
     rng = np.random.default_rng(17)
-    chosen = [acc.fit([run(law, TRUE[law], rng)], "auto").law for _ in range(20)]
+    every = dict.fromkeys(acc.LAWS, True)
+    chosen = [acc.fit([run(law, TRUE[law], rng)], "auto", offered=every).law for _ in range(20)]
     # the laws differ by far more than the noise over 150 cycles: the generating law wins nearly always
     assert chosen.count(law) >= 18, chosen
-    fitted = acc.fit([run(law, TRUE[law], rng)], "auto")
+    fitted = acc.fit([run(law, TRUE[law], rng)], "auto", offered=every)
     assert set(fitted.candidates) == set(acc.LAWS) and fitted.aicc == min(fitted.candidates.values())
 
 
 def test_auto_chooses_only_among_the_offered_laws():
     rng = np.random.default_rng(2)
     runs = [run("shakedown", TRUE["shakedown"], rng)]
-    assert acc.fit(runs, "auto").law == "shakedown"
+    assert acc.fit(runs, "auto", offered=dict.fromkeys(acc.LAWS, True)).law == "shakedown"
     fitted = acc.fit(runs, "auto", offered={"logarithmic": True, "power": True, "shakedown": False})
     assert fitted.law in ("logarithmic", "power") and "shakedown" in fitted.candidates
     with pytest.raises(InputError) as none:
         acc.fit(runs, "auto", offered={})
     assert none.value.field == "law"
+
+
+def test_auto_offers_only_the_laws_whose_band_held_in_the_benchmark():
+    """OFFERED follows bench_accumulation's verdict (docs/post.md: no law reached ADEQUATE_COVERAGE),
+    so auto without a law offered says so and names the laws instead of choosing one silently."""
+    runs = [run("shakedown", TRUE["shakedown"], np.random.default_rng(3))]
+    assert not any(acc.OFFERED.values())
+    with pytest.raises(InputError) as refused:
+        acc.fit(runs, "auto")
+    assert "benchmark" in refused.value.problem and all(law in refused.value.allowed for law in acc.LAWS)
 
 
 def coverage(law, replicates, reps, seed):

@@ -301,10 +301,13 @@ def test_points_beyond_the_run_are_compared_with_the_fitted_law_and_its_band(tmp
 
 
 @pytest.mark.liggghts
-def test_auto_takes_the_lowest_aicc_of_the_offered_laws(tmp_path, long_run):
+def test_auto_takes_the_lowest_aicc_of_the_offered_laws(tmp_path, long_run, monkeypatch):
     from post import accumulation
 
     csv = long_csv(tmp_path / "m.csv", long_run, [(100.0, 1e-3)])
+    with pytest.raises(InputError):         # as measured, the benchmark offers no law (docs/post.md)
+        cmp.compare(csv, [long_run], extrapolate="auto")
+    monkeypatch.setattr(accumulation, "OFFERED", {"logarithmic": True, "power": True, "shakedown": False})
     result = cmp.compare(csv, [long_run], extrapolate="auto")
     fit = result.extrapolated[0].fit
     offered = {law: aicc for law, aicc in fit.candidates.items() if accumulation.OFFERED[law]}
@@ -327,6 +330,9 @@ def test_the_cli_reports_the_extrapolation_apart(tmp_path, long_run):
     assert data["extrapolation"]["fits"][0]["first_cycle"] == 3 and data["extrapolation"]["fits"][0]["n_points"] == 4
     bad = subprocess.run(args + ["--extrapolate", "gompertz"], capture_output=True, text=True)
     assert bad.returncode == 2 and "extrapolate" in bad.stderr and "shakedown" in bad.stderr
+    # --extrapolate alone means auto, which the benchmark left with no law to offer: one line, exit 2
+    alone = subprocess.run(args + ["--extrapolate"], capture_output=True, text=True)
+    assert alone.returncode == 2 and "auto offers no law" in alone.stderr and len(alone.stderr.splitlines()) == 1
 
 
 @pytest.mark.liggghts

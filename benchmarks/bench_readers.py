@@ -26,6 +26,8 @@ Usage: ``.venv/bin/python benchmarks/bench_readers.py [--size-mb 200] [--workdir
 from __future__ import annotations
 
 import argparse
+import functools
+import io
 import json
 import os
 import resource
@@ -33,6 +35,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -134,7 +137,78 @@ def read_comprehension(path: Path) -> int:
     return rows
 
 
-READERS = {"fast": read_fast, "pizza": read_pizza_style, "comprehension": read_comprehension}
+def snapshot_bodies(path: Path, block: int = 1 << 21) -> Iterator[tuple[list[str], bytes]]:
+    """Column names and row text of each snapshot, read in blocks and split with ``bytes.find``.
+
+    Splitting runs at memory speed, so the pandas figures are its parser's;
+    one snapshot (and one block) is held at a time, as iter_snapshots does.
+    """
+    marker = b"ITEM: TIMESTEP"
+    buf = bytearray()
+    eof = False
+    with open(path, "rb") as fh:
+        while True:
+            following = buf.find(marker, 1)
+            while following < 0 and not eof:
+                searched = max(len(buf) - len(marker), 1)
+                more = fh.read(block)
+                eof = not more
+                buf += more
+                following = buf.find(marker, searched)
+            end = len(buf) if following < 0 else following
+            if end == 0:
+                return
+            line = 0
+            for _ in range(8):  # TIMESTEP, its value, NUMBER OF ..., the count, BOX BOUNDS and 3 rows
+                line = buf.find(b"\n", line) + 1
+            body = buf.find(b"\n", line) + 1
+            yield bytes(buf[line:body]).decode().split()[2:], bytes(buf[body:end])
+            del buf[:end]
+
+
+def read_pandas(path: Path, sep: str = " ", float_precision: str | None = None) -> int:
+    """Each snapshot's body through pandas' C parser (``pd.read_csv(engine="c")``), as named columns.
+
+    With ``sep=" "`` the trailing space LIGGGHTS writes makes one empty field
+    more than there are names: it is named and left out by ``usecols``.
+    """
+    import pandas as pd
+
+    rows = 0
+    for names, body in snapshot_bodies(path):
+        if sep == " ":
+            frame = pd.read_csv(io.BytesIO(body), sep=" ", header=None, names=[*names, "_trailing"],
+                                usecols=names, engine="c", float_precision=float_precision)
+        else:
+            frame = pd.read_csv(io.BytesIO(body), sep=sep, header=None, names=names, engine="c",
+                                float_precision=float_precision)
+        rows += len(frame)
+    return rows
+
+
+#: pandas' C parser three ways: the issue's ``sep=" "``; ``sep=r"\s+"``, which reads padded columns
+#: and tabs as iter_snapshots does; and ``float_precision="round_trip"``, which gives the doubles
+#: ``float()`` gives, as iter_snapshots does (the default "high" converter may differ in the last bit).
+PANDAS = {"pandas": {}, "pandas-ws": {"sep": r"\s+"}, "pandas-exact": {"sep": r"\s+", "float_precision": "round_trip"}}
+READERS = {"fast": read_fast,
+           **{name: functools.partial(read_pandas, **options) for name, options in PANDAS.items()},
+           "pizza": read_pizza_style, "comprehension": read_comprehension}
+
+
+def differing_values(path: Path, **options) -> tuple[int, int]:
+    """How many values of the dump pandas (with ``options``) reads as another double than iter_snapshots."""
+    import numpy as np
+    import pandas as pd
+
+    from post.readers import iter_snapshots
+
+    differ = total = 0
+    for snap, (names, body) in zip(iter_snapshots(path), snapshot_bodies(path)):
+        frame = pd.read_csv(io.BytesIO(body), sep=r"\s+", header=None, names=names, engine="c", **options)
+        mine, theirs = snap.data.to_numpy(dtype=float), frame.to_numpy(dtype=float)
+        differ += int(np.sum(mine.view(np.int64) != theirs.view(np.int64)))
+        total += mine.size
+    return differ, total
 
 
 def measure(which: str, path: Path, warmup: Path | None = None) -> dict:
@@ -144,10 +218,11 @@ def measure(which: str, path: Path, warmup: Path | None = None) -> dict:
     import post.readers  # noqa: F401
 
     warmup_seconds = 0.0
-    if which == "fast" and warmup is not None:
-        # Loads numba and the cached machine code of the row parser, as importing does for the others.
+    if which != "pizza" and which != "comprehension" and warmup is not None:
+        # Loads numba and the cached machine code of the row parser, as importing does for the others;
+        # pandas' first read_csv call sets itself up too.
         start = time.perf_counter()
-        read_fast(warmup)
+        READERS[which](warmup)
         warmup_seconds = time.perf_counter() - start
     baseline_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     start = time.perf_counter()
@@ -226,6 +301,13 @@ def main() -> None:
           f"fast reader {size_mb / fast:.0f} MB/s (target >= 100 MB/s)")
     print(f"one-off load of the compiled row parser in a fresh process: {warm:.2f} s; counting it, "
           f"{size_mb / (fast + warm):.0f} MB/s = {results['pizza']['seconds'] / (fast + warm):.1f}x pizza.py style")
+    # The issue-18 rule: the compiled parser stays only while it beats pandas' C parser on the same bodies.
+    for name in PANDAS:
+        print(f"vs {name}: {results[name]['seconds'] / fast:.2f}x ({size_mb / results[name]['seconds']:.0f} MB/s); "
+              f"counting the one-off loads, {(results[name]['seconds'] + results[name]['warmup_seconds']) / (fast + warm):.2f}x")
+    for name in ("pandas-ws", "pandas-exact"):
+        differ, total = differing_values(snapshot, **{k: v for k, v in PANDAS[name].items() if k != "sep"})
+        print(f"{name}: {differ} of {total} values of the snapshot differ from float()'s double")
     # Memory must not grow with the file: compare with a file a quarter the size.
     quarter = workdir / "quarter.dump"
     replicate(snapshot, quarter, args.size_mb / 4)

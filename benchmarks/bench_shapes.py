@@ -27,7 +27,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from srmgen import liggghts, multisphere, shapes  # noqa: E402
+from srmgen import liggghts, multisphere, shapes, spherefill  # noqa: E402
 from srmgen.deck import _seed_stream  # noqa: E402
 
 DECKS = ROOT / "tests" / "decks"
@@ -66,13 +66,13 @@ class Timing:
         return self.stone_s / self.sphere_s
 
 
-def fills_for(k: int) -> list[multisphere.Clump]:
+def fills_for(k: int) -> list[spherefill.Clump]:
     """k-sphere fills of all templates (the committed library for k = 20)."""
     if k == multisphere.LIBRARY_SPHERES:
-        return [multisphere.Clump(*multisphere.read_template(
+        return [spherefill.Clump(*multisphere.read_template(
             multisphere.CLUMPS_DIR / f"{shapes.template_name(i)}_n{k}.txt"), overlapping=True)
             for i in range(shapes.N_TEMPLATES)]
-    return [multisphere.fill(m, k) for m in shapes.load_templates()]
+    return [spherefill.fill(m, k) for m in shapes.load_templates()]
 
 
 def run_case(workdir: Path, clumps, case: Case, n_stones: int, n_free: int, steps: int,

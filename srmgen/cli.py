@@ -418,20 +418,20 @@ def cmd_report(args) -> int:
     return 0
 
 
-def _check_spheres(multisphere, n: int) -> None:
+def _check_spheres(spherefill, n: int) -> None:
     try:
-        multisphere.check_budget(n)
+        spherefill.check_budget(n)
     except ValueError as exc:
         raise InputError("--spheres", str(exc), "1..1000") from None
 
 
 def cmd_shapes_show(args) -> int:
-    from . import multisphere, shapes
+    from . import shapes, spherefill
 
-    _check_spheres(multisphere, args.spheres)
+    _check_spheres(spherefill, args.spheres)
     paths = shapes.template_paths()
     meshes = shapes.load_templates()
-    fills = None if args.no_fill else [multisphere.fill(m, args.spheres) for m in meshes]
+    fills = None if args.no_fill else [spherefill.fill(m, args.spheres) for m in meshes]
     image = shapes.render_templates(args.out, meshes=meshes, fills=fills)
     if args.json:
         _print_json({"image": str(image), "templates": [
@@ -447,15 +447,15 @@ def cmd_shapes_show(args) -> int:
 def cmd_shapes_import(args) -> int:
     from pathlib import Path
 
-    from . import multisphere, shapes
+    from . import multisphere, shapes, spherefill
 
-    _check_spheres(multisphere, args.spheres)
+    _check_spheres(spherefill, args.spheres)
     out = Path(args.out)
     written = []
     for scan in args.scans:
         try:
             mesh = shapes.import_scan(scan)
-            clump = multisphere.fill(mesh, args.spheres, overlapping=not args.disjoint)
+            clump = spherefill.fill(mesh, args.spheres, overlapping=not args.disjoint)
         except ValueError as exc:
             raise InputError(f"scan {scan}", str(exc), "a closed, single-body STL with volume") from None
         out.mkdir(parents=True, exist_ok=True)

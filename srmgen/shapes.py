@@ -322,7 +322,7 @@ def render_templates(
     meshes : list of trimesh.Trimesh, optional
         Stones to draw; default the committed templates.
     fills : list of SphereFill, optional
-        One fill per mesh (see :mod:`srmgen.multisphere`), drawn to the right
+        One fill per mesh (see :mod:`srmgen.spherefill`), drawn to the right
         of its stone in the same tile; omitted if None.
     columns : int
         Tiles per row.

@@ -19,6 +19,7 @@ LAYERS = {
     0: ["srmgen.errors", "srmgen.inputfiles", "srmgen.resources", "srmgen.extras", "srmgen.templating", "srmgen.gradation", "srmgen.roller",
         "srmgen.spec", "srmgen.runfolder", "srmgen.effects"],
     1: ["srmgen.contact", "srmgen.porosity", "srmgen.specimen", "srmgen.timestep", "srmgen.walls",
+        "srmgen.spherefill", "srmgen.lumpysoil",
         "srmgen.multisphere", "srmgen.shapes", "srmgen.deck", "srmgen.periodic", *EFFECT_MODULES, "srmgen.resolve",
         "srmgen.liggghts", "srmgen.capacity"],
     2: ["srmgen.generate", "srmgen.assess", "srmgen.run", "srmgen.doctor", "srmgen.diff"],

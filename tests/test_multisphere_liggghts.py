@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from scipy.spatial.distance import pdist
 
-from srmgen import liggghts, multisphere, shapes
+from srmgen import liggghts, multisphere, shapes, spherefill
 from srmgen.deck import _seed_stream
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
@@ -31,7 +31,7 @@ def render(name: str, **variables) -> str:
 
 def class_context(name, atom_type, files, diameters_m, fractions, seeds, first_ms_type,
                   define_integrator, cumulative_count=0):
-    clumps = [multisphere.Clump(*multisphere.read_template(f), overlapping=True) for f in files]
+    clumps = [spherefill.Clump(*multisphere.read_template(f), overlapping=True) for f in files]
     pc = multisphere.class_context(name, atom_type, DENSITY, clumps, [Path(f).name for f in files],
                                    diameters_m, fractions, [seeds() for _ in range(len(files) + 2)],
                                    cumulative_count, first_ms_type, define_integrator)
@@ -71,8 +71,8 @@ def test_liggghts_template_mass_and_inertia_match_converter(tmp_path):
     reports = multisphere.parse_template_reports((tmp_path / "log.liggghts").read_text(errors="replace"))
     assert len(reports) == len(files)
     for clump, d, rep in zip(clumps, diameters, reports):
-        mine = multisphere.union_mass_properties(clump.centres_m * d, clump.radii_m * d,
-                                                 d / multisphere.INTEGRATION_RESOLUTION)
+        mine = spherefill.union_mass_properties(clump.centres_m * d, clump.radii_m * d,
+                                                 d / spherefill.INTEGRATION_RESOLUTION)
         assert rep.volume_m3 == pytest.approx(mine.volume_m3, rel=0.02)
         assert rep.mass_kg == pytest.approx(DENSITY * mine.volume_m3, rel=0.02)
         np.testing.assert_allclose(rep.principal_kg_m2, DENSITY * mine.principal_m5, rtol=0.02)
@@ -126,7 +126,7 @@ def test_clumps_and_spheres_settle_rigidly_on_two_ranks(tmp_path):
 
     # solid volume of the fragment: sphere volumes times the union/sum factor
     solid = dict(line.split()[1:3] for line in done.output.splitlines() if line.startswith("SOLID "))
-    lump_volume = np.mean([multisphere.union_mass_properties(c.centres_m, c.radii_m, 0.01).volume_m3
+    lump_volume = np.mean([spherefill.union_mass_properties(c.centres_m, c.radii_m, 0.01).volume_m3
                            for c in lump_clumps]) * LUMP_D_M**3
     assert float(solid["lump"]) == pytest.approx(n_lumps * lump_volume, rel=0.05)
     assert float(solid["stone"]) == pytest.approx(n_stones * np.pi / 6 * STONE_D_M**3, rel=0.02)

@@ -66,11 +66,11 @@ def test_periodic_cell_with_clumps_is_refused_in_one_line(tmp_path):
 
 
 def test_check_refuses_any_multisphere_class():
-    from srmgen.effects import real_shape
+    from srmgen import multisphere
 
     inputs = deck.example_inputs("smoke")
     periodic.check(inputs)          # spheres only: fine
-    clumped = real_shape.with_stone_clumps(inputs, 1)
+    clumped = multisphere.with_stone_clumps(inputs, 1)
     assert any(pc.kind == "multisphere" for pc in clumped.particle_classes)
     with pytest.raises(InputError) as err:
         periodic.configure(clumped)

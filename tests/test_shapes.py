@@ -7,7 +7,7 @@ import trimesh
 from PIL import Image
 from scipy.spatial.distance import pdist, squareform
 
-from srmgen import multisphere, shapes
+from srmgen import lumpysoil, multisphere, shapes, spherefill
 
 
 @pytest.fixture(scope="module")
@@ -17,7 +17,7 @@ def templates():
 
 @pytest.fixture(scope="module")
 def stone_fill(templates):
-    return multisphere.fill(templates[1], 20)
+    return spherefill.fill(templates[1], 20)
 
 
 def test_templates_regenerate_byte_identically(tmp_path):
@@ -85,8 +85,8 @@ def test_import_scan_refuses_missing_file(tmp_path):
 
 def test_inside_mask_volume_of_a_sphere():
     sphere = trimesh.creation.icosphere(subdivisions=4, radius=1.0)
-    grid = multisphere.Grid.around(sphere.bounds[0], sphere.bounds[1], 0.025)
-    count = multisphere.inside_mask(sphere, grid).sum()
+    grid = spherefill.Grid.around(sphere.bounds[0], sphere.bounds[1], 0.025)
+    count = spherefill.inside_mask(sphere, grid).sum()
     assert count * 0.025**3 == pytest.approx(sphere.volume, rel=0.005)
 
 
@@ -96,11 +96,11 @@ def test_union_of_two_spheres_against_lens_formula():
     r, d = 1.0, 1.2
     lens = np.pi * (4 * r + d) * (2 * r - d) ** 2 / 12
     exact = 2 * 4 / 3 * np.pi * r**3 - lens
-    props = multisphere.union_mass_properties(np.array([[-d / 2, 0, 0], [d / 2, 0, 0]]),
+    props = spherefill.union_mass_properties(np.array([[-d / 2, 0, 0], [d / 2, 0, 0]]),
                                               np.array([r, r]), pitch_m=0.02)
     assert props.volume_m3 == pytest.approx(exact, rel=0.003)
     np.testing.assert_allclose(props.centre_m, 0.0, atol=1e-9)
-    single = multisphere.union_mass_properties(np.zeros((1, 3)), np.array([r]), pitch_m=0.02)
+    single = spherefill.union_mass_properties(np.zeros((1, 3)), np.array([r]), pitch_m=0.02)
     assert single.principal_m5 == pytest.approx([8 / 15 * np.pi * r**5] * 3, rel=0.003)
     rng = np.random.default_rng(1)
     p = rng.uniform([-d / 2 - r, -r, -r], [d / 2 + r, r, r], size=(400_000, 3))
@@ -113,12 +113,12 @@ def test_union_of_two_spheres_against_lens_formula():
 
 def test_fill_of_a_sphere_is_one_sphere():
     sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.5)
-    pitch = 1.0 / multisphere.FILL_RESOLUTION  # the icosphere's d_eq is ~1
-    raw = multisphere.fill(sphere, 5, match_volume=False)
+    pitch = 1.0 / spherefill.FILL_RESOLUTION  # the icosphere's d_eq is ~1
+    raw = spherefill.fill(sphere, 5, match_volume=False)
     assert raw.radii_m[0] == pytest.approx(0.5, abs=2 * pitch)
     np.testing.assert_allclose(raw.centres_m[0], 0.0, atol=pitch)
     assert raw.radii_m[1:].max(initial=0) < 0.1  # anything after the first is a sliver
-    f = multisphere.fill(sphere, 1)
+    f = spherefill.fill(sphere, 1)
     assert abs(f.volume_error) < 0.005 and f.surface_max_dev_m < 1.5 * pitch
     assert f.moment_error == pytest.approx(np.zeros(3), abs=0.01)
 
@@ -131,7 +131,7 @@ def test_stone_fill_meets_targets(stone_fill):
     assert f.radius_scale > 1.0  # inscribed spheres alone are too small
     assert f.surface_mean_dev_m < 0.05 and f.surface_max_dev_m < 0.2  # in units of d_eq
     # independent check of the report: re-integrate the union on another grid
-    again = multisphere.union_mass_properties(f.centres_m, f.radii_m, pitch_m=1 / 70)
+    again = spherefill.union_mass_properties(f.centres_m, f.radii_m, pitch_m=1 / 70)
     assert again.volume_m3 == pytest.approx(f.volume_m3, rel=0.005)
 
 
@@ -145,7 +145,7 @@ def test_committed_library_is_the_fill_of_the_committed_stone(stone_fill):
 
 def test_disjoint_fill_has_no_overlaps_and_stays_inside(templates):
     mesh = templates[4]
-    f = multisphere.fill(mesh, 30, overlapping=False)
+    f = spherefill.fill(mesh, 30, overlapping=False)
     gap = squareform(pdist(f.centres_m)) - (f.radii_m[:, None] + f.radii_m[None, :])
     np.fill_diagonal(gap, np.inf)
     assert gap.min() >= -1e-9
@@ -153,32 +153,32 @@ def test_disjoint_fill_has_no_overlaps_and_stays_inside(templates):
     planes = mesh.facets_normal if len(mesh.facets) else mesh.face_normals
     origins = np.array([mesh.vertices[mesh.faces[f[0]][0]] for f in mesh.facets])
     depth = ((origins[None] - f.centres_m[:, None]) * planes[None]).sum(-1).min(axis=1)
-    assert np.all(depth >= f.radii_m - 1.5 / multisphere.FILL_RESOLUTION)
+    assert np.all(depth >= f.radii_m - 1.5 / spherefill.FILL_RESOLUTION)
     assert f.volume_error < 0 and f.density_factor == pytest.approx(1 / (1 + f.volume_error))
     assert f.radius_scale == 1.0
 
 
 def test_lumpy_soil_clumps():
-    lumps = multisphere.lumpy_soil_clumps()
+    lumps = lumpysoil.lumpy_soil_clumps()
     assert [c.n_spheres for c in lumps] == [2, 3, 4]
     for c in lumps:
-        props = multisphere.union_mass_properties(c.centres_m, c.radii_m, pitch_m=0.01)
+        props = spherefill.union_mass_properties(c.centres_m, c.radii_m, pitch_m=0.01)
         assert props.volume_m3 == pytest.approx(np.pi / 6, rel=0.01)
         np.testing.assert_allclose(props.centre_m, 0.0, atol=0.01)
-        assert multisphere.overlap_factor(c) < 1.0  # the spheres do overlap
+        assert spherefill.overlap_factor(c) < 1.0  # the spheres do overlap
 
 
 @pytest.mark.parametrize("budget", [0, -3, 1001, 2.5, True, "20"])
 def test_fill_rejects_bad_budget(templates, budget):
     with pytest.raises(ValueError, match=r"n_spheres.*1\.\.1000"):
-        multisphere.fill(templates[0], budget)
+        spherefill.fill(templates[0], budget)
 
 
 def test_fill_rejects_open_mesh():
     sphere = trimesh.creation.icosphere()
     open_mesh = trimesh.Trimesh(sphere.vertices, sphere.faces[:-10], process=False)
     with pytest.raises(ValueError, match="watertight"):
-        multisphere.fill(open_mesh, 10)
+        spherefill.fill(open_mesh, 10)
 
 
 def test_template_file_round_trip_and_scaling(tmp_path, stone_fill):
@@ -194,10 +194,10 @@ def test_template_file_round_trip_and_scaling(tmp_path, stone_fill):
 
 
 def test_class_params_numbering():
-    lumps = multisphere.lumpy_soil_clumps()
+    lumps = lumpysoil.lumpy_soil_clumps()
     params = multisphere.class_params(lumps, ["a", "b", "c"], [0.003, 0.004, 0.005], first_ms_type=11)
     assert [t["ms_type"] for t in params["templates"]] == [11, 12, 13]
-    assert params["bounding_radii_m"][2] == pytest.approx(multisphere.bounding_radius(lumps[2]) * 0.005)
+    assert params["bounding_radii_m"][2] == pytest.approx(spherefill.bounding_radius(lumps[2]) * 0.005)
     assert params["volumes_m3"][1] == pytest.approx(np.pi / 6 * 0.004**3, rel=0.01)  # unit clumps
     with pytest.raises(ValueError, match="first_ms_type"):
         multisphere.class_params(lumps, ["a", "b", "c"], [1, 1, 1], first_ms_type=0)
@@ -219,7 +219,7 @@ def test_fill_errors_do_not_depend_on_pose_or_unit(templates, stone_fill):
     mesh.apply_scale(12.0)
     mesh.apply_transform(trimesh.transformations.rotation_matrix(0.7, [1.0, 2.0, 3.0]))
     mesh.apply_translation([5.0, -3.0, 2.0])
-    f = multisphere.fill(mesh, 20)
+    f = spherefill.fill(mesh, 20)
     assert abs(f.volume_error) <= 0.01
     np.testing.assert_allclose(f.moment_error, stone_fill.moment_error, atol=0.02)
     assert f.surface_mean_dev_m / 12.0 == pytest.approx(stone_fill.surface_mean_dev_m, rel=0.2)

@@ -4,7 +4,7 @@ import math
 import numpy as np
 
 from . import Parameter, fragment, with_fragments
-from .real_shape import stone_clumps, with_stone_clumps
+from ..multisphere import stone_clumps, with_stone_clumps
 
 NAME = "breakage"
 SUMMARY = """

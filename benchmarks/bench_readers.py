@@ -166,7 +166,7 @@ def snapshot_bodies(path: Path, block: int = 1 << 21) -> Iterator[tuple[list[str
             del buf[:end]
 
 
-def read_pandas(path: Path, sep: str = " ", float_precision: str | None = None) -> int:
+def read_pandas(path: Path, sep: str = " ") -> int:
     """Each snapshot's body through pandas' C parser (``pd.read_csv(engine="c")``), as named columns.
 
     With ``sep=" "`` the trailing space LIGGGHTS writes makes one empty field
@@ -178,25 +178,22 @@ def read_pandas(path: Path, sep: str = " ", float_precision: str | None = None) 
     for names, body in snapshot_bodies(path):
         if sep == " ":
             frame = pd.read_csv(io.BytesIO(body), sep=" ", header=None, names=[*names, "_trailing"],
-                                usecols=names, engine="c", float_precision=float_precision)
+                                usecols=names, engine="c")
         else:
-            frame = pd.read_csv(io.BytesIO(body), sep=sep, header=None, names=names, engine="c",
-                                float_precision=float_precision)
+            frame = pd.read_csv(io.BytesIO(body), sep=sep, header=None, names=names, engine="c")
         rows += len(frame)
     return rows
 
 
-#: pandas' C parser three ways: the issue's ``sep=" "``; ``sep=r"\s+"``, which reads padded columns
-#: and tabs as iter_snapshots does; and ``float_precision="round_trip"``, which gives the doubles
-#: ``float()`` gives, as iter_snapshots does (the default "high" converter may differ in the last bit).
-PANDAS = {"pandas": {}, "pandas-ws": {"sep": r"\s+"}, "pandas-exact": {"sep": r"\s+", "float_precision": "round_trip"}}
-READERS = {"fast": read_fast,
-           **{name: functools.partial(read_pandas, **options) for name, options in PANDAS.items()},
+#: pandas' C parser two ways: the issue's ``sep=" "``, and ``sep=r"\s+"``, which also reads padded
+#: columns and tabs, as iter_snapshots does.
+PANDAS = {"pandas": " ", "pandas-ws": r"\s+"}
+READERS = {"fast": read_fast, **{name: functools.partial(read_pandas, sep=sep) for name, sep in PANDAS.items()},
            "pizza": read_pizza_style, "comprehension": read_comprehension}
 
 
-def differing_values(path: Path, **options) -> tuple[int, int]:
-    """How many values of the dump pandas (with ``options``) reads as another double than iter_snapshots."""
+def differing_values(path: Path) -> tuple[int, int]:
+    """How many values of the dump pandas reads as another double than iter_snapshots (that is, ``float()``)."""
     import numpy as np
     import pandas as pd
 
@@ -204,7 +201,7 @@ def differing_values(path: Path, **options) -> tuple[int, int]:
 
     differ = total = 0
     for snap, (names, body) in zip(iter_snapshots(path), snapshot_bodies(path)):
-        frame = pd.read_csv(io.BytesIO(body), sep=r"\s+", header=None, names=names, engine="c", **options)
+        frame = pd.read_csv(io.BytesIO(body), sep=r"\s+", header=None, names=names, engine="c")
         mine, theirs = snap.data.to_numpy(dtype=float), frame.to_numpy(dtype=float)
         differ += int(np.sum(mine.view(np.int64) != theirs.view(np.int64)))
         total += mine.size
@@ -305,9 +302,8 @@ def main() -> None:
     for name in PANDAS:
         print(f"vs {name}: {results[name]['seconds'] / fast:.2f}x ({size_mb / results[name]['seconds']:.0f} MB/s); "
               f"counting the one-off loads, {(results[name]['seconds'] + results[name]['warmup_seconds']) / (fast + warm):.2f}x")
-    for name in ("pandas-ws", "pandas-exact"):
-        differ, total = differing_values(snapshot, **{k: v for k, v in PANDAS[name].items() if k != "sep"})
-        print(f"{name}: {differ} of {total} values of the snapshot differ from float()'s double")
+    differ, total = differing_values(snapshot)
+    print(f"pandas: {differ} of {total} values of the snapshot differ from float()'s double")
     # Memory must not grow with the file: compare with a file a quarter the size.
     quarter = workdir / "quarter.dump"
     replicate(snapshot, quarter, args.size_mb / 4)

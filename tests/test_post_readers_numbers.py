@@ -1,4 +1,4 @@
-"""The compiled row parser of post.readers gives exactly the doubles Python's float() gives.
+"""The compiled row parser of post.fastparse gives exactly the doubles Python's float() gives.
 
 These tests feed rows of text straight to the reader's internals (no dump
 is needed for that); dumps written by LIGGGHTS itself are read in
@@ -14,13 +14,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import post.fastparse as fastparse
 import post.readers as readers
 
 
 def parse(text: bytes, columns: list[str], rows: int):
     """Parse ``rows`` rows of ``text`` with the reader's stream and kernel; return (table, rows read, stopped)."""
     stream = readers._Stream(io.BytesIO(text))
-    table = readers._Table(columns, rows)
+    table = fastparse.Table(columns, rows, readers.INTEGER_COLUMNS)
     got, stopped = stream.read_rows(table)
     return table, got, stopped
 
@@ -104,7 +105,7 @@ def test_unreadable_field_names_its_column_and_row():
 
 def test_rows_across_tiny_buffers_and_many_slow_fields(monkeypatch):
     """Buffers smaller than a line grow; a full list of slow fields is emptied and parsing resumes."""
-    monkeypatch.setattr(readers, "_SLOW_FIELDS", 3)
+    monkeypatch.setattr(fastparse, "_SLOW_FIELDS", 3)
     rng = np.random.default_rng(5)
     values = rng.standard_normal((200, 4)) * 10.0 ** rng.integers(-40, 40, (200, 4))
     words = [[b"%.25g" % v if k % 3 else b"%.17g" % v for k, v in enumerate(row)] for row in values]

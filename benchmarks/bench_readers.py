@@ -6,16 +6,26 @@ snapshot with increasing timesteps until the file passes the target size,
 then parses the whole file with each reader in a fresh subprocess so peak RSS
 belongs to one reader only:
 
-* ``post.readers.iter_snapshots`` (a compiled row parser over one reused
-  buffer, one snapshot in memory);
+* ``post.readers.iter_snapshots`` (the compiled row parser of
+  ``post.fastparse`` over one reused buffer, one snapshot in memory);
+* pandas' C parser on the same snapshot bodies (``pd.read_csv(header=None,
+  engine="c")``, ``sep=" "`` as in issue 18 and ``sep=r"\\s+"``), the bodies
+  split out at memory speed so that the time is the parser's;
 * a line-by-line reader in the style of pizza.py's ``dump`` tool (split
   every line, convert the words with ``float`` in Python, copy row by row);
 * a leaner line-by-line reader (one list comprehension per snapshot).
 
 The fast reader's row parser is compiled by numba on its first use and
 cached on disk; like the imports, loading it is done before the clock starts
-(each fresh process pays it once, about half a second: it is printed, and so
-is the speed with it included).
+(each fresh process pays it once, 0.4-1.6 s: it is printed, and so is the
+speed with it included).
+
+Issue 18 keeps the compiled parser only while it beats pandas. Measured
+(pandas 3.1.2, numba 0.68.1, shared 2-core machine at load 11-15, 201 MB,
+best of three processes, two runs): iter_snapshots 177 / 129 MB/s, pandas
+``sep=" "`` 54 / 36 MB/s (3.3x / 3.6x), ``sep=r"\\s+"`` 33 / 24 MB/s
+(5.4x / 5.4x); with numba's one-off load (1.2-1.6 s) 1.6-1.8x over
+``sep=" "``. pandas reads the same doubles (0 of 379,890 differ).
 
 ``--ram-quarter`` also writes a dump larger than a quarter of this machine's
 RAM and checks that the fast reader streams it: its RSS growth must stay at a

@@ -8,11 +8,12 @@ the double Python's ``float()`` gives.
 
 Kept rather than pandas' C parser because it wins on the same bodies
 (issue 18: ``benchmarks/bench_readers.py``, 200 MB dump of a real LIGGGHTS
-snapshot, shared 2-core machine at load 15): 177 MB/s against 54 MB/s for
-``pd.read_csv(sep=" ", engine="c")`` (3.3x) and 33 MB/s with ``sep=r"\\s+"``
-(5.4x), 1.6x and 2.6x counting numba's one-off load (1.2 s per process).
-The buffering of the file, and what a row is in a dump, are
-:mod:`post.readers`'.
+snapshot, two runs on a shared 2-core machine at load 11-15): 177 and 129
+MB/s against 54 and 36 MB/s for ``pd.read_csv(sep=" ", engine="c")``
+(3.3x, 3.6x) and 33 and 24 MB/s with ``sep=r"\\s+"`` (5.4x), 1.6-1.8x and
+2.6-2.7x counting numba's one-off load (1.2-1.6 s per process).
+Reading the file into a buffer, and what a row of a dump is, are left to
+:mod:`post.readers`.
 """
 from __future__ import annotations
 

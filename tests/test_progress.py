@@ -25,9 +25,9 @@ def test_a_silent_tally_counts_without_printing(capsys):
 
 
 def test_shapes_show_reports_each_stone_it_fills(capsys):
-    from srmgen import cli, multisphere, shapes
+    from srmgen import cli, shapes, spherefill
 
-    fills = cli._fills(multisphere, shapes.load_templates()[:2], 5)
+    fills = cli._fills(spherefill, shapes.load_templates()[:2], 5)
     lines = capsys.readouterr().err.splitlines()
     assert [line.split(" done")[0] for line in lines] == ["shapes show: stone filled 1/2", "shapes show: stone filled 2/2"]
     assert all(f"{len(f.radii_m)} spheres" in line for f, line in zip(fills, lines))

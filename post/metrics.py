@@ -1,9 +1,11 @@
-"""One-call summary of the last snapshot of any LIGGGHTS dump (``srmgen metrics``)."""
+"""The metrics of one snapshot: its contact network (:func:`contact_network`, also each cycle row of
+``metrics.json``) and the one-call summary of the last snapshot of any LIGGGHTS dump (``srmgen metrics``)."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from post.fabric import (contact_normals, coordination_number, find_contacts, force_weighted_fabric,
                          mechanical_coordination, normal_force_magnitude, principal, satake_fabric,
@@ -21,12 +23,86 @@ CYLINDER_ALLOWED = "five finite numbers XC YC RADIUS ZLO ZHI with RADIUS > 0 and
 
 
 def _json_safe(value):
-    """NaN (no contacts, no load-bearing network) becomes None, as strict JSON has no NaN."""
+    """Arrays become lists; NaN (no contacts, no load-bearing network) becomes None, as strict JSON has no NaN."""
+    if isinstance(value, np.ndarray):
+        return _json_safe(value.tolist())
     if isinstance(value, list):
         return [_json_safe(v) for v in value]
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value
+
+
+#: The keys of :func:`contact_network` a snapshot without contacts (fabric) or without contact forces
+#: (the force network) leaves undefined.
+_UNDEFINED = {"fabric": np.full((3, 3), np.nan), "fabric_eigenvalues": np.full(3, np.nan), "fabric_anisotropy": np.nan,
+              "force_fabric": None, "force_fabric_eigenvalues": None, "vertical_force_share": None,
+              "mean_normal_force": None, "strong_contact_share": None, "strong_force_share": None}
+
+
+def contact_network(particles: pd.DataFrame, contacts: pd.DataFrame, period: np.ndarray | None = None) -> dict:
+    """Coordination, fabric and force network of the pair contacts of one snapshot.
+
+    The one computation of these quantities: ``srmgen metrics``
+    (:func:`snapshot_metrics`) and every cycle row of ``metrics.json``
+    (:func:`post.rundir.network_metrics`) take their keys from here.
+
+    Parameters
+    ----------
+    particles : pandas.DataFrame
+        Atoms of the snapshot, with ``id``.
+    contacts : pandas.DataFrame
+        Pair contacts (:func:`post.readers.contact_table`, or
+        :func:`post.fabric.find_contacts` without forces); the force
+        network needs ``fx fy fz``.
+    period : numpy.ndarray, optional
+        Box lengths along periodic axes (0 along the others), for
+        minimum-image contact normals.
+
+    Returns
+    -------
+    dict
+        ``particles``, ``contacts`` (counts), ``coordination_number``
+        (``2 Nc / Np``), ``mechanical_coordination_number`` and
+        ``rattlers`` (:func:`post.fabric.mechanical_coordination`); with
+        contacts, ``fabric`` (3x3 Satake fabric, trace 1),
+        ``fabric_eigenvalues`` (descending) and ``fabric_anisotropy``
+        (largest minus smallest eigenvalue); with contact forces as well,
+        ``force_fabric`` and ``force_fabric_eigenvalues`` (normal-force
+        weighted), ``vertical_force_share`` (zz of the force-weighted
+        fabric, 1/3 isotropic), ``mean_normal_force`` (in the contact
+        table's force unit: N for srmgen's decks), ``strong_contact_share``
+        and ``strong_force_share`` (contacts above the mean normal force).
+        Tensors as numpy arrays.
+
+    Raises
+    ------
+    ValueError
+        A contact names a particle that ``particles`` does not hold.
+    """
+    z_mech, rattlers = mechanical_coordination(particles["id"], contacts["id1"], contacts["id2"])
+    out = {"particles": len(particles), "contacts": len(contacts),
+           "coordination_number": coordination_number(len(contacts), len(particles)),
+           "mechanical_coordination_number": z_mech, "rattlers": rattlers}
+    if not len(contacts):
+        return out
+    normals = contact_normals(contacts, period)
+    fabric = satake_fabric(normals)
+    eigen = principal(fabric)[0]
+    out.update({"fabric": fabric, "fabric_eigenvalues": eigen, "fabric_anisotropy": float(eigen[0] - eigen[-1])})
+    if not {"fx", "fy", "fz"} <= set(contacts.columns):
+        return out
+    force = normal_force_magnitude(contacts, period)
+    weighted = force_weighted_fabric(normals, force)
+    split = strong_weak_split(normals, force)
+    out.update({
+        "force_fabric": weighted, "force_fabric_eigenvalues": principal(weighted)[0],
+        "vertical_force_share": vertical_force_share(normals, force),
+        "mean_normal_force": split["mean_force"],
+        "strong_contact_share": split["strong"]["contact_share"],
+        "strong_force_share": split["strong"]["force_share"],
+    })
+    return out
 
 
 def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = None,
@@ -64,7 +140,7 @@ def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = N
         Satake fabric), ``fabric_eigenvalues`` (descending),
         ``fabric_anisotropy`` (largest minus smallest eigenvalue),
         ``contact_source`` ("dump" or "geometry"), and, only with a contact
-        dump (None otherwise): ``force_fabric``, ``vertical_force_share``
+        dump (None otherwise): ``force_fabric``, ``force_fabric_eigenvalues``, ``vertical_force_share``
         (zz of the force-weighted fabric, 1/3 isotropic, see
         :func:`post.fabric.vertical_force_share`), ``mean_normal_force``,
         ``strong_contact_share``, ``strong_force_share``.
@@ -88,47 +164,25 @@ def snapshot_metrics(dump_path: str | Path, contacts_path: str | Path | None = N
     else:
         contacts = find_contacts(particles, period=period, origin=snap.bounds[:, 0])
         source = "geometry"
-    normals = contact_normals(contacts, period) if len(contacts) else np.zeros((0, 3))
-    fabric = satake_fabric(normals) if len(contacts) else np.full((3, 3), np.nan)
-    eigenvalues, _ = principal(fabric) if len(contacts) else (np.full(3, np.nan), None)
     try:
-        z_mech, rattlers = mechanical_coordination(particles["id"], contacts["id1"], contacts["id2"])
+        network = contact_network(particles, contacts, period)
     except ValueError as exc:          # a contact between particles the dump does not hold
         raise InputError("--contacts", f"{contacts_path}: {exc}", CONTACTS_ALLOWED) from None
     out = {
         "timestep": snap.timestep,
-        "particles": len(particles),
-        "contacts": len(contacts),
+        "particles": network["particles"],
+        "contacts": network["contacts"],
         "contact_source": source,
-        "box": cell["box"].ravel().tolist() if "box" in cell else None,
-        "cylinder": cell["cylinder"].tolist() if "cylinder" in cell else None,
+        "box": cell["box"].ravel() if "box" in cell else None,
+        "cylinder": cell["cylinder"] if "cylinder" in cell else None,
         "cell_source": cell_source,
         "porosity": float(box_porosity(particles, cell["box"], contacts, period, snap.bounds[:, 0]) if "box" in cell
                           else cylinder_porosity(particles, *_cylinder_args(cell["cylinder"]), contacts, period,
                                                  snap.bounds[:, 0])),
-        "coordination_number": coordination_number(len(contacts), len(particles)),
-        "mechanical_coordination_number": z_mech,
-        "rattlers": rattlers,
-        "fabric": fabric.tolist(),
-        "fabric_eigenvalues": eigenvalues.tolist(),
-        "fabric_anisotropy": float(eigenvalues[0] - eigenvalues[-1]),
-        "force_fabric": None,
-        "vertical_force_share": None,
-        "mean_normal_force": None,
-        "strong_contact_share": None,
-        "strong_force_share": None,
+        **network,
     }
-    has_forces = {"fx", "fy", "fz"} <= set(contacts.columns) and len(contacts)
-    if has_forces:
-        force = normal_force_magnitude(contacts, period)
-        split = strong_weak_split(normals, force)
-        out.update({
-            "force_fabric": force_weighted_fabric(normals, force).tolist(),
-            "vertical_force_share": vertical_force_share(normals, force),
-            "mean_normal_force": split["mean_force"],
-            "strong_contact_share": split["strong"]["contact_share"],
-            "strong_force_share": split["strong"]["force_share"],
-        })
+    # every key in every answer: what the snapshot cannot define (no contacts, no forces) is None
+    out.update({key: value for key, value in _UNDEFINED.items() if key not in out})
     return {key: _json_safe(value) for key, value in out.items()}
 
 

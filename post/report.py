@@ -3,7 +3,7 @@
 The page (``report/index.html``) shows the case (loading, specimen,
 particles), the run status (a failed run is marked FAILED with its reason,
 in red, above everything else), the per-cycle metrics of
-``metrics.json``, the pictures of :func:`post.rundir.post_process`
+``metrics.json``, the pictures of :func:`post.pictures.post_process`
 (embedded as base64 so the page works on its own, each linked to its PNG
 file) and links to the ParaView files. No external assets.
 """
@@ -17,7 +17,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from post import strength
-from post.rundir import post_process, read_figures
+from post.pictures import post_process, read_figures
 from srmgen.runfolder import METRICS_FILE, REPORT_DIR, RunFolder
 
 REPORT_FILE = "index.html"
@@ -64,7 +64,7 @@ _CYCLE_COLUMNS = (
 def write_report(run_dir) -> Path:
     """Write ``report/index.html`` for a finished run folder; post-process it first if needed.
 
-    Post-processing (:func:`post.rundir.post_process`) runs when
+    Post-processing (:func:`post.pictures.post_process`) runs when
     ``metrics.json`` or ``report/figures.json`` is missing.
 
     Raises

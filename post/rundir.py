@@ -1,16 +1,14 @@
-"""Post-processing of an srmgen run folder (``srmgen post DIR``).
+"""The analysis of an srmgen run folder: its ``metrics.json``.
 
 A finished run folder holds, for each cycle K = 0..N (0 = the prepared
 specimen before loading, K = the end of load cycle K), a particle dump, a
 pair-contact dump, a wall-contact dump and a mesh dump, plus the deck's
-``history.txt`` sampled through the loading. This module turns them into
-
-* ``metrics.json``: per cycle, strains (from the platen positions),
-  porosity (from the dumps, overlaps subtracted, next to the deck's own
-  value), coordination, fabric, force network and the Love-Weber stress
-  against the wall stresses;
-* pictures in ``report/`` (PNG) and ParaView files in ``report/vtk/``,
-  listed with captions in ``report/figures.json`` for :mod:`post.report`.
+``history.txt`` sampled through the loading. :func:`analyse` turns them
+into ``metrics.json``: per cycle, strains (from the platen positions),
+porosity (from the dumps, overlaps subtracted, next to the deck's own
+value), coordination, fabric, force network (:func:`post.metrics.contact_network`)
+and the Love-Weber stress against the wall stresses. The pictures of
+``srmgen post`` are drawn from the same pass by :mod:`post.pictures`.
 
 Each dump is read once. Lengths in m, forces in N, stresses in Pa, time in
 s (the deck's SI units); strains and porosities are dimensionless,
@@ -25,27 +23,21 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from post import cyclic, plots, strength, vtk
-from post.plots import plt
-from post.fabric import (contact_normals, coordination_number, displacements, force_weighted_fabric,
-                         index_of, mechanical_coordination, normal_force_magnitude, orientation_rose, principal,
-                         satake_fabric, strong_weak_split, vertical_force_share)
+from post import cyclic, strength
+from post.fabric import displacements, index_of
 from post.geometry import cap_volume, sphere_volume
-from post.macro import (axial_strain, cycle_strains, local_porosity, love_weber_stress, overlap_lenses,
-                        section_grid, volumetric_strain)
+from post.macro import axial_strain, cycle_strains, love_weber_stress, overlap_lenses
+from post.metrics import contact_network
 from post.readers import contact_table, last_snapshot, read_mesh
 from srmgen import runfolder
 from srmgen.errors import InputError
-from srmgen.runfolder import FIGURES_FILE, METRICS_FILE, REPORT_DIR, RunFolder
-
-VTK_DIR = "vtk"
+from srmgen.runfolder import METRICS_FILE, RunFolder
 
 #: The study's measurement spheres: 9 mm radius in a 50 mm-radius specimen.
 STUDY_PROBE_RADIUS_M = 0.009
 PROBE_RADIUS_FRACTION = 0.18
 #: At most this many consecutive-cycle displacement maps (evenly spread, last included).
 STEP_MAPS = 4
-ROSE_BINS = 36
 
 _FOLDER_FIELD = "run folder"
 
@@ -144,27 +136,15 @@ def solid_volume(state: CycleState) -> tuple[float, float]:
 
 
 def network_metrics(state: CycleState) -> dict:
-    """Coordination, fabric and force network of the pair contacts of one cycle."""
-    particles, contacts = state.particles, state.contacts
-    z_mech, rattlers = mechanical_coordination(particles["id"], contacts["id1"], contacts["id2"])
-    out = {"particles": len(particles), "contacts": len(contacts), "wall_contacts": len(state.walls),
-           "coordination_number": coordination_number(len(contacts), len(particles)),
-           "mechanical_coordination_number": z_mech, "rattlers": rattlers}
-    if not len(contacts):
-        return out
-    normals = contact_normals(contacts, state.period)
-    force = normal_force_magnitude(contacts, state.period)
-    fabric, weighted = satake_fabric(normals), force_weighted_fabric(normals, force)
-    eigen, weighted_eigen = principal(fabric)[0], principal(weighted)[0]
-    split = strong_weak_split(normals, force)
-    out.update({
-        "fabric": fabric, "fabric_eigenvalues": eigen, "fabric_anisotropy": float(eigen[0] - eigen[-1]),
-        "force_fabric": weighted, "force_fabric_eigenvalues": weighted_eigen,
-        "vertical_force_share": vertical_force_share(normals, force),
-        "mean_normal_force_n": split["mean_force"],
-        "strong_contact_share": split["strong"]["contact_share"],
-        "strong_force_share": split["strong"]["force_share"],
-    })
+    """Coordination, fabric and force network of the pair contacts of one cycle, and its wall contacts.
+
+    The keys of :func:`post.metrics.contact_network`, with ``wall_contacts`` and the mean normal
+    force as ``mean_normal_force_n`` (the deck's forces are in N).
+    """
+    network = contact_network(state.particles, state.contacts, state.period)
+    out = {"particles": network.pop("particles"), "contacts": network.pop("contacts"),
+           "wall_contacts": len(state.walls)}
+    out.update({"mean_normal_force_n" if key == "mean_normal_force" else key: value for key, value in network.items()})
     return out
 
 
@@ -507,329 +487,3 @@ def to_json(value):
     if isinstance(value, (float, np.floating)):
         return float(value) if math.isfinite(value) else None
     return value
-
-
-# ------------------------------------------------------------------ pictures
-def post_process(run_dir) -> dict:
-    """``srmgen post``: metrics.json, the pictures and the ParaView files of a run folder.
-
-    Returns
-    -------
-    dict
-        ``metrics`` (as written to metrics.json), ``metrics_path``,
-        ``figures`` and ``vtk`` (lists of ``{"file", "title", "caption"}``
-        relative to ``report/``), also written to ``report/figures.json``.
-    """
-    run = RunFolder.open(run_dir)
-    analysis = analyse(run)
-    metrics = to_json(analysis.metrics)
-    metrics_path = run.path / METRICS_FILE
-    # staged: a full disk half way through the pictures leaves the old report/ as it was
-    with runfolder.replacing_dir(run.path / REPORT_DIR) as out_dir:
-        figures = pictures(run, analysis, out_dir)
-        files = vtk_files(analysis, out_dir / VTK_DIR)
-        listing = {"figures": figures, "vtk": files}
-        runfolder.write_json_atomic(out_dir / FIGURES_FILE, listing)
-        runfolder.write_json_atomic(metrics_path, metrics)
-    return {"metrics": metrics, "metrics_path": metrics_path, **listing}
-
-
-def _entry(path: Path, root: Path, title: str, caption: str) -> dict:
-    return {"file": path.relative_to(root).as_posix(), "title": title, "caption": caption}
-
-
-def pictures(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
-    """Every PNG of the report that the run's data allow; list of ``{"file", "title", "caption"}``."""
-    rows, first, last = analysis.metrics["cycles"], analysis.first, analysis.last
-    name = analysis.metrics["run"]["name"]
-    figures = []
-    if analysis.series is not None:
-        figures.append(_entry(stress_history(run.history, analysis.series, rows, out_dir / "stress_history.png",
-                                             f"{name}: wall stresses and axial strain"),
-                              out_dir, "Stress and strain history",
-                              "Axial stress on the top platen and mean lateral stress on the panels (the deck's "
-                              "wall sensors, history.txt) with their targets, and the axial strain from the platen "
-                              "positions; dots mark the plastic strain at each cycle's stress minimum."))
-        if len(rows) > 1:
-            path = strain_per_cycle(rows, out_dir / "plastic_strain.png", name)
-            figures.append(_entry(path, out_dir, "Plastic and resilient strain per cycle",
-                                  "Cumulative plastic axial strain (the axial strain at each cycle's axial-stress "
-                                  "minimum, relative to the prepared specimen, from the platen positions) and "
-                                  "resilient strain (maximum minus minimum axial strain within the cycle) against "
-                                  "the number of load cycles N; negative plastic strain is a net extension."))
-    if analysis.series is not None and any(r.get("resilient_modulus_mpa") is not None for r in rows):
-        figures += cyclic_figures(run, analysis.metrics, out_dir)
-    if first is not None and "height_m" in rows[0]:
-        areas = {r["cycle"]: r["area_m2"] for r in rows if r.get("snapshot")}
-        figures += porosity_maps(run, first, last, areas, out_dir)
-    if first is not None and last is not None and last.cycle > first.cycle:
-        figures += displacement_maps(first, last, analysis.step_displacements, out_dir)
-        figures += contact_roses(first, last, out_dir)
-    return figures
-
-
-def porosity_maps(run: RunFolder, first: CycleState, last: CycleState, areas_m2: dict,
-                  out_dir: Path) -> list[dict]:
-    """Local porosity in measurement spheres on the vertical xz section through the axis, first and last cycle.
-
-    The spheres fill the section of the cell's equivalent cylinder (radius
-    from the deck's cross-section area at that cycle), inset by their radius.
-    """
-    radius = probe_radius(run.specimen_radius_m)
-    maps = []
-    for state in (first, last) if last.cycle != first.cycle else (first,):
-        # the equivalent cylinder's radius; a periodic cell's square half side
-        cell_r = math.sqrt(areas_m2[state.cycle] / math.pi) if state.period is None else 0.5 * state.period[0]
-        bounds = (-cell_r, cell_r, -cell_r, cell_r, state.z_bottom_m, state.z_top_m)
-        centres, (h, v) = section_grid(bounds, probe_radius=radius, plane="xz", offset=0.0)
-        maps.append((state, h, v, local_porosity(state.particles, centres, radius, state.contacts, state.period,
-                                                    state.origin)))
-    low = min(float(np.nanmin(m[3])) for m in maps)
-    high = max(float(np.nanmax(m[3])) for m in maps)
-    scaled = (f"the study's 9 mm scaled to {PROBE_RADIUS_FRACTION:g} of the {1e3 * run.specimen_radius_m:g} mm "
-              "specimen radius" if radius < STUDY_PROBE_RADIUS_M else "as in the study")
-    out = []
-    for state, h, v, porosity in maps:
-        path = plots.porosity_map(h, v, porosity, out_dir / f"porosity_c{state.cycle}.png", probe_radius_m=radius,
-                                  title=f"Porosity, section y = 0, N = {state.cycle}", vmin=low, vmax=high)
-        out.append(_entry(path, out_dir, f"Porosity map, N = {state.cycle}",
-                          f"Porosity in {len(porosity)} measurement spheres of radius {1e3 * radius:.2g} mm "
-                          f"({scaled}) centred on the vertical xz section through the axis, at the end of cycle "
-                          f"{state.cycle}; mean {np.mean(porosity):.3f}, range {porosity.min():.3f} to "
-                          f"{porosity.max():.3f}. Same colour scale on every map."))
-    return out
-
-
-def _with_radius(moved: pd.DataFrame, particles: pd.DataFrame) -> pd.DataFrame:
-    return moved.merge(particles[["id", "radius"]], on="id")
-
-
-def displacement_maps(first: CycleState, last: CycleState, steps: dict, out_dir: Path) -> list[dict]:
-    """Displacement maps on the xz section: cycle 0 to the last cycle, then selected single cycles."""
-    out = []
-    total = _with_radius(displacements(first.particles, last.particles, last.period), last.particles)
-    path = plots.displacement_map(total, out_dir / f"displacement_c{first.cycle}_c{last.cycle}.png", plane="xz",
-                                  offset_m=0.0, title=f"Displacement, N = {first.cycle} to {last.cycle}")
-    out.append(_entry(path, out_dir, f"Displacement, cycles {first.cycle} to {last.cycle}",
-                      _displacement_caption(total, first.cycle, last.cycle)))
-    for k, moved in sorted(steps.items()):
-        moved = _with_radius(moved, last.particles)
-        path = plots.displacement_map(moved, out_dir / f"displacement_c{k - 1}_c{k}.png", plane="xz", offset_m=0.0,
-                                      title=f"Displacement during cycle {k}")
-        out.append(_entry(path, out_dir, f"Displacement during cycle {k}", _displacement_caption(moved, k - 1, k)))
-    return out
-
-
-def _displacement_caption(moved: pd.DataFrame, k0: int, k1: int) -> str:
-    mm = 1e3 * moved["displacement"].to_numpy()
-    return (f"Particles whose centres lie within one mean diameter of the xz section through the axis, coloured by "
-            f"the magnitude of their displacement from the end of cycle {k0} to the end of cycle {k1} (colour "
-            f"scale capped at the 99th percentile); arrows show the in-plane direction. Over all particles: "
-            f"median {np.median(mm):.3g} mm, max {mm.max():.3g} mm.")
-
-
-def contact_roses(first: CycleState, last: CycleState, out_dir: Path) -> list[dict]:
-    """Mean normal contact force per orientation sector in the xz plane, first and last cycle."""
-    out = []
-    for state in (first, last):
-        if not len(state.contacts):
-            continue
-        normals = contact_normals(state.contacts, state.period)
-        force = normal_force_magnitude(state.contacts, state.period)
-        edges, mean = orientation_rose(normals, "xz", ROSE_BINS, weights=force, statistic="mean")
-        path = plots.contact_rose(edges, mean, out_dir / f"rose_c{state.cycle}.png",
-                                  title=f"Mean normal contact force, N = {state.cycle}")
-        out.append(_entry(path, out_dir, f"Contact-force rose, N = {state.cycle}",
-                          f"Mean normal force of the {len(force)} particle-particle contacts whose normals, "
-                          f"projected on the xz plane, fall in each of {ROSE_BINS} sectors (n and -n both "
-                          f"counted), at the end of cycle {state.cycle}; vertical share of the normal force "
-                          f"{vertical_force_share(normals, force):.3f} (1/3 isotropic)."))
-    return out
-
-
-def loop_cycles(last: int) -> list[int]:
-    """The cycles whose q-eps_a loop is drawn: the first, one in the middle (on a log scale) and the last."""
-    return sorted({1, max(1, round(math.sqrt(last))), last})
-
-
-def cyclic_figures(run: RunFolder, metrics: dict, out_dir: Path) -> list[dict]:
-    """The q-eps_a loops, M_r and D per cycle, and the plastic strain against log N with its class."""
-    rows, name = metrics["cycles"], metrics["run"]["name"]
-    frequency = run.spec.loading.frequency_hz
-    with_loops = [r["cycle"] for r in rows if r.get("resilient_modulus_mpa") is not None]
-    shown = loop_cycles(max(with_loops))
-    loops = {k: cyclic.loop(run.history, k, frequency, reference(rows[0])) for k in shown}
-    out = [_entry(loop_figure(loops, out_dir / "loops.png", name), out_dir, "Stress-strain loops",
-                  "Deviator stress q = σ1 − σ3 (the deck's platen and panel sensors) against the axial strain "
-                  "(relative to N = 0, from the platen positions in history.txt) through load cycles "
-                  f"{', '.join(map(str, shown))}: every history sample of the cycle, in time order. The loop's "
-                  "area is the energy dissipated per unit volume; its slope the resilient modulus.")]
-    out.append(_entry(moduli_figure(rows, out_dir / "resilient_modulus.png", name), out_dir,
-                      "Resilient modulus and damping ratio per cycle",
-                      "Resilient modulus M_r = (q_max − q_min) / resilient axial strain and damping ratio D = "
-                      "W_d / (4π W_s) (loop area over 4π times the energy stored at the single amplitudes, the "
-                      "cycle's net strain drift removed first) of every cycle, from the history "
-                      "(post.cyclic.cycle_table); hollow markers: cycles without full dumps."))
-    shakedown = metrics.get("accumulation", {}).get("shakedown")
-    out.append(_entry(log_strain_figure(rows, shakedown, out_dir / "plastic_strain_log.png", name), out_dir,
-                      "Plastic strain against log N", _class_caption(metrics.get("accumulation", {}))))
-    return out
-
-
-def _class_caption(accumulation: dict) -> str:
-    text = ("Cumulative plastic axial strain of every cycle against the number of load cycles on a log axis "
-            "(linear growth here is the logarithmic accumulation law). ")
-    found = accumulation.get("shakedown")
-    if found is None:
-        return text + f"No response class: {accumulation.get('reason', 'no cycles')}."
-    certainty = "" if found["certain"] else ", not certain: the interval spans more than one range"
-    return text + (f"Response from cycle {found['first_cycle']:g} on: range {found['range']} ({found['response']}; "
-                   f"Werkmeister, Dawson & Wellner 2001), from the slope s = {found['slope']:.2f} of the "
-                   f"increment rate dε/dN ~ N^s ({100 * found['level']:.0f} % interval {found['slope_low']:.2f} "
-                   f"to {found['slope_high']:.2f}{certainty}); s < −1 shakedown, −1 ≤ s ≤ 0 creep, s > 0 collapse.")
-
-
-def loop_figure(loops: dict, path: Path, name: str) -> Path:
-    """q (kPa) against eps_a (%) of a few cycles, one line each."""
-    fig, ax = plt.subplots(figsize=(6.5, 5))
-    for k, frame in loops.items():
-        if len(frame):
-            # closed: the last sample joined to the first, as the loop area is measured
-            x, y = np.r_[frame["axial_strain"], frame["axial_strain"][:1]], np.r_[frame["q_kpa"], frame["q_kpa"][:1]]
-            ax.plot(100 * x, y, "-", lw=1.3, label=f"N = {k}")
-    ax.set_xlabel("Axial strain εa (%)")
-    ax.set_ylabel("Deviator stress q (kPa)")
-    ax.set_title(f"{name}: q-εa loops")
-    ax.grid(alpha=0.3)
-    ax.legend(frameon=False)
-    fig.tight_layout()
-    return plots.save(fig, path)
-
-
-def _series(rows: list[dict], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    kept = [r for r in rows if r["cycle"] >= 1 and r.get(key) is not None]
-    return (np.array([r["cycle"] for r in kept], dtype=float), np.array([r[key] for r in kept], dtype=float),
-            np.array([bool(r.get("snapshot")) for r in kept]))
-
-
-def _log_axis(ax, n) -> None:
-    if len(n) and n.max() >= 20:      # a few cycles read better on a linear axis
-        ax.set_xscale("log")
-
-
-def moduli_figure(rows: list[dict], path: Path, name: str) -> Path:
-    """M_r (MPa) and D (%) per cycle, two panels; filled markers at the snapshot cycles."""
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True)
-    for ax, key, scale, label, color in ((top, "resilient_modulus_mpa", 1.0, "Resilient modulus M_r (MPa)",
-                                          "tab:blue"),
-                                         (bottom, "damping_ratio", 100.0, "Damping ratio D (%)", "tab:red")):
-        n, value, snap = _series(rows, key)
-        ax.plot(n, scale * value, "-", color=color, lw=1)
-        ax.plot(n[snap], scale * value[snap], "o", color=color, ms=4)
-        ax.plot(n[~snap], scale * value[~snap], "o", mfc="none", color=color, ms=3)
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3)
-        _log_axis(ax, n)
-    top.set_title(f"{name}: resilient modulus and damping ratio per cycle")
-    bottom.set_xlabel("Number of load cycles N")
-    fig.tight_layout()
-    return plots.save(fig, path)
-
-
-def log_strain_figure(rows: list[dict], shakedown: dict | None, path: Path, name: str) -> Path:
-    """Plastic axial strain (%) against N on a log axis, titled with the response class."""
-    n, value, snap = _series(rows, "plastic_axial_strain")
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    ax.plot(n, 100 * value, "-", color="tab:blue", lw=1.2)
-    ax.plot(n[snap], 100 * value[snap], "o", color="tab:blue", ms=4)
-    ax.set_xscale("log")
-    ax.axhline(0, color="0.5", lw=0.8)
-    ax.set_xlabel("Number of load cycles N (log)")
-    ax.set_ylabel("Cumulative plastic strain εp (%)")
-    verdict = ("no response class" if shakedown is None else
-               f"range {shakedown['range']}: {shakedown['response']}{'' if shakedown['certain'] else ' (uncertain)'}")
-    ax.set_title(f"{name}: {verdict}")
-    ax.grid(alpha=0.3, which="both")
-    fig.tight_layout()
-    return plots.save(fig, path)
-
-
-def strain_per_cycle(rows: list[dict], path: Path, name: str) -> Path:
-    """Plastic and resilient axial strain (%) against the cycle number, two panels.
-
-    Unlike :func:`post.plots.cumulative_strain` the strain axis is not cut
-    at zero, since a specimen may end a cycle taller than it started.
-    """
-    n = np.array([r["cycle"] for r in rows])
-    plastic = np.array([np.nan if r.get("plastic_axial_strain") is None else r["plastic_axial_strain"] for r in rows])
-    resilient = np.array([np.nan if r.get("resilient_axial_strain") is None else r["resilient_axial_strain"]
-                          for r in rows])
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 6), sharex=True)
-    top.plot(n, 100 * plastic, "o-", color="tab:blue", ms=4, lw=1.5, label=name)
-    top.axhline(0, color="0.5", lw=0.8)
-    top.set_ylabel("Cumulative plastic strain εp (%)")
-    top.set_title(f"{name}: axial strain per load cycle")
-    top.legend(frameon=False)
-    bottom.plot(n, 100 * resilient, "s-", color="tab:green", ms=4, lw=1.5)
-    bottom.set_ylabel("Resilient strain εr (%)")
-    bottom.set_xlabel("Number of load cycles N")
-    bottom.xaxis.get_major_locator().set_params(integer=True)
-    for ax in (top, bottom):
-        ax.grid(alpha=0.3)
-        ax.set_xlim(left=0)
-    fig.tight_layout()
-    return plots.save(fig, path)
-
-
-def stress_history(history: pd.DataFrame, series: pd.DataFrame, rows: list[dict], path: Path, title: str) -> Path:
-    """Two panels against the load clock: wall stresses with targets (kPa), and axial strain (%)."""
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
-    t = history["time_s"].to_numpy()
-    top.plot(t, history["sig_axial_pa"] / 1e3, color="tab:blue", lw=1.4, label="axial σ1 (top platen)")
-    top.plot(t, history["sig1_target_pa"] / 1e3, color="tab:blue", lw=1, ls="--", label="axial target")
-    top.plot(t, history["sig_lateral_pa"] / 1e3, color="tab:red", lw=1.4, label="lateral σ3 (panels)")
-    top.plot(t, history["sig3_target_pa"] / 1e3, color="tab:red", lw=1, ls="--", label="lateral target")
-    top.set_ylabel("Stress (kPa)")
-    top.legend(frameon=False, ncol=2, fontsize=8, loc="upper right")
-    top.grid(alpha=0.3)
-    top.set_title(title)
-    bottom.plot(series["time_s"], 100 * series["axial_strain"], color="k", lw=1.2, label="axial strain")
-    plastic = [(r["time_s"], r["plastic_axial_strain"]) for r in rows
-               if r.get("plastic_axial_strain") is not None and r["cycle"] > 0]
-    if plastic:
-        # The plastic strain is read at the cycle's stress minimum; mark it at the cycle's end.
-        when, value = np.array(plastic).T
-        bottom.plot(when, 100 * value, "o", color="tab:orange", ms=5, label="plastic strain (cycle end)")
-    bottom.set_xlabel("Load time t (s, from the start of cycle 1)")
-    bottom.set_ylabel("Axial strain εa (%)")
-    bottom.grid(alpha=0.3)
-    bottom.legend(frameon=False, fontsize=8, loc="upper left")
-    fig.tight_layout()
-    return plots.save(fig, path)
-
-
-def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:
-    """Particles (with displacement since cycle 0) and contact lines of the first and last cycle as VTU."""
-    first, last = analysis.first, analysis.last
-    if first is None:
-        return []
-    out_dir.mkdir(parents=True, exist_ok=True)
-    root = out_dir.parent
-    files = []
-    for state in (first, last) if last.cycle != first.cycle else (first,):
-        moved = displacements(first.particles, state.particles, state.period)
-        path = vtk.write_particles(state.particles, out_dir / f"particles_c{state.cycle}.vtu", displacement=moved)
-        files.append(_entry(path, root, f"Particles, N = {state.cycle}",
-                            f"{len(state.particles)} particles at the end of cycle {state.cycle}: radius, type, "
-                            "velocity, force, displacement since cycle 0 (Point Gaussian, scale by radius)."))
-        path = vtk.write_contacts(state.contacts, out_dir / f"contacts_c{state.cycle}.vtu")
-        files.append(_entry(path, root, f"Contacts, N = {state.cycle}",
-                            f"{len(state.contacts)} particle-particle contacts as lines between centres, cell "
-                            "data force = normal force magnitude (N)."))
-    return files
-
-
-def read_figures(run_dir) -> dict | None:
-    """``report/figures.json`` of a post-processed folder, or None."""
-    path = Path(run_dir) / REPORT_DIR / FIGURES_FILE
-    return runfolder.read_json(path) if path.exists() else None

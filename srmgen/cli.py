@@ -395,7 +395,7 @@ def _number(value, spec: str) -> str:
 
 
 def cmd_post(args) -> int:
-    from post.rundir import post_process
+    from post.pictures import post_process
 
     result = post_process(args.run_dir)
     if args.json:

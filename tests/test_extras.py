@@ -20,7 +20,7 @@ def test_post_processing_a_dump_imports_no_heavy_module(tmp_path):
     code = f"""
 import json, sys
 import srmgen.cli, srmgen.sweep, srmgen.shapes, srmgen.generate, srmgen.run
-import post.readers, post.rundir, post.report, post.metrics, post.compare, post.vtk
+import post.readers, post.rundir, post.pictures, post.report, post.metrics, post.compare, post.vtk
 srmgen.cli.main(["metrics", "--dump", {str(REPO / "runs/reference/smoke/dumps/particles_c2.txt")!r}, "--json"])
 srmgen.cli.main(["generate", {str(REPO / "decks/smoke.toml")!r}, "--out", "g"])
 print(json.dumps(sorted({{m.split(".")[0] for m in sys.modules}} & set({HEAVY!r}))))

@@ -7,7 +7,7 @@ import shutil
 import pytest
 
 import srmgen
-from post.rundir import post_process
+from post.pictures import post_process
 from srmgen import runfolder
 from srmgen.errors import InputError
 

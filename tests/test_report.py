@@ -17,7 +17,7 @@ import pytest
 from PIL import Image
 
 from post.report import write_report
-from post.rundir import post_process
+from post.pictures import post_process
 from srmgen import runfolder
 from srmgen.assess import assess_run
 from srmgen.errors import InputError

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from post import cyclic
+from post.pictures import post_process
 from post.report import write_report
-from post.rundir import accumulation_class, post_process, reference
+from post.rundir import accumulation_class, reference
 from srmgen.runfolder import RunFolder
 
 #: Dump quantities: present in a snapshot row, absent from the others.

@@ -109,18 +109,22 @@ def porosity_maps(run: RunFolder, first: CycleState, last: CycleState, areas_m2:
                                                     state.origin)))
     low = min(float(np.nanmin(m[3])) for m in maps)
     high = max(float(np.nanmax(m[3])) for m in maps)
-    scaled = (f"the study's 9 mm scaled to {PROBE_RADIUS_FRACTION:g} of the {1e3 * run.specimen_radius_m:g} mm "
-              "specimen radius" if radius < STUDY_PROBE_RADIUS_M else "as in the study")
     out = []
     for state, h, v, porosity in maps:
         path = plots.porosity_map(h, v, porosity, out_dir / f"porosity_c{state.cycle}.png", probe_radius_m=radius,
                                   title=f"Porosity, section y = 0, N = {state.cycle}", vmin=low, vmax=high)
         out.append(_entry(path, out_dir, f"Porosity map, N = {state.cycle}",
-                          f"Porosity in {len(porosity)} measurement spheres of radius {1e3 * radius:.2g} mm "
-                          f"({scaled}) centred on the vertical xz section through the axis, at the end of cycle "
-                          f"{state.cycle}; mean {np.mean(porosity):.3f}, range {porosity.min():.3f} to "
-                          f"{porosity.max():.3f}. Same colour scale on every map."))
+                          _porosity_caption(porosity, radius, run.specimen_radius_m, state.cycle)))
     return out
+
+
+def _porosity_caption(porosity: np.ndarray, probe_radius_m: float, specimen_radius_m: float, cycle: int) -> str:
+    scaled = (f"the study's 9 mm scaled to {PROBE_RADIUS_FRACTION:g} of the {1e3 * specimen_radius_m:g} mm "
+              "specimen radius" if probe_radius_m < STUDY_PROBE_RADIUS_M else "as in the study")
+    return (f"Porosity in {len(porosity)} measurement spheres of radius {1e3 * probe_radius_m:.2g} mm ({scaled}) "
+            f"centred on the vertical xz section through the axis, at the end of cycle {cycle}; mean "
+            f"{np.mean(porosity):.3f}, range {porosity.min():.3f} to {porosity.max():.3f}. Same colour scale on "
+            "every map.")
 
 
 def _with_radius(moved: pd.DataFrame, particles: pd.DataFrame) -> pd.DataFrame:
@@ -163,11 +167,14 @@ def contact_roses(first: CycleState, last: CycleState, out_dir: Path) -> list[di
         path = plots.contact_rose(edges, mean, out_dir / f"rose_c{state.cycle}.png",
                                   title=f"Mean normal contact force, N = {state.cycle}")
         out.append(_entry(path, out_dir, f"Contact-force rose, N = {state.cycle}",
-                          f"Mean normal force of the {len(force)} particle-particle contacts whose normals, "
-                          f"projected on the xz plane, fall in each of {ROSE_BINS} sectors (n and -n both "
-                          f"counted), at the end of cycle {state.cycle}; vertical share of the normal force "
-                          f"{vertical_force_share(normals, force):.3f} (1/3 isotropic)."))
+                          _rose_caption(len(force), state.cycle, vertical_force_share(normals, force))))
     return out
+
+
+def _rose_caption(contacts: int, cycle: int, vertical_share: float) -> str:
+    return (f"Mean normal force of the {contacts} particle-particle contacts whose normals, projected on the xz "
+            f"plane, fall in each of {ROSE_BINS} sectors (n and -n both counted), at the end of cycle {cycle}; "
+            f"vertical share of the normal force {vertical_share:.3f} (1/3 isotropic).")
 
 
 def loop_cycles(last: int) -> list[int]:

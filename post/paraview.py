@@ -3,12 +3,12 @@
 For each cycle with dumps, three VTK XML files (``.vtu``, written with
 meshio through :mod:`post.vtk`):
 
-* ``particles_cNNN.vtu``: the particles, with ``phase`` (an index into
+* ``particles_cN.vtu``: the particles, with ``phase`` (an index into
   :data:`PHASE_LABELS`: stone, lumpy soil, soil), ``type``, radius,
   velocity, force and the displacement since cycle 0;
-* ``contacts_cNNN.vtu``: the particle-particle contacts as lines, cell data
+* ``contacts_cN.vtu``: the particle-particle contacts as lines, cell data
   ``force`` (normal force magnitude, N);
-* ``walls_cNNN.vtu``: the cell's wall meshes at that step, cell data
+* ``walls_cN.vtu``: the cell's wall meshes at that step, cell data
   ``panel`` (an index into the ``walls.pvd`` legend) and
   ``normal_stress_pa``, the stress the deck measured on that wall
   (history.txt, interpolated to the dump's step).
@@ -160,12 +160,12 @@ def write_series(run: RunFolder, out_dir) -> list[Path]:
         time_s = float(load_times(run, [snapshot.timestep])[0])
         period = snapshot.period if snapshot.periodic.any() else None
         paths = {
-            "particles": vtk.write_particles(particles, out_dir / f"particles_c{cycle:03d}.vtu",
+            "particles": vtk.write_particles(particles, out_dir / f"particles_c{cycle}.vtu",
                                              displacement=displacements(first, particles, period),
                                              phase_of_type=phases),
             "contacts": vtk.write_contacts(contact_table(last_snapshot(files["contacts"])),
-                                           out_dir / f"contacts_c{cycle:03d}.vtu", period),
-            "walls": _write_walls(run, walls, files["mesh"], snapshot.timestep, out_dir / f"walls_c{cycle:03d}.vtu"),
+                                           out_dir / f"contacts_c{cycle}.vtu", period),
+            "walls": _write_walls(run, walls, files["mesh"], snapshot.timestep, out_dir / f"walls_c{cycle}.vtu"),
         }
         for kind, path in paths.items():
             series[kind].append((time_s, path))

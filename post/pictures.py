@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from post import cyclic, plots, vtk
+from post import cyclic, paraview, plots
 from post.fabric import contact_normals, displacements, normal_force_magnitude, orientation_rose, vertical_force_share
 from post.macro import local_porosity, section_grid
 from post.plots import plt
@@ -50,7 +50,7 @@ def post_process(run_dir) -> dict:
     # staged: a full disk half way through the pictures leaves the old report/ as it was
     with runfolder.replacing_dir(run.path / REPORT_DIR) as out_dir:
         figures = pictures(run, analysis, out_dir)
-        files = vtk_files(analysis, out_dir / VTK_DIR)
+        files = vtk_files(run, analysis, out_dir / VTK_DIR)
         listing = {"figures": figures, "vtk": files}
         runfolder.write_json_atomic(out_dir / FIGURES_FILE, listing)
         runfolder.write_json_atomic(metrics_path, metrics)
@@ -338,22 +338,28 @@ def stress_history(history: pd.DataFrame, series: pd.DataFrame, rows: list[dict]
     return plots.save(fig, path)
 
 
-def vtk_files(analysis: Analysis, out_dir: Path) -> list[dict]:
-    """Particles (with displacement since cycle 0) and contact lines of the first and last cycle as VTU."""
+def vtk_files(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
+    """The ParaView files of every dumped cycle (:func:`post.paraview.write_series`), listed as the three
+    ``.pvd`` collections and the first and last cycle's particles and contacts."""
     first, last = analysis.first, analysis.last
-    if first is None:
+    if first is None or run.history is None:
         return []
-    out_dir.mkdir(parents=True, exist_ok=True)
     root = out_dir.parent
-    files = []
+    written = {path.name: path for path in paraview.write_series(run, out_dir)}
+    files = [_entry(written[f"{kind}.pvd"], root, f"{kind.capitalize()}, every dumped cycle (ParaView)", caption)
+             for kind, caption in (
+                 ("particles", f"{len(run.dumps)} dumped cycles on the load clock (s): phase (0 stone, 1 lumpy soil, "
+                               "2 soil), type, radius, velocity, force, displacement since cycle 0 (Point Gaussian, "
+                               "scale by radius; colour phase as categories)."),
+                 ("contacts", "Particle-particle contacts as lines between centres, cell data force = normal force "
+                              "magnitude (N)."),
+                 ("walls", "The cell's platens and panels as meshes: panel code (see the .pvd's legend) and the "
+                           "normal stress the deck measured on each (Pa)."))]
     for state in (first, last) if last.cycle != first.cycle else (first,):
-        moved = displacements(first.particles, state.particles, state.period)
-        path = vtk.write_particles(state.particles, out_dir / f"particles_c{state.cycle}.vtu", displacement=moved)
-        files.append(_entry(path, root, f"Particles, N = {state.cycle}",
-                            f"{len(state.particles)} particles at the end of cycle {state.cycle}: radius, type, "
+        files.append(_entry(written[f"particles_c{state.cycle}.vtu"], root, f"Particles, N = {state.cycle}",
+                            f"{len(state.particles)} particles at the end of cycle {state.cycle}: phase, radius, type, "
                             "velocity, force, displacement since cycle 0 (Point Gaussian, scale by radius)."))
-        path = vtk.write_contacts(state.contacts, out_dir / f"contacts_c{state.cycle}.vtu")
-        files.append(_entry(path, root, f"Contacts, N = {state.cycle}",
+        files.append(_entry(written[f"contacts_c{state.cycle}.vtu"], root, f"Contacts, N = {state.cycle}",
                             f"{len(state.contacts)} particle-particle contacts as lines between centres, cell "
                             "data force = normal force magnitude (N)."))
     return files

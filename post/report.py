@@ -16,7 +16,7 @@ import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
-from post import strength
+from post import strength, trust
 from post.pictures import post_process, read_figures
 from srmgen.runfolder import METRICS_FILE, REPORT_DIR, RunFolder
 
@@ -32,6 +32,7 @@ th { background: #f2f2f2; } td.text, th.text { text-align: left; }
 .complete { background: #e7f5e9; border: 1px solid #3c8d40; color: #1e5a22; }
 .failed { background: #fdeaea; border: 2px solid #c62828; color: #b71c1c; font-weight: bold; }
 .failed-note { color: #b71c1c; }
+.trust { border: 2px solid #e65100; background: #fff3e0; padding: 0.5em 1em; margin: 0.5em 0; }
 figure { display: inline-block; vertical-align: top; width: 30em; margin: 0.6em 1em 0.6em 0; }
 figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.88em; color: #444; }
@@ -107,6 +108,7 @@ def render(run: RunFolder, metrics: dict, figures: dict, out_dir: Path) -> str:
              f"<style>{_STYLE}</style></head><body>",
              f"<h1>{title}</h1><p>Run folder <code>{html.escape(str(run.path))}</code></p>",
              status_block(run),
+             trust_block(trust.concerns(run, metrics)),
              case_section(run),
              run_section(run, facts),
              summary_section(metrics, failed),
@@ -128,6 +130,15 @@ def status_block(run: RunFolder) -> str:
     return (f'<div class="status failed">FAILED: {html.escape(reason)}<br>'
             "The numbers and pictures below describe what the failed run left behind; "
             "they are not a test result.</div>")
+
+
+def trust_block(concerns: list) -> str:
+    """The reasons not to read the run as a laboratory specimen (post.trust), first thing under the status."""
+    if not concerns:
+        return ""
+    items = "".join(f"<li><b>{html.escape(c.key.replace('_', ' '))}</b>: {html.escape(c.text)}</li>" for c in concerns)
+    return (f'<div class="trust"><b>Read with care</b> ({len(concerns)} of the checks in post.trust failed):'
+            f"<ul>{items}</ul></div>")
 
 
 def _table(rows) -> str:

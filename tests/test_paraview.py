@@ -30,7 +30,7 @@ def test_each_collection_holds_every_dumped_cycle_at_its_physical_time(series):
         np.testing.assert_allclose(reader.time_values, np.array(dumped) / run.spec.loading.frequency_hz,
                                    atol=3 * dt)
         files_named = [d.get("file") for d in ET.parse(out / f"{kind}.pvd").getroot().iter("DataSet")]
-        assert files_named == [f"{kind}_c{k:03d}.vtu" for k in dumped]
+        assert files_named == [f"{kind}_c{k}.vtu" for k in dumped]
     assert len(files) == 3 + 3 * len(dumped)
 
 

@@ -222,3 +222,17 @@ def test_only_finished_run_folders_are_accepted(tmp_path):
         write_report(tmp_path)
     with pytest.raises(InputError, match="not a directory"):
         post_process(tmp_path / "absent")
+
+
+@pytest.mark.liggghts
+def test_the_first_screen_says_why_the_smoke_run_is_not_a_lab_specimen(smoke_run, posted, report_html):
+    import html as html_module
+
+    from post import trust
+    from srmgen.runfolder import RunFolder
+
+    found = trust.concerns(RunFolder.open(smoke_run), posted["metrics"])
+    # 400 particles and a resilient modulus of a few MPa: the smoke case is a smoke test, not a specimen
+    assert {"particles", "resilient_modulus"} <= {c.key for c in found}
+    assert report_html.index('class="trust"') < report_html.index("<h2>")
+    assert all(html_module.escape(c.text) in report_html for c in found)

@@ -182,13 +182,14 @@ def propose(samples, measured, misfit, lo: float, hi: float, log: bool, rtol: fl
 def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, work_dir=None, np: int = 1,
               workers: int | None = None, replicates: int = diagnose.DEFAULT_REPLICATES,
               max_runs: int = DEFAULT_MAX_RUNS, rtol: float = 0.05, out=None, series=None,
-              quantities=None, initial: float | None = None) -> Calibration:
+              quantities=None, initial: float | None = None, progress: str | None = "calibrate") -> Calibration:
     """Fit ``parameter`` of ``effect`` (default: its first) and write the calibrated case.
 
     The baseline replicates and the design runs are the ones
     :func:`srmgen.diagnose.diagnose` makes, so after a diagnosis in the same
     ``work_dir`` they are reused. ``initial``: a value to run first as well
-    (the diagnosis' most likely one), within the search bounds.
+    (the diagnosis' most likely one), within the search bounds. ``progress``:
+    prefix of a line on stderr as each run ends (None: silent).
     """
     spec = diagnose.load_case(case_path)
     [effect] = diagnose.check_candidates(spec, [effect], field="--effect")
@@ -213,7 +214,7 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
     if initial is not None and lo <= initial <= hi and not any(abs(initial - v) <= rtol * abs(v) for v in values):
         values.append(initial)
     first = [diagnose.effect_variant(spec, effect, parameter, v) for v in values]
-    runs = run_all(spec, base + first, work, np=np, workers=workers)
+    runs = run_all(spec, base + first, work, np=np, workers=workers, progress=progress)
     if not runs[base[0].label].ok:
         raise RuntimeError(f"the baseline run failed: {runs[base[0].label].reason}")
     evidence = diagnose.gather(chosen, runs, base, quantities)
@@ -237,7 +238,7 @@ def calibrate(meas_csv, case_path, effect: str, parameter: str | None = None, wo
         if value is None:
             break
         variant = diagnose.effect_variant(spec, effect, parameter, value)
-        outcome = run_all(spec, [variant], work, np=np, workers=1)[variant.label]
+        outcome = run_all(spec, [variant], work, np=np, workers=1, progress=progress)[variant.label]
         samples.append(sample(value, variant.label, outcome))
         spent += 1
 

@@ -290,7 +290,8 @@ def check_request(table: pd.DataFrame, spec: CaseSpec, replicates: int, signatur
 
 def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLICATES, work_dir=None,
              np: int = 1, workers: int | None = None, series=None, quantities=None,
-             signature_seeds: int = SIGNATURE_SEEDS, pairs: bool = True) -> Diagnosis:
+             signature_seeds: int = SIGNATURE_SEEDS, pairs: bool = True, progress: str | None = "diagnose"
+             ) -> Diagnosis:
     """Run the baseline replicates and the candidates, and weigh the models.
 
     Parameters
@@ -313,6 +314,8 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
         Specimens each candidate's signature is measured on.
     pairs : bool
         Weigh pairs of effects acting together too.
+    progress : str or None
+        Prefix of a line on stderr as each run ends (runs done / to run, ETA); None: silent.
     """
     table = measurements.load(meas_csv)
     spec = load_case(case_path)
@@ -324,7 +327,7 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
     seeds = [v.seed for v in base[:signature_seeds]]
     designs = {name: candidate_variants(spec, name, seeds) for name in names}
     variants = base + [v for vs in designs.values() for v in vs]
-    runs = run_all(spec, variants, work_dir or work_dir_for(spec), np=np, workers=workers)
+    runs = run_all(spec, variants, work_dir or work_dir_for(spec), np=np, workers=workers, progress=progress)
     first = runs[base[0].label]
     if not first.ok:
         raise RuntimeError(f"the baseline run failed: {first.reason} ({first.run_dir})")

@@ -42,6 +42,7 @@ from . import runfolder
 from .deck import deck_text
 from .errors import InputError
 from .extras import require
+from .progress import Tally
 from .resolve import resolve
 from .run import default_workers, run_in_child
 from .spec import CaseSpec, parse_spec, to_input_dict
@@ -239,8 +240,8 @@ def _outcome(variant: Variant, case_file: Path, run_dir: Path, error: str = "") 
     return Outcome(variant, case_file, run_dir, status, state.get("reason", ""))
 
 
-def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers: int | None = None
-            ) -> dict[str, Outcome]:
+def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers: int | None = None,
+            progress: str | None = None) -> dict[str, Outcome]:
     """Run every variant not run before; returns {label: Outcome} in the given order.
 
     Parameters
@@ -255,6 +256,9 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
         MPI ranks per run.
     workers : int, optional
         Runs at a time; default ``cpu_count // np``.
+    progress : str, optional
+        A command name: then a line on stderr as each run ends (runs done / to run, elapsed, ETA,
+        :class:`srmgen.progress.Tally`); runs reused from an earlier call are not counted.
     """
     variants = list(variants)
     labels = [v.label for v in variants]
@@ -282,7 +286,16 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
     todo = [Job(v.label, c, d, np) for v, c, d in planned if not d.exists()]
     errors = {}
     if todo:
+        tally = Tally(len(todo), "run", prefix=progress or "", show=progress is not None)
+
+        def report(result, _done, _total):
+            job, error = result
+            made = (job.run_dir / runfolder.STATUS_FILE).is_file()
+            tally.finished(f"{job.label}: {runfolder.status(job.run_dir)['status'] if made else 'not made'}"
+                           + (f", {error}" if error else ""))
+
         with local_executor(min(len(todo), workers or default_workers(np))) as run_jobs:
-            for job, error in zip(todo, run_jobs(run_job, todo, lambda job, reason: reason, lambda *_: None)):
+            for job, (_, error) in zip(todo, run_jobs(lambda job: (job, run_job(job)), todo,
+                                                      lambda job, reason: (job, reason), report)):
                 errors[job.run_dir] = error
     return {v.label: _outcome(v, c, d, errors.get(d, "")) for v, c, d in planned}

@@ -74,7 +74,8 @@ def run_seeds(case, n: int, out=None, np: int = 1, workers: int | None = None,
                              "a new or empty folder, or a seed set of the same case to continue")
     liggghts.check_ranks(np, False)
     liggghts.find_launcher(np)                  # no parent folder for a machine without LIGGGHTS
-    outcomes = run_all(spec, [Variant(f"seed{s}", s) for s in seeds], parent, np=np, workers=workers)
+    outcomes = run_all(spec, [Variant(f"seed{s}", s) for s in seeds], parent, np=np, workers=workers,
+                       progress="run --seeds")
     found = SeedSet(parent, spec.name, tuple(Replicate(o.variant.seed, o.run_dir, o.status, o.reason)
                                              for o in outcomes.values()))
     runfolder.write_json_atomic(parent / SEEDSET_FILE, found.to_json())

@@ -686,7 +686,8 @@ def build_parser() -> Parser:
                  "srmgen run decks/smoke.toml --np 1", cmd_run)
     p.add_argument("target", help="case spec (.toml) or run folder")
     p.add_argument("--np", type=int, default=None,
-                   help="MPI ranks (default: 2 for sphere-only specimens of 5000 particles or more, else 1, as the benchmarks found faster; on --resume, as before)")
+                   help="MPI ranks (default: 2 for sphere-only specimens of 5000 particles or more, else 1, as the "
+                        "benchmarks found faster; on --resume, as before)")
     p.add_argument("--resume", action="store_true", help="continue a killed or crashed run from its last restart")
     p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
     p.add_argument("--oversubscribe", action="store_true", help="allow more ranks than cores")

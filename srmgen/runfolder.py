@@ -508,8 +508,8 @@ class SeedSet:
         path = Path(path)
         data = read_json(path / SEEDSET_FILE, _SEED_SET_FIELD) if (path / SEEDSET_FILE).is_file() else None
         try:
-            replicates = tuple(Replicate(int(r["seed"]), path / r["run_dir"], str(r["status"]), str(r.get("reason", "")))
-                               for r in data["replicates"])
+            replicates = tuple(Replicate(int(r["seed"]), path / r["run_dir"], str(r["status"]),
+                                         str(r.get("reason", ""))) for r in data["replicates"])
             return cls(path, str(data["case"]), replicates)
         except (TypeError, KeyError, ValueError):
             raise InputError(_SEED_SET_FIELD, f"{path / SEEDSET_FILE} is missing or not a seed set",

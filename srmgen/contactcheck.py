@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import walls
+from . import runfolder, walls
 from .deck import contact_context
 from .deckinputs import DeckInputs
 from .deckplan import timestep_choice
@@ -94,9 +94,9 @@ def render_contact_check(inputs: DeckInputs, probes: Sequence[ContactProbe], ste
 def write_contact_check(inputs: DeckInputs, probes: Sequence[ContactProbe], out_dir: str | Path,
                         steps: int = 40000) -> Path:
     out = Path(out_dir)
-    (out / "meshes").mkdir(parents=True, exist_ok=True)
+    (out / runfolder.MESHES_DIR).mkdir(parents=True, exist_ok=True)
     text, stl = render_contact_check(inputs, probes, steps)
-    (out / "meshes" / "floor.stl").write_text(stl, encoding="ascii")
+    (out / runfolder.MESHES_DIR / "floor.stl").write_text(stl, encoding="ascii")
     deck = out / "in.contact_check"
     deck.write_text(text, encoding="ascii")
     return deck

@@ -37,7 +37,7 @@ import math
 from pathlib import Path
 from typing import Callable
 
-from . import walls
+from . import runfolder, walls
 from .deckinputs import DeckInputs, ParticleClass
 from .deckplan import Plan, plan
 from .effects import HOOKS
@@ -196,7 +196,7 @@ def write_deck(inputs: DeckInputs, out_dir: str | Path) -> list[Path]:
     text, p = render(inputs)
     deck = out / DECK_NAME
     deck.write_text(text, encoding="ascii")
-    paths = [deck] + walls.write_cell(p.geometry, out / "meshes")
+    paths = [deck] + walls.write_cell(p.geometry, out / runfolder.MESHES_DIR)
     return paths + write_extra_files(inputs, out)
 
 

@@ -51,7 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import deck, deckplan, walls
+from . import deck, deckplan, runfolder, walls
 from .deckinputs import DeckInputs
 from .errors import InputError
 from .templating import environment
@@ -221,12 +221,12 @@ def write_deck(inputs: DeckInputs, out_dir: str | Path) -> list[Path]:
     check(inputs)
     out = Path(out_dir)
     text, p = render(inputs)
-    (out / "meshes").mkdir(parents=True, exist_ok=True)
+    (out / runfolder.MESHES_DIR).mkdir(parents=True, exist_ok=True)
     deck_path = out / deck.DECK_NAME
     deck_path.write_text(text, encoding="ascii")
     paths = [deck_path]
     for name, z, up in (("bottom", 0.0, True), ("top", p.base.geometry.top_z_m, False)):
-        path = out / "meshes" / f"{name}.stl"
+        path = out / runfolder.MESHES_DIR / f"{name}.stl"
         path.write_text(walls.stl_text(platen_mesh(p.width_m, z, up), name), encoding="ascii")
         paths.append(path)
     return paths + deck.write_extra_files(inputs, out)

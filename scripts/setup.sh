@@ -8,6 +8,11 @@ need_apt=()
 command -v liggghts >/dev/null 2>&1 || need_apt+=(liggghts)
 command -v mpirun >/dev/null 2>&1 || need_apt+=(openmpi-bin)
 python3 -c "import venv, ensurepip" >/dev/null 2>&1 || need_apt+=(python3 python3-venv python3-pip)
+# The tests open the report in a real headless browser (--browser, from scripts/test.sh).
+if [ "${1:-}" = "--browser" ]; then
+    command -v chromium >/dev/null 2>&1 || need_apt+=(chromium)
+    command -v chromedriver >/dev/null 2>&1 || need_apt+=(chromium-driver)
+fi
 # Off-screen rendering of stone templates (pyvista/VTK through EGL, no X server).
 for pkg in libegl1 libegl-mesa0 libgl1-mesa-dri; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "ok installed" || need_apt+=("$pkg")

@@ -3,7 +3,7 @@
 # --fast runs only the tests that do not start LIGGGHTS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-./scripts/setup.sh
+./scripts/setup.sh --browser
 if [ "${1:-}" = "--fast" ]; then
     # the developer's loop: everything that does not run LIGGGHTS (a few minutes)
     shift

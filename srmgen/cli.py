@@ -1,8 +1,11 @@
 """The ``srmgen`` command line: a thin layer over the library API.
 
-Each subcommand parses its arguments, calls one library function and
-prints either a short human-readable table or, with ``--json``, the same
-data as JSON. Bad input ends with one line naming the field and exit 2.
+Each subcommand is one unit: a :func:`command` registration (its name, summary
+and example) on its handler, with the function declaring its arguments just
+above. The handler calls one library function and hands the data, and its
+short human-readable table, to :func:`_emit`, which prints one or, with
+``--json`` (every command takes it), the other. Bad input ends with one line
+naming the field and exit 2.
 """
 from __future__ import annotations
 
@@ -13,7 +16,8 @@ import os
 import re
 import signal
 import sys
-from dataclasses import asdict
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
 
 from . import __version__, contact, gradation, porosity, roller
 from .errors import InputError
@@ -137,29 +141,88 @@ def _print_json(data) -> None:
     print(json.dumps(_strict(plain), indent=2, allow_nan=False))
 
 
-def _emit(data: dict, as_json: bool, lines: list[str]) -> None:
+def _emit(data, as_json: bool, lines: list[str]) -> None:
+    """Print a command's data: as JSON with ``--json``, else as its text ``lines``."""
     if as_json:
         _print_json(data)
     else:
         print("\n".join(lines))
 
 
+@dataclass(frozen=True)
+class Command:
+    """One subcommand: its line in ``srmgen --help``, its arguments and its handler.
+
+    Attributes
+    ----------
+    name : str
+        The word after ``srmgen`` (or after its group's word: ``shapes show``).
+    summary : str
+        One line, lower case and without a full stop: ``srmgen --help`` lists it, and the
+        command's own ``--help`` opens with it as a sentence.
+    example : str
+        A command line that runs it, shown in its ``--help``.
+    arguments : callable or None
+        ``arguments(parser)`` declares the command's arguments; ``--json`` is added after them.
+    run : callable or None
+        ``run(args)`` does the work and returns the exit status; None for a group.
+    subcommands : list of Command
+        A group's commands, in ``--help`` order (empty for a command that runs).
+    """
+
+    name: str
+    summary: str
+    example: str
+    arguments: Callable[[Parser], None] | None = None
+    run: Callable[[argparse.Namespace], int] | None = None
+    subcommands: list[Command] = field(default_factory=list)
+
+
+#: the top-level commands, in the order they are registered below: the order of ``srmgen --help``
+COMMANDS: list[Command] = []
+
+
+def command(name: str, summary: str, example: str, arguments: Callable[[Parser], None] | None = None,
+            group: list[Command] = COMMANDS):
+    """Register the decorated handler as a command of ``group`` (default: the top level); see :class:`Command`."""
+    def register(run):
+        group.append(Command(name, summary, example, arguments, run))
+        return run
+    return register
+
+
+def command_group(name: str, summary: str, example: str) -> list[Command]:
+    """Register a top-level command whose subcommands do the work; the list to register them in."""
+    COMMANDS.append(Command(name, summary, example))
+    return COMMANDS[-1].subcommands
+
+
+@command("doctor", "check LIGGGHTS, MPI and the styles the decks need", "srmgen doctor")
 def cmd_doctor(args) -> int:
     from . import doctor
 
     checks = doctor.run_checks()
-    if args.json:
-        _print_json([asdict(c) for c in checks])
-    else:
-        for c in checks:
-            print(f"[{'ok' if c.ok else 'MISSING'}] {c.name}: {c.found}")
-            if c.fix:
-                print(f"        fix: {c.fix}")
-        missing = [c for c in checks if not c.ok]
-        print("all checks passed" if not missing else f"{len(missing)} check(s) failed")
-    return 0 if all(c.ok for c in checks) else 1
+    missing = [c for c in checks if not c.ok]
+    lines = []
+    for c in checks:
+        lines.append(f"[{'ok' if c.ok else 'MISSING'}] {c.name}: {c.found}")
+        if c.fix:
+            lines.append(f"        fix: {c.fix}")
+    lines.append("all checks passed" if not missing else f"{len(missing)} check(s) failed")
+    _emit([asdict(c) for c in checks], args.json, lines)
+    return 0 if not missing else 1
 
 
+def _gradation_arguments(p) -> None:
+    p.add_argument("file", help="CSV (size_mm,percent_passing) or TOML sieve curve")
+    p.add_argument("--rock-content", type=float, metavar="P",
+                   help="rescale to this rock content, percent (default: the curve's own)")
+    p.add_argument("--max-size-mm", type=float, default=gradation.INSTRUMENT_MAX_MM,
+                   help="instrument maximum size for the equal-mass substitution, mm")
+
+
+@command("gradation", "descriptors and model fractions of a sieve curve",
+         "srmgen gradation decks/gradation_jinan.toml --rock-content 30", _gradation_arguments)
 def cmd_gradation(args) -> int:
     grad = gradation.load(args.file)
     original = gradation.descriptors(grad)
@@ -189,6 +252,20 @@ def cmd_gradation(args) -> int:
     return 0
 
 
+def _stress_arguments(p) -> None:
+    p.add_argument("--mode", choices=sorted(roller.MODES), help="the study's strong or weak setting (F0, f)")
+    p.add_argument("--force-kn", type=float, help="vibratory force amplitude F0, kN (default: from --mode)")
+    p.add_argument("--frequency-hz", type=float, help="vibration frequency, Hz (default: from --mode)")
+    defaults = roller.Roller(force_kn=1.0, frequency_hz=1.0)
+    p.add_argument("--drum-mass-kg", type=float, default=defaults.drum_mass_kg, help="drum mass, kg")
+    p.add_argument("--drum-width-m", type=float, default=defaults.drum_width_m, help="drum width, m")
+    p.add_argument("--contact-width-m", type=float, default=defaults.contact_width_m,
+                   help="drum-soil contact width, m")
+    p.add_argument("--k0", type=float, default=defaults.k0, help="lateral pressure coefficient K0")
+
+
+@command("stress", "roller setting to triaxial stresses (Formula 12)",
+         "srmgen stress --force-kn 410 --frequency-hz 29 --k0 0.4", _stress_arguments)
 def cmd_stress(args) -> int:
     # the drum and K0 apply to a mode as to an explicit force and frequency
     drum = {"drum_mass_kg": args.drum_mass_kg, "drum_width_m": args.drum_width_m,
@@ -212,6 +289,13 @@ def cmd_stress(args) -> int:
     return 0
 
 
+def _porosity_arguments(p) -> None:
+    p.add_argument("--n0", type=float, required=True, help="initial porosity, fraction (required)")
+    p.add_argument("--rock-content", type=float, required=True, metavar="P", help="rock content, percent (required)")
+
+
+@command("porosity", "stone/soil split of an initial porosity (Tables 5-7)",
+         "srmgen porosity --n0 0.25 --rock-content 30", _porosity_arguments)
 def cmd_porosity(args) -> int:
     result = porosity.split(args.n0, args.rock_content)
     data = {"b": result.b, "a": result.a, "n_stone": result.n_stone, "n_soil": result.n_soil,
@@ -224,6 +308,18 @@ def cmd_porosity(args) -> int:
     return 0
 
 
+def _contact_arguments(p) -> None:
+    p.add_argument("phase_1", choices=["soil", "stone"], help="phase of the first particle")
+    p.add_argument("phase_2", choices=["soil", "stone", "wall"], help="phase of the second particle, or a wall")
+    p.add_argument("--radius-1-mm", type=float, required=True, help="radius of the first particle, mm (required)")
+    p.add_argument("--radius-2-mm", type=float,
+                   help="radius of the second particle, mm (default: --radius-1-mm; not with a wall)")
+    p.add_argument("--density-kg-m3", type=float, default=2650.0, help="particle density, kg/m3")
+    p.add_argument("--damping-ratio", type=float, default=0.3, help="critical damping ratio of the contact")
+
+
+@command("contact", "Table 8 to hooke/stiffness kn, kt for given radii",
+         "srmgen contact soil stone --radius-1-mm 1 --radius-2-mm 6", _contact_arguments)
 def cmd_contact(args) -> int:
     kinds = [contact.AtomType(1, args.phase_1, args.radius_1_mm / 1e3, args.density_kg_m3)]
     if args.phase_2 == "wall" and args.radius_2_mm is not None:
@@ -241,6 +337,16 @@ def cmd_contact(args) -> int:
     return 0
 
 
+def _generate_arguments(p) -> None:
+    p.add_argument("case", help="case spec (.toml)")
+    p.add_argument("--out", help="run folder to create (default: runs/<name>-<time>)")
+    p.add_argument("--force", action="store_true",
+                   help="generate a case that asks more sigma1/sigma3 than its particle model carried "
+                        "(default: refused, exit 2)")
+
+
+@command("generate", "write a run folder (deck, meshes, manifest) from a case spec",
+         "srmgen generate decks/smoke.toml --out runs/smoke-1", _generate_arguments)
 def cmd_generate(args) -> int:
     from . import capacity, runfolder
     from .generate import generate
@@ -254,15 +360,30 @@ def cmd_generate(args) -> int:
     if not args.force:
         capacity.check_case(case, table)
     folder = generate(args.case, out=args.out)
-    if args.json:
-        _print_json({"run_dir": str(folder), **runfolder.read_json(folder / runfolder.MANIFEST_FILE)})
-    else:
-        print(folder)
+    _emit({"run_dir": str(folder), **runfolder.read_json(folder / runfolder.MANIFEST_FILE)}, args.json, [str(folder)])
     for line in capacity.describe(case, table):
         print(f"srmgen: {line}", file=sys.stderr)
     return 0
 
 
+def _run_arguments(p) -> None:
+    p.add_argument("target", help="case spec (.toml) or run folder")
+    p.add_argument("--np", type=int, default=None,
+                   help="MPI ranks (default: 2 for sphere-only specimens of 5000 particles or more, else 1, as the "
+                        "benchmarks found faster; on --resume, as before)")
+    p.add_argument("--resume", action="store_true", help="continue a killed or crashed run from its last restart")
+    p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
+    p.add_argument("--oversubscribe", action="store_true", help="allow more ranks than cores")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--seeds", type=int, default=None, metavar="N",
+                   help="run the case at N seeds (the case's, then diagnose's offsets), each its own run folder "
+                        "under the --out folder, with their mean and spread per cycle (seed_metrics.json); "
+                        "--np defaults to 1 then")
+    p.add_argument("--workers", type=int, default=None, help="with --seeds: runs at a time (default cores // np)")
+
+
+@command("run", "run a case or a generated run folder in LIGGGHTS", "srmgen run decks/smoke.toml --np 1",
+         _run_arguments)
 def cmd_run(args) -> int:
     from . import runfolder
     from .run import resume, run
@@ -277,14 +398,12 @@ def cmd_run(args) -> int:
         folder = run(args.target, np=args.np, show_progress=not args.quiet, out=args.out,
                      oversubscribe=args.oversubscribe)
     summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
-    if args.json:
-        _print_json({"run_dir": str(folder), **summary})
-    else:
-        print(f"{folder}: {summary['status']}" + (f" ({summary['failure']})" if summary.get("failure") else ""))
-        for key in ("particles", "achieved_porosity", "achieved_rock_content", "cycles_done", "sigma3_error_max",
-                    "axial_amplitude_error_max", "peak_stress_ratio", "wall_time_s", "particle_steps_per_s"):
-            if key in summary:
-                print(f"  {key}: {summary[key]}")
+    _emit({"run_dir": str(folder), **summary}, args.json, [
+        f"{folder}: {summary['status']}" + (f" ({summary['failure']})" if summary.get("failure") else ""),
+        *(f"  {key}: {summary[key]}" for key in (
+            "particles", "achieved_porosity", "achieved_rock_content", "cycles_done", "sigma3_error_max",
+            "axial_amplitude_error_max", "peak_stress_ratio", "wall_time_s", "particle_steps_per_s")
+          if key in summary)])
     if summary.get("signal"):
         return 128 + signal.Signals[summary["signal"]].value     # as a shell reports a signalled command
     return 0 if summary["status"] == "complete" else 1
@@ -299,17 +418,27 @@ def _run_seeds(args) -> int:
         raise InputError("--seeds", "given with --resume", "--seeds N for a case; run it again to continue a set")
     found = run_seeds(args.target, args.seeds, out=args.out, np=1 if args.np is None else args.np,
                       workers=args.workers)
-    if args.json:
-        _print_json({"seed_set": str(found.path), "seed_metrics": str(found.path / SEED_METRICS_FILE),
-                     **found.to_json()})
-    else:
-        print(f"{found.path}: {len(found.complete)}/{len(found.replicates)} seeds complete")
-        for r in found.replicates:
-            print(f"  seed {r.seed}: {r.status}" + (f" ({r.reason})" if r.reason else "") + f"  {r.run_dir}")
-        print(f"  mean and spread per cycle: {found.path / SEED_METRICS_FILE}")
+    _emit({"seed_set": str(found.path), "seed_metrics": str(found.path / SEED_METRICS_FILE), **found.to_json()},
+          args.json, [
+              f"{found.path}: {len(found.complete)}/{len(found.replicates)} seeds complete",
+              *(f"  seed {r.seed}: {r.status}" + (f" ({r.reason})" if r.reason else "") + f"  {r.run_dir}"
+                for r in found.replicates),
+              f"  mean and spread per cycle: {found.path / SEED_METRICS_FILE}"])
     return 0 if len(found.complete) == len(found.replicates) else 1
 
 
+def _sweep_arguments(p) -> None:
+    p.add_argument("campaign", metavar="CAMPAIGN.toml", help="campaign file (.toml): base case and grid")
+    p.add_argument("--executor", choices=["local", "dask"], default="local", help="where the cases run")
+    p.add_argument("--workers", type=int, default=None, help="cases at a time (default: cpu count // np)")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks per case")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running Dask scheduler, with --executor dask (default: a local cluster)")
+    p.add_argument("--out", help="campaign folder to create (default: campaigns/<name>-<time>)")
+
+
+@command("sweep", "run every case of a campaign (base case x grid of overrides) and tabulate",
+         "srmgen sweep decks/campaigns/smoke_frequency.toml --workers 2", _sweep_arguments)
 def cmd_sweep(args) -> int:
     from .sweep import describe, sweep
 
@@ -321,42 +450,58 @@ def cmd_sweep(args) -> int:
         print("srmgen: error: sweep interrupted; each running case stopped and marked its run failed",
               file=sys.stderr)
         return 130
-    if args.json:
-        _print_json({"campaign_dir": str(result.folder), "table_csv": str(result.table_csv),
-                     "table_json": str(result.table_json), "plot": str(result.plot), "cases": result.rows()})
-    else:
-        done = sum(case.status == "complete" for case in result.cases)
-        print(f"{result.folder}: {done}/{len(result.cases)} cases complete")
-        for case in result.cases:
-            if case.plastic_axial_strain is not None:
-                detail = f"  plastic strain {100 * case.plastic_axial_strain:.4g} %"
-            else:
-                detail = f" ({case.failure})" if case.failure else ""
-            print(f"  {case.name} ({describe(case.values)}): {case.status}{detail}")
-        print(f"  table {result.table_csv}, plot {result.plot}")
+    done = sum(case.status == "complete" for case in result.cases)
+    lines = [f"{result.folder}: {done}/{len(result.cases)} cases complete"]
+    for case in result.cases:
+        if case.plastic_axial_strain is not None:
+            detail = f"  plastic strain {100 * case.plastic_axial_strain:.4g} %"
+        else:
+            detail = f" ({case.failure})" if case.failure else ""
+        lines.append(f"  {case.name} ({describe(case.values)}): {case.status}{detail}")
+    lines.append(f"  table {result.table_csv}, plot {result.plot}")
+    _emit({"campaign_dir": str(result.folder), "table_csv": str(result.table_csv),
+           "table_json": str(result.table_json), "plot": str(result.plot), "cases": result.rows()}, args.json, lines)
     return 0 if result.ok else 1
 
 
+def _diff_arguments(p) -> None:
+    p.add_argument("a", help="a run folder")
+    p.add_argument("b", help="the run folder to compare it with")
+
+
+@command("diff", "inputs and metrics of two run folders side by side", "srmgen diff runs/smoke-a runs/smoke-b",
+         _diff_arguments)
 def cmd_diff(args) -> int:
     from .diff import diff
 
     result = diff(args.a, args.b)
-    if args.json:
-        _print_json({k: [{"key": d.key, "a": d.a, "b": d.b, "delta": d.delta} for d in v]
-                     for k, v in result.items()})
-        return EXIT_NO if result["outputs"] else 0
+    lines = []
     for section, title in (("inputs", "inputs (resolved spec)"), ("files", "input files (sha256)"),
                            ("outputs", "outputs (summary, metrics)")):
         rows = result[section]
-        print(f"{title}: {'identical' if not rows else f'{len(rows)} differ'}")
+        lines.append(f"{title}: {'identical' if not rows else f'{len(rows)} differ'}")
         for d in rows:
             delta = f"  (delta {d.delta:+.6g})" if d.delta is not None else ""
             a, b = (str(v)[:16] + "..." if section == "files" and v else v for v in (d.a, d.b))
-            print(f"  {d.key}: {a}  |  {b}{delta}")
+            lines.append(f"  {d.key}: {a}  |  {b}{delta}")
+    _emit({k: [{"key": d.key, "a": d.a, "b": d.b, "delta": d.delta} for d in v] for k, v in result.items()},
+          args.json, lines)
     # the answer a script wants is whether the runs came out the same; differing inputs are shown above
     return EXIT_NO if result["outputs"] else 0
 
 
+def _metrics_arguments(p) -> None:
+    p.add_argument("--dump", required=True, help="dump custom file (id x y z radius ...) (required)")
+    p.add_argument("--contacts", help="dump local file of compute pair/gran/local (default: contacts from overlaps)")
+    p.add_argument("--box", type=float, nargs=6, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"),
+                   help="a box cell for the porosity, in the dump's units (default: the run's cell when the dump is "
+                        "in an srmgen run folder, else the dump's box)")
+    p.add_argument("--cylinder", type=float, nargs=5, metavar=("XC", "YC", "RADIUS", "ZLO", "ZHI"),
+                   help="a vertical cylinder cell for the porosity instead of a box")
+
+
+@command("metrics", "porosity, coordination and fabric of the last snapshot of any dump",
+         "srmgen metrics --dump dump.particles --contacts dump.contacts --box 0 1 0 1 0 1", _metrics_arguments)
 def cmd_metrics(args) -> int:
     from pathlib import Path
 
@@ -394,28 +539,32 @@ def _number(value, spec: str) -> str:
     return "n/a" if value is None else format(value, spec)
 
 
+def _run_dir_argument(p) -> None:
+    p.add_argument("run_dir", help="a finished run folder")
+
+
+@command("post", "metrics.json, pictures and VTK files of a finished run folder", "srmgen post runs/smoke-1",
+         _run_dir_argument)
 def cmd_post(args) -> int:
     from post.pictures import post_process
 
     result = post_process(args.run_dir)
-    if args.json:
-        _print_json(result["metrics"])
-    else:
-        print(f"wrote {result['metrics_path']}")
-        for item in result["figures"] + result["vtk"]:
-            print(f"  report/{item['file']}: {item['title']}")
+    _emit(result["metrics"], args.json, [f"wrote {result['metrics_path']}", *(
+        f"  report/{item['file']}: {item['title']}" for item in result["figures"] + result["vtk"])])
     return 0
 
 
+@command("report", "one HTML page with the metrics and pictures of a run folder", "srmgen report runs/smoke-1",
+         _run_dir_argument)
 def cmd_report(args) -> int:
     from post.report import write_report
 
     report = write_report(args.run_dir)
-    if args.json:
-        _print_json({"run_dir": str(report.parent.parent), "report": str(report)})
-    else:
-        print(report)
+    _emit({"run_dir": str(report.parent.parent), "report": str(report)}, args.json, [str(report)])
     return 0
+
+
+SHAPES = command_group("shapes", "stone templates: show them, import scans", "srmgen shapes show --out stones.png")
 
 
 def _check_spheres(spherefill, n: int) -> None:
@@ -425,6 +574,14 @@ def _check_spheres(spherefill, n: int) -> None:
         raise InputError("--spheres", str(exc), "1..1000") from None
 
 
+def _shapes_show_arguments(p) -> None:
+    p.add_argument("--out", default="stones.png", help="PNG file to write")
+    p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
+    p.add_argument("--no-fill", action="store_true", help="draw the stones without their sphere fills")
+
+
+@command("show", "render the stone templates and their sphere fills to PNG",
+         "srmgen shapes show --spheres 30 --out stones.png", _shapes_show_arguments, group=SHAPES)
 def cmd_shapes_show(args) -> int:
     from . import shapes, spherefill
 
@@ -433,14 +590,11 @@ def cmd_shapes_show(args) -> int:
     meshes = shapes.load_templates()
     fills = None if args.no_fill else _fills(spherefill, meshes, args.spheres)
     image = shapes.render_templates(args.out, meshes=meshes, fills=fills)
-    if args.json:
-        _print_json({"image": str(image), "templates": [
-            {"stl": str(path), "spheres": None if fill is None else len(fill.radii_m),
-             "volume_error": None if fill is None else fill.volume_error,
-             "moment_error": None if fill is None else list(map(float, fill.moment_error))}
-            for path, fill in zip(paths, fills or [None] * len(paths))]})
-    else:
-        print(image)
+    _emit({"image": str(image), "templates": [
+        {"stl": str(path), "spheres": None if fill is None else len(fill.radii_m),
+         "volume_error": None if fill is None else fill.volume_error,
+         "moment_error": None if fill is None else list(map(float, fill.moment_error))}
+        for path, fill in zip(paths, fills or [None] * len(paths))]}, args.json, [str(image)])
     return 0
 
 
@@ -455,6 +609,15 @@ def _fills(spherefill, meshes, spheres: int) -> list:
     return fills
 
 
+def _shapes_import_arguments(p) -> None:
+    p.add_argument("scans", nargs="+", metavar="SCAN.stl", help="scanned stone meshes (STL)")
+    p.add_argument("--out", default="templates/stones/user", help="folder for the repaired STL and the templates")
+    p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
+    p.add_argument("--disjoint", action="store_true", help="non-overlapping spheres (for multisphere/break)")
+
+
+@command("import", "repair scanned STL stones and fill them with spheres",
+         "srmgen shapes import scan.stl --spheres 20 --out my_stones", _shapes_import_arguments, group=SHAPES)
 def cmd_shapes_import(args) -> int:
     from pathlib import Path
 
@@ -483,6 +646,7 @@ def cmd_shapes_import(args) -> int:
     return 0
 
 
+@command("effects", "the candidate physical effects a case can switch on", "srmgen effects --json")
 def cmd_effects(args) -> int:
     from . import effects
 
@@ -498,6 +662,24 @@ def cmd_effects(args) -> int:
     return 0
 
 
+def _compare_arguments(p) -> None:
+    p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="complete run folders")
+    p.add_argument("--tolerance", type=float, default=0.10, help="relative error allowed")
+    p.add_argument("--out", default="compare", help="folder for the plots")
+    p.add_argument("--map", action="append", metavar="SERIES=RUN_DIR",
+                   help="pair a measured series with a run folder explicitly, repeatable "
+                        "(default: by the runs' settings)")
+    p.add_argument("--extrapolate", nargs="?", const="auto", default=None, metavar="LAW|auto",
+                   help="compare measured points beyond the simulated cycles with an accumulation law fitted to "
+                        "the runs (logarithmic, power, shakedown; auto, the default LAW: lowest AICc among the "
+                        "laws whose band held in the benchmark), reported apart (default: no extrapolation)")
+    p.add_argument("--fit-from", type=float, default=2.0, metavar="N",
+                   help="first cycle the law is fitted from (cycle 1 is the bedding-in)")
+
+
+@command("compare", "measured data against run folders: errors, where the model fails, plots",
+         "srmgen compare meas.csv runs/lab_5hz-1 --map 5Hz=runs/lab_5hz-1", _compare_arguments)
 def cmd_compare(args) -> int:
     from post.compare import compare, main_text
 
@@ -509,10 +691,7 @@ def cmd_compare(args) -> int:
         series_map[series] = run_dir
     result = compare(args.measurements, args.run_dirs, tolerance=args.tolerance, out_dir=args.out,
                      series_map=series_map or None, extrapolate=args.extrapolate, first_cycle=args.fit_from)
-    if args.json:
-        _print_json(result.to_json())
-    else:
-        print(main_text(result))
+    _emit(result.to_json(), args.json, [main_text(result)])
     return 0 if result.passed else EXIT_NO
 
 
@@ -522,6 +701,7 @@ def _names(values) -> list[str] | None:
 
 
 def _run_options(p) -> None:
+    """The options of the commands that run a case many times (``diagnose``, ``calibrate``), after their own."""
     p.add_argument("--work-dir", default=None, help="where the runs go and are reused from "
                                                    "(default: runs/diagnose-<case>)")
     p.add_argument("--replicates", type=int, default=4, help="baseline seeds for the noise model (default 4)")
@@ -529,9 +709,22 @@ def _run_options(p) -> None:
     p.add_argument("--workers", type=int, default=None, help="runs at a time (default: cores / np)")
     p.add_argument("--series", nargs="+", default=None, help="measured series to use (default: those matching)")
     p.add_argument("--quantities", nargs="+", default=None, help="measured quantities to use (default: all)")
-    _json_option(p)
 
 
+def _diagnose_arguments(p) -> None:
+    p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
+    p.add_argument("case", metavar="CASE.toml", help="the model case (.toml)")
+    p.add_argument("--effects", nargs="+", default=None, help="candidate effects (default: all the case lacks)")
+    p.add_argument("--signature-seeds", type=int, default=2,
+                   help="specimens each candidate's signature is measured on (default 2)")
+    p.add_argument("--no-pairs", action="store_true", help="weigh single effects only, not pairs acting together")
+    p.add_argument("--max-effects", type=int, default=1,
+                   help="rounds of diagnose, add the winner, calibrate it, diagnose again (default 1: diagnose only)")
+    _run_options(p)
+
+
+@command("diagnose", "which candidate effect explains the misfit to measurements",
+         "srmgen diagnose meas.csv decks/diagnose_smoke.toml --effects rolling_resistance", _diagnose_arguments)
 def cmd_diagnose(args) -> int:
     from .diagnose import diagnose
 
@@ -581,6 +774,18 @@ def _diagnose_loop(args) -> int:
     return 0
 
 
+def _calibrate_arguments(p) -> None:
+    p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
+    p.add_argument("case", metavar="CASE.toml", help="the model case (.toml)")
+    p.add_argument("--effect", required=True, help="the effect to add and fit (required)")
+    p.add_argument("--parameter", default=None, help="its parameter to fit (default: its first)")
+    p.add_argument("--max-runs", type=int, default=6, help="runs of the effect at most")
+    p.add_argument("--out", default=None, help="calibrated case file (default: <work dir>/<case>-calibrated.toml)")
+    _run_options(p)
+
+
+@command("calibrate", "fit an effect's parameter to measurements; ledger and plot",
+         "srmgen calibrate meas.csv decks/diagnose_smoke.toml --effect rolling_resistance", _calibrate_arguments)
 def cmd_calibrate(args) -> int:
     from .calibrate import calibrate
 
@@ -601,206 +806,47 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def _demo_arguments(p) -> None:
+    p.add_argument("--out", default=None, help="run folder (default: runs/smoke-<time>)")
+
+
+@command("demo", "the default case end to end", "srmgen demo --out runs/demo", _demo_arguments)
 def cmd_demo(args) -> int:
     from .demo import demo
 
-    # with --json the lines are not printed (stdout is the JSON); the progress bar stays on stderr
+    # the text is the lines demo prints as it goes; with --json they are not printed (stdout is the
+    # JSON) and the data follows at the end; the progress bar stays on stderr
     result = demo(out=args.out, echo=None if args.json else print)
     if args.json:
         _print_json(result)
     return 0 if result["status"] == "complete" else 1
 
 
-def _command(sub, name: str, summary: str, example: str, func) -> Parser:
-    """A subcommand: one line in ``srmgen --help``, that line and an example in its own ``--help``."""
-    p = sub.add_parser(name, help=summary, description=summary[0].upper() + summary[1:] + ".",
-                       epilog=f"example:\n  {example}")
-    if func is not None:       # a command with subcommands of its own leaves the choice to them
-        p.set_defaults(func=func)
-    return p
-
-
-def _json_option(p) -> None:
-    p.add_argument("--json", action="store_true", help="print the data as JSON instead of a table")
-
-
 def build_parser() -> Parser:
+    """The ``srmgen`` parser: ``--version`` and every registered command (:data:`COMMANDS`)."""
     parser = Parser(prog="srmgen", description="Soil-rock mixture dynamic triaxial tests in LIGGGHTS.",
                     epilog="example:\n  srmgen run decks/smoke.toml\n\n`srmgen COMMAND --help` describes a command.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    parser.subcommands, parser.subcommand_dest = sub.choices, "command"
-
-    p = _command(sub, "doctor", "check LIGGGHTS, MPI and the styles the decks need", "srmgen doctor", cmd_doctor)
-    _json_option(p)
-
-    p = _command(sub, "gradation", "descriptors and model fractions of a sieve curve",
-                 "srmgen gradation decks/gradation_jinan.toml --rock-content 30", cmd_gradation)
-    p.add_argument("file", help="CSV (size_mm,percent_passing) or TOML sieve curve")
-    p.add_argument("--rock-content", type=float, metavar="P",
-                   help="rescale to this rock content, percent (default: the curve's own)")
-    p.add_argument("--max-size-mm", type=float, default=gradation.INSTRUMENT_MAX_MM,
-                   help="instrument maximum size for the equal-mass substitution, mm")
-    _json_option(p)
-
-    p = _command(sub, "stress", "roller setting to triaxial stresses (Formula 12)",
-                 "srmgen stress --force-kn 410 --frequency-hz 29 --k0 0.4", cmd_stress)
-    p.add_argument("--mode", choices=sorted(roller.MODES), help="the study's strong or weak setting (F0, f)")
-    p.add_argument("--force-kn", type=float, help="vibratory force amplitude F0, kN (default: from --mode)")
-    p.add_argument("--frequency-hz", type=float, help="vibration frequency, Hz (default: from --mode)")
-    defaults = roller.Roller(force_kn=1.0, frequency_hz=1.0)
-    p.add_argument("--drum-mass-kg", type=float, default=defaults.drum_mass_kg, help="drum mass, kg")
-    p.add_argument("--drum-width-m", type=float, default=defaults.drum_width_m, help="drum width, m")
-    p.add_argument("--contact-width-m", type=float, default=defaults.contact_width_m,
-                   help="drum-soil contact width, m")
-    p.add_argument("--k0", type=float, default=defaults.k0, help="lateral pressure coefficient K0")
-    _json_option(p)
-
-    p = _command(sub, "porosity", "stone/soil split of an initial porosity (Tables 5-7)",
-                 "srmgen porosity --n0 0.25 --rock-content 30", cmd_porosity)
-    p.add_argument("--n0", type=float, required=True, help="initial porosity, fraction (required)")
-    p.add_argument("--rock-content", type=float, required=True, metavar="P", help="rock content, percent (required)")
-    _json_option(p)
-
-    p = _command(sub, "contact", "Table 8 to hooke/stiffness kn, kt for given radii",
-                 "srmgen contact soil stone --radius-1-mm 1 --radius-2-mm 6", cmd_contact)
-    p.add_argument("phase_1", choices=["soil", "stone"], help="phase of the first particle")
-    p.add_argument("phase_2", choices=["soil", "stone", "wall"], help="phase of the second particle, or a wall")
-    p.add_argument("--radius-1-mm", type=float, required=True, help="radius of the first particle, mm (required)")
-    p.add_argument("--radius-2-mm", type=float,
-                   help="radius of the second particle, mm (default: --radius-1-mm; not with a wall)")
-    p.add_argument("--density-kg-m3", type=float, default=2650.0, help="particle density, kg/m3")
-    p.add_argument("--damping-ratio", type=float, default=0.3, help="critical damping ratio of the contact")
-    _json_option(p)
-
-    p = _command(sub, "generate", "write a run folder (deck, meshes, manifest) from a case spec",
-                 "srmgen generate decks/smoke.toml --out runs/smoke-1", cmd_generate)
-    p.add_argument("case", help="case spec (.toml)")
-    p.add_argument("--out", help="run folder to create (default: runs/<name>-<time>)")
-    p.add_argument("--force", action="store_true",
-                   help="generate a case that asks more sigma1/sigma3 than its particle model carried "
-                        "(default: refused, exit 2)")
-    _json_option(p)
-
-    p = _command(sub, "run", "run a case or a generated run folder in LIGGGHTS",
-                 "srmgen run decks/smoke.toml --np 1", cmd_run)
-    p.add_argument("target", help="case spec (.toml) or run folder")
-    p.add_argument("--np", type=int, default=None,
-                   help="MPI ranks (default: 2 for sphere-only specimens of 5000 particles or more, else 1, as the "
-                        "benchmarks found faster; on --resume, as before)")
-    p.add_argument("--resume", action="store_true", help="continue a killed or crashed run from its last restart")
-    p.add_argument("--out", default=None, help="run folder to generate a case into (default: runs/<name>-<time>)")
-    p.add_argument("--oversubscribe", action="store_true", help="allow more ranks than cores")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--seeds", type=int, default=None, metavar="N",
-                   help="run the case at N seeds (the case's, then diagnose's offsets), each its own run folder "
-                        "under the --out folder, with their mean and spread per cycle (seed_metrics.json); "
-                        "--np defaults to 1 then")
-    p.add_argument("--workers", type=int, default=None, help="with --seeds: runs at a time (default cores // np)")
-    _json_option(p)
-
-    p = _command(sub, "sweep", "run every case of a campaign (base case x grid of overrides) and tabulate",
-                 "srmgen sweep decks/campaigns/smoke_frequency.toml --workers 2", cmd_sweep)
-    p.add_argument("campaign", metavar="CAMPAIGN.toml", help="campaign file (.toml): base case and grid")
-    p.add_argument("--executor", choices=["local", "dask"], default="local", help="where the cases run")
-    p.add_argument("--workers", type=int, default=None, help="cases at a time (default: cpu count // np)")
-    p.add_argument("--np", type=int, default=1, help="MPI ranks per case")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="a running Dask scheduler, with --executor dask (default: a local cluster)")
-    p.add_argument("--out", help="campaign folder to create (default: campaigns/<name>-<time>)")
-    _json_option(p)
-
-    p = _command(sub, "diff", "inputs and metrics of two run folders side by side",
-                 "srmgen diff runs/smoke-a runs/smoke-b", cmd_diff)
-    p.add_argument("a", help="a run folder")
-    p.add_argument("b", help="the run folder to compare it with")
-    _json_option(p)
-
-    p = _command(sub, "metrics", "porosity, coordination and fabric of the last snapshot of any dump",
-                 "srmgen metrics --dump dump.particles --contacts dump.contacts --box 0 1 0 1 0 1", cmd_metrics)
-    p.add_argument("--dump", required=True, help="dump custom file (id x y z radius ...) (required)")
-    p.add_argument("--contacts", help="dump local file of compute pair/gran/local (default: contacts from overlaps)")
-    p.add_argument("--box", type=float, nargs=6, metavar=("XLO", "XHI", "YLO", "YHI", "ZLO", "ZHI"),
-                   help="a box cell for the porosity, in the dump's units (default: the run's cell when the dump is "
-                        "in an srmgen run folder, else the dump's box)")
-    p.add_argument("--cylinder", type=float, nargs=5, metavar=("XC", "YC", "RADIUS", "ZLO", "ZHI"),
-                   help="a vertical cylinder cell for the porosity instead of a box")
-    _json_option(p)
-
-    p = _command(sub, "post", "metrics.json, pictures and VTK files of a finished run folder",
-                 "srmgen post runs/smoke-1", cmd_post)
-    p.add_argument("run_dir", help="a finished run folder")
-    _json_option(p)
-
-    p = _command(sub, "report", "one HTML page with the metrics and pictures of a run folder",
-                 "srmgen report runs/smoke-1", cmd_report)
-    p.add_argument("run_dir", help="a finished run folder")
-    _json_option(p)
-
-    shapes_parser = _command(sub, "shapes", "stone templates: show them, import scans",
-                             "srmgen shapes show --out stones.png", None)
-    shapes_sub = shapes_parser.add_subparsers(dest="shapes_command", required=True, parser_class=Parser)
-    shapes_parser.subcommands, shapes_parser.subcommand_dest = shapes_sub.choices, "shapes_command"
-    p = _command(shapes_sub, "show", "render the stone templates and their sphere fills to PNG",
-                 "srmgen shapes show --spheres 30 --out stones.png", cmd_shapes_show)
-    p.add_argument("--out", default="stones.png", help="PNG file to write")
-    p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
-    p.add_argument("--no-fill", action="store_true", help="draw the stones without their sphere fills")
-    _json_option(p)
-    p = _command(shapes_sub, "import", "repair scanned STL stones and fill them with spheres",
-                 "srmgen shapes import scan.stl --spheres 20 --out my_stones", cmd_shapes_import)
-    p.add_argument("scans", nargs="+", metavar="SCAN.stl", help="scanned stone meshes (STL)")
-    p.add_argument("--out", default="templates/stones/user", help="folder for the repaired STL and the templates")
-    p.add_argument("--spheres", type=int, default=20, help="spheres per stone (1..1000)")
-    p.add_argument("--disjoint", action="store_true", help="non-overlapping spheres (for multisphere/break)")
-    _json_option(p)
-
-    p = _command(sub, "effects", "the candidate physical effects a case can switch on", "srmgen effects --json",
-                 cmd_effects)
-    _json_option(p)
-
-    p = _command(sub, "compare", "measured data against run folders: errors, where the model fails, plots",
-                 "srmgen compare meas.csv runs/lab_5hz-1 --map 5Hz=runs/lab_5hz-1", cmd_compare)
-    p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
-    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR", help="complete run folders")
-    p.add_argument("--tolerance", type=float, default=0.10, help="relative error allowed")
-    p.add_argument("--out", default="compare", help="folder for the plots")
-    p.add_argument("--map", action="append", metavar="SERIES=RUN_DIR",
-                   help="pair a measured series with a run folder explicitly, repeatable (default: by the runs' settings)")
-    p.add_argument("--extrapolate", nargs="?", const="auto", default=None, metavar="LAW|auto",
-                   help="compare measured points beyond the simulated cycles with an accumulation law fitted to "
-                        "the runs (logarithmic, power, shakedown; auto, the default LAW: lowest AICc among the "
-                        "laws whose band held in the benchmark), reported apart (default: no extrapolation)")
-    p.add_argument("--fit-from", type=float, default=2.0, metavar="N",
-                   help="first cycle the law is fitted from (cycle 1 is the bedding-in)")
-    _json_option(p)
-
-    p = _command(sub, "diagnose", "which candidate effect explains the misfit to measurements",
-                 "srmgen diagnose meas.csv decks/diagnose_smoke.toml --effects rolling_resistance", cmd_diagnose)
-    p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
-    p.add_argument("case", metavar="CASE.toml", help="the model case (.toml)")
-    p.add_argument("--effects", nargs="+", default=None, help="candidate effects (default: all the case lacks)")
-    p.add_argument("--signature-seeds", type=int, default=2,
-                   help="specimens each candidate's signature is measured on (default 2)")
-    p.add_argument("--no-pairs", action="store_true", help="weigh single effects only, not pairs acting together")
-    p.add_argument("--max-effects", type=int, default=1,
-                   help="rounds of diagnose, add the winner, calibrate it, diagnose again (default 1: diagnose only)")
-    _run_options(p)
-
-    p = _command(sub, "calibrate", "fit an effect's parameter to measurements; ledger and plot",
-                 "srmgen calibrate meas.csv decks/diagnose_smoke.toml --effect rolling_resistance", cmd_calibrate)
-    p.add_argument("measurements", metavar="MEAS.csv", help="measurements (CSV, docs/compare.md)")
-    p.add_argument("case", metavar="CASE.toml", help="the model case (.toml)")
-    p.add_argument("--effect", required=True, help="the effect to add and fit (required)")
-    p.add_argument("--parameter", default=None, help="its parameter to fit (default: its first)")
-    p.add_argument("--max-runs", type=int, default=6, help="runs of the effect at most")
-    p.add_argument("--out", default=None, help="calibrated case file (default: <work dir>/<case>-calibrated.toml)")
-    _run_options(p)
-
-    p = _command(sub, "demo", "the default case end to end", "srmgen demo --out runs/demo", cmd_demo)
-    p.add_argument("--out", default=None, help="run folder (default: runs/smoke-<time>)")
-    _json_option(p)
+    _add_commands(parser, COMMANDS, "command")
     return parser
+
+
+def _add_commands(parser: Parser, commands: list[Command], dest: str) -> None:
+    """``commands`` as the subcommands of ``parser``, the chosen one's name in ``args.<dest>``; groups nest."""
+    sub = parser.add_subparsers(dest=dest, required=True, parser_class=Parser)
+    parser.subcommands, parser.subcommand_dest = sub.choices, dest
+    for c in commands:
+        # one line in `srmgen --help`; that line as a sentence and the example in the command's own --help
+        p = sub.add_parser(c.name, help=c.summary, description=c.summary[0].upper() + c.summary[1:] + ".",
+                           epilog=f"example:\n  {c.example}")
+        if c.subcommands:          # a group leaves the choice, and --json, to its commands
+            _add_commands(p, c.subcommands, f"{c.name}_command")
+            continue
+        if c.arguments is not None:
+            c.arguments(p)
+        # every command prints data, so every command takes --json, declared here only
+        p.add_argument("--json", action="store_true", help="print the data as JSON instead of a table")
+        p.set_defaults(func=c.run)
 
 
 def main(argv: list[str] | None = None) -> int:

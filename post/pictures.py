@@ -83,8 +83,9 @@ def pictures(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
     if analysis.series is not None and any(r.get("resilient_modulus_mpa") is not None for r in rows):
         figures += cyclic_figures(run, analysis.metrics, out_dir)
     if first is not None and "height_m" in rows[0]:
-        areas = {r["cycle"]: r["area_m2"] for r in rows if r.get("snapshot")}
-        figures += porosity_maps(run, first, last, areas, out_dir)
+        snapshots = [r for r in rows if r.get("snapshot")]
+        areas = {r["cycle"]: r["area_m2"] for r in snapshots}
+        figures += porosity_maps(run, first, last, areas, out_dir, {r["cycle"]: r.get("porosity") for r in snapshots})
     if first is not None and last is not None and last.cycle > first.cycle:
         figures += displacement_maps(first, last, analysis.step_displacements, out_dir)
         figures += contact_roses(first, last, out_dir)
@@ -92,7 +93,7 @@ def pictures(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
 
 
 def porosity_maps(run: RunFolder, first: CycleState, last: CycleState, areas_m2: dict,
-                  out_dir: Path) -> list[dict]:
+                  out_dir: Path, specimen_porosity: dict) -> list[dict]:
     """Local porosity in measurement spheres on the vertical xz section through the axis, first and last cycle.
 
     The spheres fill the section of the cell's equivalent cylinder (radius
@@ -114,17 +115,25 @@ def porosity_maps(run: RunFolder, first: CycleState, last: CycleState, areas_m2:
         path = plots.porosity_map(h, v, porosity, out_dir / f"porosity_c{state.cycle}.png", probe_radius_m=radius,
                                   title=f"Porosity, section y = 0, N = {state.cycle}", vmin=low, vmax=high)
         out.append(_entry(path, out_dir, f"Porosity map, N = {state.cycle}",
-                          _porosity_caption(porosity, radius, run.specimen_radius_m, state.cycle)))
+                          _porosity_caption(porosity, radius, run.specimen_radius_m, state.cycle,
+                                            specimen_porosity.get(state.cycle))))
     return out
 
 
-def _porosity_caption(porosity: np.ndarray, probe_radius_m: float, specimen_radius_m: float, cycle: int) -> str:
+def _porosity_caption(porosity: np.ndarray, probe_radius_m: float, specimen_radius_m: float, cycle: int,
+                      specimen: float | None) -> str:
     scaled = (f"the study's 9 mm scaled to {PROBE_RADIUS_FRACTION:g} of the {1e3 * specimen_radius_m:g} mm "
               "specimen radius" if probe_radius_m < STUDY_PROBE_RADIUS_M else "as in the study")
+    # the map's mean is a sample of one section, not the specimen's porosity: say by how much they may differ
+    sampling = 2 * np.std(porosity, ddof=1) / math.sqrt(len(porosity)) if len(porosity) > 1 else math.nan
+    versus = ("" if specimen is None else
+              f" against {specimen:.3f} for the whole specimen: the spheres are inset from the walls, so they miss the "
+              "looser layer a wall makes in a packing, and sample one section with probes about a grain across; "
+              f"their mean estimates the interior's porosity to +-{sampling:.3f} (two standard errors)")
     return (f"Porosity in {len(porosity)} measurement spheres of radius {1e3 * probe_radius_m:.2g} mm ({scaled}) "
             f"centred on the vertical xz section through the axis, at the end of cycle {cycle}; mean "
-            f"{np.mean(porosity):.3f}, range {porosity.min():.3f} to {porosity.max():.3f}. Same colour scale on "
-            "every map.")
+            f"{np.mean(porosity):.3f}{versus}, range {porosity.min():.3f} to {porosity.max():.3f}. Same colour "
+            "scale on every map.")
 
 
 def _with_radius(moved: pd.DataFrame, particles: pd.DataFrame) -> pd.DataFrame:

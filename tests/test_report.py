@@ -236,3 +236,13 @@ def test_the_first_screen_says_why_the_smoke_run_is_not_a_lab_specimen(smoke_run
     assert {"particles", "resilient_modulus"} <= {c.key for c in found}
     assert report_html.index('class="trust"') < report_html.index("<h2>")
     assert all(html_module.escape(c.text) in report_html for c in found)
+
+
+@pytest.mark.liggghts
+def test_the_porosity_maps_say_how_their_mean_relates_to_the_specimen(posted):
+    rows = {r["cycle"]: r for r in _snapshot_rows(posted)}
+    maps = [f for f in posted["figures"] if f["title"].startswith("Porosity map")]
+    assert maps
+    for entry in maps:
+        cycle = int(entry["title"].rsplit("= ", 1)[1])
+        assert f"against {rows[cycle]['porosity']:.3f} for the whole specimen" in entry["caption"]

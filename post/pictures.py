@@ -267,6 +267,7 @@ def moduli_figure(rows: list[dict], path: Path, name: str) -> Path:
         ax.plot(n[snap], scale * value[snap], "o", color=color, ms=4)
         ax.plot(n[~snap], scale * value[~snap], "o", mfc="none", color=color, ms=3)
         ax.set_ylabel(label)
+        ax.set_ylim(bottom=0)      # magnitudes from zero: a 2 % change looks like 2 %, not like the whole axis
         ax.grid(alpha=0.3)
         _log_axis(ax, n)
     top.set_title(f"{name}: resilient modulus and damping ratio per cycle")
@@ -311,6 +312,7 @@ def strain_per_cycle(rows: list[dict], path: Path, name: str) -> Path:
     top.legend(frameon=False)
     bottom.plot(n, 100 * resilient, "s-", color="tab:green", ms=4, lw=1.5)
     bottom.set_ylabel("Resilient strain εr (%)")
+    bottom.set_ylim(bottom=0)      # a magnitude: from zero, so that cycle-to-cycle scatter is not magnified
     bottom.set_xlabel("Number of load cycles N")
     bottom.xaxis.get_major_locator().set_params(integer=True)
     for ax in (top, bottom):

@@ -80,6 +80,9 @@ def pictures(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
                                   "minimum, relative to the prepared specimen, from the platen positions) and "
                                   "resilient strain (maximum minus minimum axial strain within the cycle) against "
                                   "the number of load cycles N; negative plastic strain is a net extension."))
+    design = run.manifest.get("design", {})
+    if design.get("target_curve") and design.get("classes"):
+        figures.append(grading_figure(design, run.manifest.get("coarse_graining") or 1.0, out_dir, name))
     if analysis.series is not None and any(r.get("resilient_modulus_mpa") is not None for r in rows):
         figures += cyclic_figures(run, analysis.metrics, out_dir)
     if first is not None and "height_m" in rows[0]:
@@ -90,6 +93,18 @@ def pictures(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
         figures += displacement_maps(first, last, analysis.step_displacements, out_dir)
         figures += contact_roses(first, last, out_dir)
     return figures
+
+
+def grading_figure(design: dict, coarse_graining: float, out_dir: Path, name: str) -> dict:
+    """The model's size classes against the sieve curve they were drawn from (manifest ``design``)."""
+    classes = design["classes"]
+    path = plots.grading_curve(design["target_curve"], [c["diameter_mm"] for c in classes],
+                               [c["mass_percent"] for c in classes], coarse_graining, out_dir / "grading.png",
+                               f"{name}: model grading against its target")
+    return _entry(path, out_dir, "Grading: model against target",
+                  f"Percent passing of the case's sieve curve (oversize substituted, rock content set) and of the "
+                  f"{len(classes)} model size classes, as modelled and, coarse-grained {coarse_graining:.3g}x, scaled "
+                  "back: each class is one diameter, so the model's curve is a staircase through the target.")
 
 
 def porosity_maps(run: RunFolder, first: CycleState, last: CycleState, areas_m2: dict,

@@ -201,6 +201,54 @@ def contact_rose(edges, values, path, title: str | None = None, label: str = "Me
     return save(fig, path)
 
 
+def model_passing(diameter_mm, mass_percent) -> tuple[np.ndarray, np.ndarray]:
+    """The model's sieve curve: percent passing at each class diameter (classes sorted, cumulative mass).
+
+    Parameters
+    ----------
+    diameter_mm, mass_percent : array_like, shape (k,)
+        The model's size classes: one diameter each, their shares of the solid mass (summing to 100).
+
+    Returns
+    -------
+    (numpy.ndarray, numpy.ndarray), shapes (k,)
+        Diameters ascending, mm, and the percent of the mass at or below each.
+    """
+    d, m = np.asarray(diameter_mm, dtype=float), np.asarray(mass_percent, dtype=float)
+    order = np.argsort(d, kind="stable")
+    return d[order], np.cumsum(m[order])
+
+
+def grading_curve(target: Mapping, diameter_mm, mass_percent, coarse_graining: float, path,
+                  title: str | None = None) -> Path:
+    """The model's grading against the curve it was drawn from, percent passing on a log size axis.
+
+    Parameters
+    ----------
+    target : mapping
+        ``size_mm`` and ``percent_passing`` of the target sieve curve.
+    diameter_mm, mass_percent : array_like, shape (k,)
+        The model's size classes (as modelled, i.e. coarse-grained).
+    coarse_graining : float
+        The factor the sizes were scaled up by; above 1 the classes are also drawn scaled back.
+    """
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    ax.semilogx(target["size_mm"], target["percent_passing"], "k-", lw=1.6, label="target curve (the case's)")
+    d, passing = model_passing(diameter_mm, mass_percent)
+    ax.step(d, passing, "o-", where="post", color="tab:blue", ms=5, label="model classes, as modelled")
+    if coarse_graining > 1.0 + 1e-9:
+        ax.step(d / coarse_graining, passing, "s--", where="post", color="tab:orange", ms=4,
+                label=f"model classes / {coarse_graining:.3g} (coarse-graining)")
+    ax.set_ylim(0, 100)
+    ax.set_xlabel("Particle size (mm, log)")
+    ax.set_ylabel("Percent passing by mass (%)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(frameon=False, fontsize=8)
+    if title:
+        ax.set_title(title)
+    return save(fig, path)
+
+
 def rose_ticks(top: float) -> np.ndarray:
     """Radial tick values for a rose whose longest bar is ``top`` (> 0): multiples up to ``top`` of
     the largest round step (1, 2, 2.5 or 5 x 10^k) no larger than ``top / 2``.

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import tomli_w
 
-from . import __version__, deck, liggghts, runfolder
+from . import __version__, deck, liggghts, runfolder, specimen
 from .inputfiles import read_text
 from .resolve import ResolvedCase, resolve
 from .spec import CaseSpec, load_spec, to_input_dict
@@ -61,7 +61,9 @@ def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Pa
         "design": {"classes": [asdict(c) for c in case.design.classes],
                    "rock_content_percent": case.design.rock_content_percent,
                    "solid_volume_m3": case.design.solid_volume_m3,
-                   "specimen_volume_m3": case.design.specimen_volume_m3},
+                   "specimen_volume_m3": case.design.specimen_volume_m3,
+                   # the sieve curve the classes were drawn from (oversize substituted, rock content set)
+                   "target_curve": specimen.model_curve(case.spec).to_dict()},
     }
 
 

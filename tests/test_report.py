@@ -246,3 +246,17 @@ def test_the_porosity_maps_say_how_their_mean_relates_to_the_specimen(posted):
     for entry in maps:
         cycle = int(entry["title"].rsplit("= ", 1)[1])
         assert f"against {rows[cycle]['porosity']:.3f} for the whole specimen" in entry["caption"]
+
+
+@pytest.mark.liggghts
+def test_the_grading_figure_sets_the_model_against_the_curve_it_was_drawn_from(smoke_run, posted):
+    from srmgen.runfolder import RunFolder
+    from srmgen.specimen import model_curve
+
+    run = RunFolder.open(smoke_run)
+    target = run.manifest["design"]["target_curve"]
+    expected = model_curve(run.spec)                  # recomputed from the run's own case
+    np.testing.assert_allclose(target["size_mm"], expected.size_mm)
+    np.testing.assert_allclose(target["percent_passing"], expected.percent_passing)
+    assert sum(c["mass_percent"] for c in run.manifest["design"]["classes"]) == pytest.approx(100.0)
+    assert "grading.png" in [f["file"] for f in posted["figures"]]

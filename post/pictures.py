@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from post import cyclic, paraview, plots
+from post import cyclic, paraview, plots, views3d
 from post.fabric import contact_normals, displacements, normal_force_magnitude, orientation_rose, vertical_force_share
 from post.macro import local_porosity, section_grid
 from post.plots import plt
@@ -92,7 +92,26 @@ def pictures(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
     if first is not None and last is not None and last.cycle > first.cycle:
         figures += displacement_maps(first, last, analysis.step_displacements, out_dir)
         figures += contact_roses(first, last, out_dir)
+    if first is not None and views3d.available():
+        figures += views(run, first, last, out_dir, name)
     return figures
+
+
+def views(run: RunFolder, first: CycleState, last: CycleState, out_dir: Path, name: str) -> list[dict]:
+    """3D views (post.views3d): the specimen by phase at the last cycle, the strong chains at the first and last."""
+    path = views3d.specimen_view(last.particles, paraview.phase_codes(run.manifest),
+                                 out_dir / f"specimen_c{last.cycle}.png", f"{name}, N = {last.cycle}")
+    out = [_entry(path, out_dir, f"Specimen, N = {last.cycle}",
+                  f"The {len(last.particles)} particles at the end of cycle {last.cycle}, coloured by phase "
+                  "(grey stone, brown lumpy soil, tan soil), seen from the front, raised 20°.")]
+    for state in (first, last) if last.cycle != first.cycle else (first,):
+        strong = len(views3d.strong_contacts(state.contacts, state.period)[2])
+        path = views3d.force_chain_view(state.particles, state.contacts, out_dir / f"force_chains_c{state.cycle}.png",
+                                        f"{name}: strong force chains, N = {state.cycle}", state.period)
+        out.append(_entry(path, out_dir, f"Strong force chains, N = {state.cycle}",
+                          f"The {strong} of {len(state.contacts)} contacts whose normal force is above the mean (the "
+                          "strong network), as tubes between the centres, thicker and brighter with the force."))
+    return out
 
 
 def grading_figure(design: dict, coarse_graining: float, out_dir: Path, name: str) -> dict:

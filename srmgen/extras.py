@@ -1,12 +1,13 @@
 """Optional dependencies (the ``viz`` and ``dask`` extras), imported only where used.
 
-pyvista/VTK is about 570 MB and 2 s to import, and only renders ``srmgen shapes show``
-(and reads ``dump mesh/vtk`` files); Dask only runs ``srmgen sweep --executor dask``.
+pyvista/VTK is about 570 MB and 2 s to import, and only renders (``srmgen shapes show``, the
+report's 3D views) and reads ``dump mesh/vtk`` files; Dask only runs ``srmgen sweep --executor dask``.
 Without them everything else works; the command that needs one says which extra to install.
 """
 from __future__ import annotations
 
 import importlib
+import os
 from types import ModuleType
 
 from .errors import InputError
@@ -36,3 +37,16 @@ def require(module: str, extra: str, field: str, what: str) -> ModuleType:
     except ImportError:
         raise InputError(field, f"{what} needs {module}, which is not installed",
                          f"with pip install 'srmgen[{extra}]'") from None
+
+
+def offscreen_pyvista(field: str, what: str) -> ModuleType:
+    """pyvista set up for headless rendering, or the one-line refusal of :func:`require`.
+
+    VTK 9 picks its OpenGL window at run time; EGL (Mesa's libegl1 +
+    libegl-mesa0 + libgl1-mesa-dri) needs no X server, so it is preferred
+    over X, which only warns and falls back when DISPLAY is unset.
+    """
+    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    pyvista = require("pyvista", "viz", field, what)
+    pyvista.OFF_SCREEN = True
+    return pyvista

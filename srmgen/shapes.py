@@ -13,14 +13,13 @@ around the usual crushed-granite values (I/L ~ 0.7, S/L ~ 0.5).
 """
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import trimesh
 
-from .extras import require
+from .extras import offscreen_pyvista
 from .resources import TEMPLATES_DIR
 
 STONES_DIR = TEMPLATES_DIR / "stones"
@@ -279,20 +278,6 @@ def import_scan(path: str | Path, canonical: bool = True) -> trimesh.Trimesh:
     return normalise(mesh) if canonical else mesh
 
 
-def _offscreen_pyvista():
-    """Import pyvista set up for headless rendering.
-
-    VTK 9 picks its OpenGL window at run time; EGL (Mesa's libegl1 +
-    libegl-mesa0 + libgl1-mesa-dri) needs no X server, so it is preferred
-    over X, which only warns and falls back when DISPLAY is unset.
-    """
-    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    pyvista = require("pyvista", "viz", "shapes show", "rendering the stones")
-
-    pyvista.OFF_SCREEN = True
-    return pyvista
-
-
 def _pv_mesh(pv, mesh: trimesh.Trimesh):
     faces = np.hstack([np.full((len(mesh.faces), 1), 3), mesh.faces]).ravel()
     return pv.PolyData(np.asarray(mesh.vertices, dtype=float), faces)
@@ -339,7 +324,7 @@ def render_templates(
         raise ValueError(f"fills: need one fill per mesh ({len(meshes)}), got {len(fills)}")
     if columns < 1:
         raise ValueError(f"columns must be >= 1, got {columns}")
-    pv = _offscreen_pyvista()
+    pv = offscreen_pyvista("shapes show", "rendering the stones")
     rows = -(-len(meshes) // columns)
     width = tile_px * (2 if fills is not None else 1)
     plotter = pv.Plotter(off_screen=True, shape=(rows, columns), border=False,

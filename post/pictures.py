@@ -243,6 +243,15 @@ def cyclic_figures(run: RunFolder, metrics: dict, out_dir: Path) -> list[dict]:
                       "W_d / (4π W_s) (loop area over 4π times the energy stored at the single amplitudes, the "
                       "cycle's net strain drift removed first) of every cycle, from the history "
                       "(post.cyclic.cycle_table); hollow markers: cycles without full dumps."))
+    out.append(_entry(volumetric_figure(rows, out_dir / "volumetric_strain.png", name), out_dir,
+                      "Volumetric strain per cycle",
+                      "Volumetric strain at the end of every cycle (compression positive: the specimen's volume "
+                      "from the platens and the panels' cross-section in history.txt, relative to N = 0); a rising "
+                      "curve is contraction, a falling one dilation."))
+    out.append(_entry(pq_figure(cyclic.pq_path(run.history), out_dir / "pq_path.png", name), out_dir,
+                      "Stress path p-q",
+                      "Mean stress p = (σ1 + 2σ3)/3 against deviator q = σ1 − σ3 of every history sample (the deck's "
+                      "wall sensors); a drained cyclic triaxial test at constant σ3 runs along a line of slope 3."))
     shakedown = metrics.get("accumulation", {}).get("shakedown")
     out.append(_entry(log_strain_figure(rows, shakedown, out_dir / "plastic_strain_log.png", name), out_dir,
                       "Plastic strain against log N", _class_caption(metrics.get("accumulation", {}))))
@@ -273,6 +282,38 @@ def loop_figure(loops: dict, path: Path, name: str) -> Path:
     ax.set_xlabel("Axial strain εa (%)")
     ax.set_ylabel("Deviator stress q (kPa)")
     ax.set_title(f"{name}: q-εa loops")
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    return plots.save(fig, path)
+
+
+def volumetric_figure(rows: list[dict], path: Path, name: str) -> Path:
+    """Volumetric strain (%) at the end of each cycle against N."""
+    n, value, snap = _series(rows, "volumetric_strain")
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    ax.plot(n, 100 * value, "-", color="tab:purple", lw=1.2)
+    ax.plot(n[snap], 100 * value[snap], "o", color="tab:purple", ms=4)
+    ax.axhline(0, color="0.5", lw=0.8)
+    ax.set_xlabel("Number of load cycles N")
+    ax.set_ylabel("Volumetric strain εv (%, compression +)")
+    ax.set_title(f"{name}: volumetric strain per cycle")
+    ax.grid(alpha=0.3)
+    _log_axis(ax, n)
+    fig.tight_layout()
+    return plots.save(fig, path)
+
+
+def pq_figure(path_table: pd.DataFrame, path: Path, name: str) -> Path:
+    """The p-q stress path (kPa) of the loading, with the slope-3 line of a constant-σ3 test through its start."""
+    fig, ax = plt.subplots(figsize=(6.0, 5.0))
+    ax.plot(path_table["p_kpa"], path_table["q_kpa"], "-", color="tab:blue", lw=0.8)
+    p0, q0 = float(path_table["p_kpa"].iloc[0]), float(path_table["q_kpa"].iloc[0])
+    span = np.array([path_table["p_kpa"].min(), path_table["p_kpa"].max()])
+    ax.plot(span, q0 + 3 * (span - p0), "--", color="0.5", lw=0.8, label="slope 3 (constant σ3)")
+    ax.set_xlabel("Mean stress p (kPa)")
+    ax.set_ylabel("Deviator stress q (kPa)")
+    ax.set_title(f"{name}: p-q stress path")
     ax.grid(alpha=0.3)
     ax.legend(frameon=False)
     fig.tight_layout()

@@ -279,13 +279,7 @@ def loop_figure(loops: dict, path: Path, name: str) -> Path:
             # closed: the last sample joined to the first, as the loop area is measured
             x, y = np.r_[frame["axial_strain"], frame["axial_strain"][:1]], np.r_[frame["q_kpa"], frame["q_kpa"][:1]]
             ax.plot(100 * x, y, "-", lw=1.3, label=f"N = {k}")
-    ax.set_xlabel("Axial strain εa (%)")
-    ax.set_ylabel("Deviator stress q (kPa)")
-    ax.set_title(f"{name}: q-εa loops")
-    ax.grid(alpha=0.3)
-    ax.legend(frameon=False)
-    fig.tight_layout()
-    return plots.save(fig, path)
+    return _finish(fig, ax, "Axial strain εa (%)", "Deviator stress q (kPa)", f"{name}: q-εa loops", path)
 
 
 def volumetric_figure(rows: list[dict], path: Path, name: str) -> Path:
@@ -295,13 +289,9 @@ def volumetric_figure(rows: list[dict], path: Path, name: str) -> Path:
     ax.plot(n, 100 * value, "-", color="tab:purple", lw=1.2)
     ax.plot(n[snap], 100 * value[snap], "o", color="tab:purple", ms=4)
     ax.axhline(0, color="0.5", lw=0.8)
-    ax.set_xlabel("Number of load cycles N")
-    ax.set_ylabel("Volumetric strain εv (%, compression +)")
-    ax.set_title(f"{name}: volumetric strain per cycle")
-    ax.grid(alpha=0.3)
     _log_axis(ax, n)
-    fig.tight_layout()
-    return plots.save(fig, path)
+    return _finish(fig, ax, "Number of load cycles N", "Volumetric strain εv (%, compression +)",
+                   f"{name}: volumetric strain per cycle", path, legend=False)
 
 
 def pq_figure(path_table: pd.DataFrame, path: Path, name: str) -> Path:
@@ -311,11 +301,17 @@ def pq_figure(path_table: pd.DataFrame, path: Path, name: str) -> Path:
     p0, q0 = float(path_table["p_kpa"].iloc[0]), float(path_table["q_kpa"].iloc[0])
     span = np.array([path_table["p_kpa"].min(), path_table["p_kpa"].max()])
     ax.plot(span, q0 + 3 * (span - p0), "--", color="0.5", lw=0.8, label="slope 3 (constant σ3)")
-    ax.set_xlabel("Mean stress p (kPa)")
-    ax.set_ylabel("Deviator stress q (kPa)")
-    ax.set_title(f"{name}: p-q stress path")
+    return _finish(fig, ax, "Mean stress p (kPa)", "Deviator stress q (kPa)", f"{name}: p-q stress path", path)
+
+
+def _finish(fig, ax, xlabel: str, ylabel: str, title: str, path: Path, legend: bool = True) -> Path:
+    """Axis labels, title, grid (and legend) of a one-panel figure, then the PNG."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(frameon=False)
+    if legend:
+        ax.legend(frameon=False)
     fig.tight_layout()
     return plots.save(fig, path)
 

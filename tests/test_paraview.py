@@ -54,7 +54,7 @@ def test_walls_carry_their_panel_and_the_stress_the_servo_holds(series):
 
 
 @pytest.mark.liggghts
-def test_particles_are_named_by_phase_stones_the_largest(series):
+def test_particles_are_named_by_phase_with_their_classes_sizes(series):
     run, out, _ = series
     reader = pv.get_reader(str(out / "particles.pvd"))
     reader.set_active_time_value(reader.time_values[0])
@@ -66,5 +66,10 @@ def test_particles_are_named_by_phase_stones_the_largest(series):
                 for label in paraview.PHASE_LABELS}
     assert {label: int((phase == k).sum()) for k, label in enumerate(paraview.PHASE_LABELS)} == expected
     assert -1 not in set(phase.tolist())
-    if expected["stone"] and (phase > 0).any():
-        assert radius[phase == 0].min() > radius[phase > 0].max()
+    # each phase's particles have the diameters of that phase's size classes (to the dump's 6 digits), no other
+    for k, label in enumerate(paraview.PHASE_LABELS):
+        diameters = np.array([c["diameter_mm"] for c in classes if (c["phase"] == "stone") == (label == "stone")
+                              and (c["kind"] == "lumpy") == (label == "lumpy soil")])
+        mine = 2e3 * radius[phase == k]
+        if len(mine):
+            assert np.all(np.abs(mine[:, None] / diameters[None, :] - 1).min(axis=1) < 1e-5)

@@ -266,7 +266,7 @@ def test_the_grading_figure_sets_the_model_against_the_curve_it_was_drawn_from(s
 def test_the_stress_path_of_a_constant_confinement_test_has_slope_three(smoke_run, posted):
     from post.cyclic import pq_path
 
-    path = pq_path(read_history(smoke_run))
+    path = pq_path(read_history(smoke_run / runfolder.HISTORY_FILE))
     slope = np.polyfit(path["p_kpa"], path["q_kpa"], 1)[0]
     # sigma3 held by the servo: dq/dp = 3 up to the lateral stress's ripple
     assert slope == pytest.approx(3.0, rel=0.1)

@@ -34,6 +34,7 @@ import numpy as np
 from post import vtk
 from post.fabric import displacements
 from post.readers import TriangleMesh, contact_table, last_snapshot, read_mesh
+from post.rundir import history_at, load_clock
 from srmgen import runfolder
 from srmgen.runfolder import RunFolder
 
@@ -102,11 +103,9 @@ def panel_codes(mesh: TriangleMesh, walls: Walls) -> np.ndarray:
 def wall_stresses(run: RunFolder, walls: Walls, step: int) -> np.ndarray:
     """Normal stress (Pa) on each wall of the legend at ``step``, shape (len(walls.names),); NaN where the
     history has no column for it."""
-    history = run.history
-    steps = history["step"].to_numpy(dtype=float)
     columns = [PLATEN_STRESS.get(name, f"sig_{name.replace('panel_', 'p')}_pa") for name in walls.names]
-    return np.array([np.interp(step, steps, history[c].to_numpy(dtype=float)) if c in history else np.nan
-                     for c in columns])
+    known = history_at(run.history, step, [c for c in columns if c in run.history])
+    return np.array([known.get(c, np.nan) for c in columns])
 
 
 def phase_codes(manifest: dict) -> dict[int, int]:
@@ -123,13 +122,6 @@ def phase_codes(manifest: dict) -> dict[int, int]:
         label = "stone" if entry["phase"] == "stone" else ("lumpy soil" if shape == "lumpy" else "soil")
         codes[k] = PHASE_LABELS.index(label)
     return codes
-
-
-def load_times(run: RunFolder, steps) -> np.ndarray:
-    """Load-clock time (s, 0 at the start of cycle 1) of timesteps: the history's linear step-time relation."""
-    history = run.history
-    fit = np.polyfit(history["step"].to_numpy(dtype=float), history["time_s"].to_numpy(dtype=float), 1)
-    return np.polyval(fit, np.asarray(steps, dtype=float))
 
 
 def write_series(run: RunFolder, out_dir) -> list[Path]:
@@ -157,7 +149,7 @@ def write_series(run: RunFolder, out_dir) -> list[Path]:
         snapshot = last_snapshot(files["particles"])
         particles = snapshot.data
         first = particles if first is None else first
-        time_s = float(load_times(run, [snapshot.timestep])[0])
+        time_s = float(load_clock(run.history, [snapshot.timestep])[0])
         period = snapshot.period if snapshot.periodic.any() else None
         paths = {
             "particles": vtk.write_particles(particles, out_dir / f"particles_c{cycle}.vtu",

@@ -9,20 +9,24 @@ meshio through :mod:`post.vtk`):
 * ``contacts_cN.vtu``: the particle-particle contacts as lines, cell data
   ``force`` (normal force magnitude, N);
 * ``walls_cN.vtu``: the cell's wall meshes at that step, cell data
-  ``panel`` (an index into the ``walls.pvd`` legend) and
+  ``panel`` (an index into the ``walls.pvd`` legend),
   ``normal_stress_pa``, the stress the deck measured on that wall
-  (history.txt, interpolated to the dump's step).
+  (history.txt, interpolated to the dump's step), and, from LIGGGHTS' own
+  ``dump mesh/vtk``, ``contact_normal_stress_pa`` and
+  ``contact_shear_stress_pa``: the particles' stress on each triangle.
 
 and one ParaView collection per kind (``particles.pvd``, ``contacts.pvd``,
 ``walls.pvd``) whose ``timestep`` is the load clock in seconds (0 at the
 start of cycle 1), so ParaView's time axis is physical time. Each
 collection names its integer codes in an XML comment.
 
-A wall triangle is told to belong to a panel by geometry, since ``dump
-mesh/stl`` writes every mesh as one solid: horizontal triangles are the
-platens (below or above mid-height), the others the lateral panel of the
-nearest azimuth among the run's ``meshes/panel_NN.stl`` (lateral panels move
-radially only, so their azimuth is kept).
+``dump mesh/vtk`` writes the meshes whole, in the order the deck defines
+them (bottom, top, then the panels), on any number of ranks, so a triangle's
+wall is its block. Runs made before the deck wrote it have only ``dump
+mesh/stl``, one solid whose triangle order follows the ranks; there a
+triangle is told to belong to a wall by geometry (:func:`panel_codes`),
+which can give a triangle at the seam of two overlapping panels to the
+neighbour.
 """
 from __future__ import annotations
 
@@ -53,20 +57,27 @@ class Walls:
     Attributes
     ----------
     names : tuple of str
-        ``bottom``, ``top``, then the lateral panels (``panel_00`` ...) in azimuth order.
+        ``bottom``, ``top``, then the lateral panels (``panel_00`` ...) in azimuth order: the order
+        the deck defines its meshes in.
     panel_azimuths_rad : numpy.ndarray, shape (p,)
         Azimuth of each lateral panel's centroid, radians.
+    triangles : tuple of int
+        Number of triangles of each wall's generated mesh, in ``names`` order.
     """
 
     names: tuple
     panel_azimuths_rad: np.ndarray
+    triangles: tuple
 
 
 def walls_of(run: RunFolder) -> Walls:
     """The wall legend of a run from its ``meshes/`` (platens always; panels when the cell has them)."""
-    panels = sorted((run.path / runfolder.MESHES_DIR).glob("panel_*.stl"))
-    azimuths = np.array([_azimuth(_centroids(read_mesh(p)).mean(axis=0)) for p in panels])
-    return Walls(("bottom", "top", *(p.stem for p in panels)), azimuths)
+    folder = run.path / runfolder.MESHES_DIR
+    panels = [read_mesh(p) for p in sorted(folder.glob("panel_*.stl"))]
+    azimuths = np.array([_azimuth(_centroids(p).mean(axis=0)) for p in panels])
+    names = ("bottom", "top", *(p.stem for p in sorted(folder.glob("panel_*.stl"))))
+    triangles = tuple(len(read_mesh(folder / f"{name}.stl").triangles) for name in names[:2])
+    return Walls(names, azimuths, triangles + tuple(len(p.triangles) for p in panels))
 
 
 def _centroids(mesh: TriangleMesh) -> np.ndarray:
@@ -97,6 +108,30 @@ def panel_codes(mesh: TriangleMesh, walls: Walls) -> np.ndarray:
             raise ValueError("the mesh dump has lateral triangles but the run has no panel meshes")
         gap = np.angle(np.exp(1j * (_azimuth(centre[lateral])[:, None] - walls.panel_azimuths_rad[None, :])))
         codes[lateral] = 2 + np.abs(gap).argmin(axis=1)
+    return codes
+
+
+def deck_order_codes(mesh: TriangleMesh, walls: Walls) -> np.ndarray:
+    """Index into ``walls.names`` of each triangle of a ``dump mesh/vtk``, shape (m,), int.
+
+    The dump holds the walls whole in the deck's order, so the codes are
+    blocks of each wall's triangle count.
+
+    Raises
+    ------
+    ValueError
+        The dump's triangle count is not the walls', or a lateral block does
+        not face its panel's azimuth (the dump is not in the deck's order).
+    """
+    if len(mesh.triangles) != sum(walls.triangles):
+        raise ValueError(f"the wall dump has {len(mesh.triangles)} triangles, the run's meshes "
+                         f"{sum(walls.triangles)}")
+    codes = np.repeat(np.arange(len(walls.names)), walls.triangles)
+    centre = _centroids(mesh)
+    for k, azimuth in enumerate(walls.panel_azimuths_rad):
+        block = centre[codes == 2 + k].mean(axis=0)
+        if abs(np.angle(np.exp(1j * (_azimuth(block) - azimuth)))) > np.pi / max(len(walls.panel_azimuths_rad), 2):
+            raise ValueError(f"the wall dump's block {walls.names[2 + k]} does not face that panel")
     return codes
 
 
@@ -157,7 +192,7 @@ def write_series(run: RunFolder, out_dir) -> list[Path]:
                                              phase_of_type=phases),
             "contacts": vtk.write_contacts(contact_table(last_snapshot(files["contacts"])),
                                            out_dir / f"contacts_c{cycle}.vtu", period),
-            "walls": _write_walls(run, walls, files["mesh"], snapshot.timestep, out_dir / f"walls_c{cycle}.vtu"),
+            "walls": _write_walls(run, walls, files, snapshot.timestep, out_dir / f"walls_c{cycle}.vtu"),
         }
         for kind, path in paths.items():
             series[kind].append((time_s, path))
@@ -168,7 +203,13 @@ def write_series(run: RunFolder, out_dir) -> list[Path]:
     return collections + written
 
 
-def _write_walls(run: RunFolder, walls: Walls, mesh_path: Path, step: int, path: Path) -> Path:
-    mesh = read_mesh(mesh_path)
-    codes = panel_codes(mesh, walls)
-    return vtk.write_walls(mesh, path, codes, wall_stresses(run, walls, step)[codes])
+def _write_walls(run: RunFolder, walls: Walls, files: dict, step: int, path: Path) -> Path:
+    if "wallstress" not in files:
+        mesh = read_mesh(files["mesh"])
+        codes = panel_codes(mesh, walls)
+        return vtk.write_walls(mesh, path, codes, wall_stresses(run, walls, step)[codes])
+    mesh = read_mesh(files["wallstress"])
+    codes = deck_order_codes(mesh, walls)
+    contact = {"contact_normal_stress_pa": mesh.cell_data["normal_stress_average"],
+               "contact_shear_stress_pa": mesh.cell_data["shear_stress_average"]}
+    return vtk.write_walls(mesh, path, codes, wall_stresses(run, walls, step)[codes], contact)

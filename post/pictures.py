@@ -436,7 +436,8 @@ def vtk_files(run: RunFolder, analysis: Analysis, out_dir: Path) -> list[dict]:
                  ("contacts", "Particle-particle contacts as lines between centres, cell data force = normal force "
                               "magnitude (N)."),
                  ("walls", "The cell's platens and panels as meshes: panel code (see the .pvd's legend) and the "
-                           "normal stress the deck measured on each (Pa)."))]
+                           "normal stress the deck measured on each (Pa); LIGGGHTS' own stress of the "
+                           "particles on each triangle (contact_normal/shear_stress_pa)."))]
     for state in (first, last) if last.cycle != first.cycle else (first,):
         files.append(_entry(written[f"particles_c{state.cycle}.vtu"], root, f"Particles, N = {state.cycle}",
                             f"{len(state.particles)} particles at the end of cycle {state.cycle}: phase, radius, type, "

@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from srmgen.extras import require
 
 from .fastparse import DONE, NOT_A_ROW, Table, parse_lines
 
@@ -419,15 +418,52 @@ def read_mesh(path: str | Path) -> TriangleMesh:
         mesh = trimesh.load_mesh(path, file_type="stl", process=False)
         return TriangleMesh(np.asarray(mesh.vertices, dtype=float),
                             np.asarray(mesh.faces, dtype=np.int64), {})
-    # meshio cannot read legacy POLYDATA, which is what dump mesh/vtk writes; imported here, as only
-    # this branch needs pyvista (the runs' own mesh dumps are STL)
-    pv = require("pyvista", "viz", "mesh dump", f"reading {path.name} (dump mesh/vtk)")
-    poly = pv.read(path)
-    faces = np.asarray(poly.faces).reshape(-1, 4)
-    if not np.all(faces[:, 0] == 3):
+    return _read_legacy_polydata(path)
+
+
+def _read_legacy_polydata(path: Path) -> TriangleMesh:
+    """The ASCII legacy VTK POLYDATA that ``dump mesh/vtk`` writes (meshio cannot read POLYDATA).
+
+    Reads the points, the triangles (VTK 5.1 ``OFFSETS``/``CONNECTIVITY`` or the older
+    ``n i j k`` rows) and the ``CELL_DATA`` fields or scalars, by token.
+    """
+    words = path.read_text().split()
+    at = {word: k for k, word in enumerate(words) if word in ("POINTS", "POLYGONS", "CELL_DATA")}
+    if "POINTS" not in at or "POLYGONS" not in at:
+        raise ValueError(f"{path}: not a legacy VTK POLYDATA file")
+
+    def numbers(start: int, count: int, dtype) -> np.ndarray:
+        return np.array(words[start:start + count], dtype=float).astype(dtype)
+
+    k = at["POINTS"]
+    points = numbers(k + 3, 3 * int(words[k + 1]), float).reshape(-1, 3)
+    k = at["POLYGONS"]
+    rows, size = int(words[k + 1]), int(words[k + 2])
+    if words[k + 3] == "OFFSETS":
+        offsets = numbers(k + 5, rows, np.int64)
+        k += 5 + rows
+        connectivity = numbers(k + 2, size, np.int64)
+        counts = np.diff(offsets)
+    else:
+        flat = numbers(k + 3, size, np.int64).reshape(rows, -1)
+        counts, connectivity = flat[:, 0], flat[:, 1:].ravel()
+    if not np.all(counts == 3):
         raise ValueError(f"{path}: only triangle meshes are supported")
-    return TriangleMesh(np.asarray(poly.points, dtype=float), faces[:, 1:].astype(np.int64),
-                        {name: np.asarray(poly.cell_data[name]) for name in poly.cell_data.keys()})
+    triangles = connectivity.reshape(-1, 3)
+    cells: dict[str, np.ndarray] = {}
+    if "CELL_DATA" in at:
+        k, n = at["CELL_DATA"] + 2, int(words[at["CELL_DATA"] + 1])
+        while k < len(words):
+            if words[k] == "FIELD":
+                k += 3
+            elif words[k] == "SCALARS":
+                cells[words[k + 1]] = numbers(k + 5, n, float)
+                k += 5 + n
+            else:               # a FIELD array: name, components, tuples, type, values
+                width = int(words[k + 1]) * int(words[k + 2])
+                cells[words[k]] = numbers(k + 4, width, float)
+                k += 4 + width
+    return TriangleMesh(points, triangles, cells)
 
 
 _THERMO_BLOCK_RE = re.compile(rb"^[ \t]*(Step[ \t][^\n]*)\n(.*?)^Loop time", re.M | re.S)

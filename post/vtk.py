@@ -87,7 +87,7 @@ def write_contacts(contacts: pd.DataFrame, path, period=None) -> Path:
     return path
 
 
-def write_walls(mesh, path, panel, normal_stress_pa) -> Path:
+def write_walls(mesh, path, panel, normal_stress_pa, extra_cell_data=None) -> Path:
     """Write wall triangles as a VTU surface.
 
     Parameters
@@ -100,12 +100,15 @@ def write_walls(mesh, path, panel, normal_stress_pa) -> Path:
         Wall code of each triangle.
     normal_stress_pa : array_like, shape (m,)
         Normal stress the deck measured on each triangle's wall, Pa.
+    extra_cell_data : dict of str to array_like, shape (m,), optional
+        More per-triangle fields, written under their names.
 
-    Cell data: ``panel``, ``normal_stress_pa``, ``area_m2``.
+    Cell data: ``panel``, ``normal_stress_pa``, ``area_m2`` and ``extra_cell_data``.
     """
     cell_data = {"panel": [np.asarray(panel, dtype=np.int32)],
                  "normal_stress_pa": [np.asarray(normal_stress_pa, dtype=float)],
                  "area_m2": [mesh.areas]}
+    cell_data |= {name: [np.asarray(values, dtype=float)] for name, values in (extra_cell_data or {}).items()}
     out = meshio.Mesh(mesh.points, [("triangle", mesh.triangles)], cell_data=cell_data)
     path = Path(path)
     out.write(path)

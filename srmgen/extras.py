@@ -1,7 +1,7 @@
 """Optional dependencies (the ``viz`` and ``dask`` extras), imported only where used.
 
 pyvista/VTK is about 570 MB and 2 s to import, and only renders (``srmgen shapes show``, the
-report's 3D views) and reads ``dump mesh/vtk`` files; Dask only runs ``srmgen sweep --executor dask``.
+report's 3D views); Dask only runs ``srmgen sweep --executor dask``.
 Without them everything else works; the command that needs one says which extra to install.
 """
 from __future__ import annotations

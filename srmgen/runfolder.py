@@ -16,7 +16,7 @@ docs/run-folder.md):
 ``summary.json``       the runner's verdict
 ``history.txt``        the deck's per-sample history of the loading
 ``screen*.txt``        LIGGGHTS' screen output (first run, then resumes)
-``dumps/``             per-cycle particle, contact, wall-contact, mesh dumps
+``dumps/``             per-cycle particle, contact, wall-contact, mesh dumps (and wall stress)
 ``restart/``           per-cycle restarts
 ``metrics.json``       post-processed metrics; ``report/`` pictures and page
 =====================  =====================================================
@@ -60,6 +60,9 @@ REPORT_DIR = "report"
 FIGURES_FILE = "figures.json"          # inside REPORT_DIR
 FINISHED = ("complete", "failed")
 DUMP_KINDS = ("particles", "contacts", "wallcontacts", "mesh")
+#: Per-cycle dump kinds a run may lack (runs made before the deck wrote them): ``wallstress``, the
+#: walls with LIGGGHTS' per-triangle contact stress (``dump mesh/vtk``).
+OPTIONAL_DUMP_KINDS = ("wallstress",)
 STATUSES = ("generated", "running", "complete", "failed")
 
 
@@ -306,6 +309,7 @@ def read_history(path: Path):
 
 _DUMP_RE = re.compile(r"^(particles|contacts|wallcontacts)_c(\d+)\.txt$")
 _MESH_RE = re.compile(r"^mesh_c(\d+)_(\d+)\.stl$")
+_WALLSTRESS_RE = re.compile(r"^wallstress_c(\d+)_(\d+)\.vtk$")
 _FOLDER_ALLOWED = "a folder made by srmgen run whose status is complete or failed"
 
 
@@ -335,18 +339,21 @@ def mesh_step(path: Path) -> int:
 def cycle_dumps(folder: Path, cycles_required=None) -> dict[int, dict[str, Path]]:
     """Dump paths per cycle of ``folder``'s ``dumps/``, found by pattern (the tag may be zero-padded).
 
-    Only cycles with all four dumps (:data:`DUMP_KINDS`) are returned, in order. With
+    Only cycles with all four dumps (:data:`DUMP_KINDS`) are returned, in order, with any of
+    :data:`OPTIONAL_DUMP_KINDS` they have. With
     ``cycles_required`` (a complete run: its snapshot cycles) each of those must have them all,
     else InputError names the first missing file.
     """
     folder = Path(folder) / DUMPS_DIR
     found: dict[int, dict[str, Path]] = {}
     for file in (folder.iterdir() if folder.is_dir() else ()):
-        dump, mesh = _DUMP_RE.match(file.name), _MESH_RE.match(file.name)
+        dump, mesh, stress = (pattern.match(file.name) for pattern in (_DUMP_RE, _MESH_RE, _WALLSTRESS_RE))
         if dump:
             found.setdefault(int(dump.group(2)), {})[dump.group(1)] = file
         elif mesh:
             found.setdefault(int(mesh.group(1)), {})["mesh"] = file
+        elif stress:
+            found.setdefault(int(stress.group(1)), {})["wallstress"] = file
     for k in sorted(cycles_required or ()):
         missing = [kind for kind in DUMP_KINDS if kind not in found.get(k, {})]
         if missing:

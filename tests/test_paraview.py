@@ -9,7 +9,8 @@ import pyvista as pv                      # VTK's own .pvd/.vtu readers (the [vi
 
 from post import paraview
 from post.readers import read_mesh
-from srmgen.runfolder import MESHES_DIR, RunFolder
+from post.rundir import history_at
+from srmgen.runfolder import MESHES_DIR, RunFolder, mesh_step
 
 
 @pytest.fixture(scope="module", params=["smoke_run", "gapped_run"])
@@ -51,6 +52,31 @@ def test_walls_carry_their_panel_and_the_stress_the_servo_holds(series):
         assert len(lateral) and np.all(np.abs(lateral - sigma3) < 0.25 * sigma3)
         top = stress[panel == 1]
         assert np.all((top > 0.5 * sigma3) & (top < 1.5 * 1e3 * run.spec.loading.sigma1_max_kpa))
+
+
+@pytest.mark.liggghts
+def test_liggghts_wall_stress_integrates_to_the_force_the_history_records(series):
+    """LIGGGHTS' per-triangle contact stress (dump mesh/vtk) times area, projected on each wall's servo
+    axis, is the force the deck's history records on that wall at the dump's step: so every triangle
+    is on its own wall (the geometric assignment of the STL dump gave seam triangles to the neighbour
+    panel, moving the panels' sums by 2-22 % on the smoke case)."""
+    run, out, _ = series
+    walls = paraview.walls_of(run)
+    reader = pv.get_reader(str(out / "walls.pvd"))
+    for time, cycle in zip(reader.time_values, sorted(run.dumps)):
+        reader.set_active_time_value(time)
+        mesh = reader.read()[0]
+        corners = np.asarray(mesh.points)[np.asarray(mesh.cell_connectivity).reshape(-1, 3)]
+        normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+        normal /= np.linalg.norm(normal, axis=1)[:, None]
+        force = (mesh.cell_data["contact_normal_stress_pa"] * mesh.cell_data["area_m2"])[:, None] * normal
+        columns = ["F_bottom_n", "F_top_n", *(f"F_p{name[-2:]}_n" for name in walls.names[2:])]
+        recorded = history_at(run.history, mesh_step(run.dumps[cycle]["mesh"]), columns)
+        panel = mesh.cell_data["panel"]
+        for k, (name, column) in enumerate(zip(walls.names, columns)):
+            azimuth = walls.panel_azimuths_rad[k - 2] if k >= 2 else None
+            axis = np.array([0, 0, 1.0] if azimuth is None else [np.cos(azimuth), np.sin(azimuth), 0])
+            assert np.abs(force[panel == k] @ axis).sum() == pytest.approx(recorded[column], rel=0.05), name
 
 
 @pytest.mark.liggghts

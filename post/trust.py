@@ -1,7 +1,7 @@
 """When a run's numbers should not be trusted as a laboratory specimen's: the report's first warnings.
 
 A DEM specimen can run to completion and still say little about the test it
-models. Four checks, each from the run folder alone (case, manifest,
+models. Five checks, each from the run folder alone (case, manifest,
 metrics), each a :class:`Concern` with the value, the limit and why it
 matters:
 
@@ -18,6 +18,10 @@ matters:
   the range of compacted granular soils and soil-rock fills
   (:data:`RESILIENT_MODULUS_PLAUSIBLE_MPA`); outside it the contact stiffness
   (often lowered for a longer timestep) sets the response, not the material.
+* ``inertia``: a density-scaled run (``[resolution] density_scale``) was let
+  through on an estimated modulus; with the measured one its first axial
+  natural frequency must still be at least the recorded ratio (10) times
+  the loading frequency (f1 grows as the square root of the modulus).
 """
 from __future__ import annotations
 
@@ -42,7 +46,8 @@ class Concern:
     Attributes
     ----------
     key : str
-        ``specimen_to_particle_ratio``, ``particles``, ``coarse_graining`` or ``resilient_modulus``.
+        ``specimen_to_particle_ratio``, ``particles``, ``coarse_graining``, ``resilient_modulus`` or
+        ``inertia``.
     value : float
     limit : str
         The limit in words (e.g. ``">= 6"``).
@@ -73,7 +78,8 @@ def concerns(run: RunFolder, metrics: dict | None = None) -> list[Concern]:
     classes = run.manifest.get("design", {}).get("classes", [])
     found = [specimen_ratio(2e3 * run.specimen_radius_m, classes), particle_count(run.manifest.get("particles")),
              grain_overlap(classes, run.manifest.get("coarse_graining")),
-             stiffness((metrics or {}).get("cycles", []))]
+             stiffness((metrics or {}).get("cycles", [])),
+             inertia(run.manifest.get("density_scale"), (metrics or {}).get("cycles", []))]
     return [c for c in found if c is not None]
 
 
@@ -112,11 +118,15 @@ def grain_overlap(classes, coarse_graining) -> Concern | None:
                    "separates stones from soil; a finer resolution (more particles) restores it.")
 
 
-def stiffness(rows) -> Concern | None:
-    """The median resilient modulus over the cycles, when outside :data:`RESILIENT_MODULUS_PLAUSIBLE_MPA`."""
+def _moduli_mpa(rows) -> np.ndarray:
     moduli = np.array([r["resilient_modulus_mpa"] for r in rows if r.get("resilient_modulus_mpa") is not None],
                       dtype=float)
-    moduli = moduli[np.isfinite(moduli)]
+    return moduli[np.isfinite(moduli)]
+
+
+def stiffness(rows) -> Concern | None:
+    """The median resilient modulus over the cycles, when outside :data:`RESILIENT_MODULUS_PLAUSIBLE_MPA`."""
+    moduli = _moduli_mpa(rows)
     if not len(moduli):
         return None
     median = float(np.median(moduli))
@@ -127,3 +137,24 @@ def stiffness(rows) -> Concern | None:
                    f"Resilient modulus {median:.3g} MPa (median over {len(moduli)} cycles) is an order of magnitude "
                    "outside compacted granular soils and soil-rock fills (about 50-500 MPa): the contact stiffness, "
                    "not the material, sets the response; strains scale with it.")
+
+
+def inertia(scaled: dict | None, rows) -> Concern | None:
+    """A density-scaled run's first axial natural frequency with its measured (median) resilient modulus,
+    when below the manifest's ``frequency_ratio_min`` times the loading frequency.
+
+    ``scaled`` is the manifest's ``density_scale`` record (:class:`srmgen.densityscale.Inertia`).
+    """
+    moduli = _moduli_mpa(rows)
+    if not scaled or not len(moduli):
+        return None
+    measured = float(np.median(moduli))
+    f1 = scaled["natural_frequency_hz"] * math.sqrt(1e6 * measured / scaled["modulus_estimate_pa"])
+    needed = scaled["frequency_ratio_min"] * scaled["loading_frequency_hz"]
+    if f1 >= needed:
+        return None
+    return Concern("inertia", f1, f">= {needed:g} Hz",
+                   f"Density scaled {scaled['scale']:g}x: with the measured resilient modulus ({measured:.3g} MPa) the "
+                   f"specimen's first axial natural frequency is {f1:.3g} Hz, below {scaled['frequency_ratio_min']:g} x "
+                   f"the loading frequency ({scaled['loading_frequency_hz']:g} Hz), so inertia is part of the "
+                   "response; rerun with a smaller density_scale.")

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from . import contact, deckplan, effects, periodic, specimen, timestep
+from . import contact, deckplan, densityscale, effects, periodic, specimen, timestep
 from .deckinputs import ContactPair, DeckInputs, ParticleClass
 from .particlekinds import PARTICLE_KINDS
 from .errors import InputError, plain
@@ -25,6 +25,7 @@ class ResolvedCase:
     design: specimen.SpecimenDesign
     inputs: DeckInputs
     timestep: timestep.TimestepChoice
+    inertia: densityscale.Inertia | None = None    # the check of a cyclic case that sets density_scale
 
 
 def atom_types(design: specimen.SpecimenDesign, density_kg_m3: float) -> list[contact.AtomType]:
@@ -55,17 +56,26 @@ def contact_pairs(types: list[contact.AtomType]) -> dict[tuple[int, int], Contac
 def resolve(spec: CaseSpec) -> ResolvedCase:
     """Everything the deck needs, from a checked spec."""
     design = specimen.design(spec)
-    types = atom_types(design, spec.density_kg_m3)
     load = spec.loading
+    scale = spec.resolution.density_scale or 1.0
+    inertia = None
+    if spec.resolution.density_scale is not None and not load.monotonic:    # a monotonic deck's inertia is held by its inertial-number check
+        inertia = densityscale.inertia(scale, {c.phase for c in design.classes}, spec.density_kg_m3, spec.n0,
+                                       spec.height_mm / 1e3, load.frequency_hz)
+        densityscale.check(inertia)
+    # the scaled density everywhere the deck uses mass, so the dashpots keep their damping ratio;
+    # gravity divided by the scale keeps the weight
+    types = atom_types(design, scale * spec.density_kg_m3)
     inputs = DeckInputs(
         name=spec.name, diameter_m=spec.diameter_mm / 1e3, height_m=spec.height_mm / 1e3,
-        particle_classes=particle_classes(design, spec.density_kg_m3), wall_atom_type=types[-1].atom_type,
+        particle_classes=particle_classes(design, scale * spec.density_kg_m3), wall_atom_type=types[-1].atom_type,
         contact=contact_pairs(types), target_porosity=spec.n0,
         sigma3_pa=load.sigma3_kpa * 1e3, sigma1_min_pa=load.sigma1_min_kpa * 1e3,
         sigma1_max_pa=load.sigma1_max_kpa * 1e3, frequency_hz=load.frequency_hz, cycles=spec.cycles,
         timestep_s=spec.resolution.timestep_s, seed=spec.seed, dump_cycles=spec.dump_cycles,
         snapshot_cycles=spec.snapshot_cycles(),
         axial_strain_rate_per_s=load.strain_rate_per_s if load.monotonic else None,
+        gravity_m_s2=DeckInputs.gravity_m_s2 / scale,
     )
     # Effects act before the packing is built: LIGGGHTS cannot switch to a
     # contact model with other history on a restart.
@@ -75,7 +85,8 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     check_deck_limits(spec, inputs)
     if load.monotonic:
         check_quasi_static(inputs)
-    return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deckplan.plan(inputs).timestep)
+    return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deckplan.plan(inputs).timestep,
+                        inertia=inertia)
 
 
 def check_deck_limits(spec: CaseSpec, inputs: DeckInputs) -> None:

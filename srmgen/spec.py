@@ -94,6 +94,7 @@ class Resolution:
     coarse_graining: float | None = None
     min_particle_mm: float | None = None
     timestep_s: float | None = None
+    density_scale: float | None = None     # None: 1 (srmgen.densityscale)
 
 
 @dataclass(frozen=True)
@@ -166,7 +167,8 @@ STRAIN_RATE_DEFAULT = 0.1
 MONOTONIC_STAGE_PERCENT = 1.0
 SPECIMEN_KEYS = {"diameter_mm", "height_mm", "cell"}
 CELLS = ("cylinder", "periodic")
-RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s"}
+RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s",
+                   "density_scale"}
 OUTPUT_KEYS = {"dump_cycles", "snapshot_cycles"}
 SNAPSHOT_STYLES = ("auto", "all", "log")
 #: "auto" snapshots every cycle up to this many cycles, 1-2-5 per decade beyond.
@@ -420,6 +422,8 @@ def _resolution(table) -> Resolution:
                                                          lo_open=True),
         timestep_s=None if "timestep_s" not in table else _num("resolution.timestep_s", table["timestep_s"], 0,
                                                                1e-2, lo_open=True),
+        density_scale=None if "density_scale" not in table else _num("resolution.density_scale",
+                                                                     table["density_scale"], 1, 1000),
     )
 
 

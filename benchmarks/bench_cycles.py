@@ -55,7 +55,8 @@ sys.path.insert(0, str(ROOT))
 from post.rundir import write_metrics  # noqa: E402
 from srmgen import deck, deckplan, liggghts, runfolder  # noqa: E402
 from srmgen.resolve import resolve  # noqa: E402
-from srmgen.run import resume, run_in_child  # noqa: E402
+from srmgen.generate import generate  # noqa: E402
+from srmgen.run import load_packing, resume, run_in_child  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
 
 CASE = ROOT / "decks" / "diagnose_smoke.toml"
@@ -254,9 +255,9 @@ def response_runs(out: Path, plans: list[tuple[str, int, float | None]], cycles:
 def paired_runs(out: Path, cell: str, seeds: list[int], cycles: int, margins: tuple[float, float]) -> dict:
     """The loading at dt (margin ``margins[0]``) of each packing prepared at dt/2 (``margins[1]``).
 
-    A copy of the dt run folder's deck and meshes gets the dt/2 run's cycle-0
-    restart, dumps and screen (its probe line gives the first command) and is
-    resumed from cycle 0.
+    The dt run's case is generated again and given the dt/2 run's prepared
+    specimen (:func:`srmgen.run.load_packing`: its cycle-0 restart, dumps and
+    screen, whose probe line gives the first command), then resumed from cycle 0.
     """
     found = {}
     for seed in seeds:
@@ -265,19 +266,9 @@ def paired_runs(out: Path, cell: str, seeds: list[int], cycles: int, margins: tu
         folder = out / "runs" / name
         if not (folder / "metrics.json").is_file():
             shutil.rmtree(folder, ignore_errors=True)
-            (folder / "restart").mkdir(parents=True)
-            (folder / "dumps").mkdir()
-            for f in ("in.triaxial", "case.toml", "case.resolved.toml", "manifest.json"):
-                shutil.copy(coarse / f, folder)
-            shutil.copytree(coarse / "meshes", folder / "meshes")
-            zero = "0" * len(str(cycles))
-            for f in [*(fine / "restart").glob(f"cycle_{zero}.*"), *(fine / "dumps").glob(f"*_c{zero}.txt"),
-                      *(fine / "dumps").glob(f"mesh_c{zero}_*.stl")]:
-                shutil.copy(f, folder / f.parent.name)
-            shutil.copy(fine / "screen.txt", folder)
-            # the title line: a cylinder deck resumed from cycle 0 appends to history.txt
-            (folder / "history.txt").write_text((fine / "history.txt").read_text().splitlines()[0] + "\n")
-            runfolder.set_status(folder, "failed", reason="paired loading: resumed from another run's packing")
+            # the dt run's deck, loading the dt/2 run's packing (their preparation keys differ on purpose)
+            generate(coarse / runfolder.RESOLVED_SPEC, out=folder)
+            load_packing(folder, fine, runfolder.restarts(fine)[0])
             resume(folder, np=1, show_progress=False, timeout_s=7200)
             write_metrics(folder)
         metrics = json.loads((folder / "metrics.json").read_text())

@@ -380,6 +380,10 @@ def _run_arguments(p) -> None:
                         "under the --out folder, with their mean and spread per cycle (seed_metrics.json); "
                         "--np defaults to 1 then")
     p.add_argument("--workers", type=int, default=None, help="with --seeds: runs at a time (default cores // np)")
+    p.add_argument("--packing-from", default=None, metavar="RUN",
+                   help="start the loading from the prepared specimen of the run folder RUN, whose deck prepares the "
+                        "same specimen (same preparation_key in its manifest), instead of preparing one "
+                        "(default: prepare)")
 
 
 @command("run", "run a case or a generated run folder in LIGGGHTS", "srmgen run decks/smoke.toml --np 1",
@@ -392,11 +396,13 @@ def cmd_run(args) -> int:
         return _run_seeds(args)
     if args.workers is not None:
         raise InputError("--workers", f"{args.workers} without --seeds", "--workers only with --seeds N")
+    if args.packing_from is not None and (args.resume or args.seeds is not None):
+        raise InputError("--packing-from", "given with --resume", "--packing-from only when a case starts")
     if args.resume:
         folder = resume(args.target, np=args.np, show_progress=not args.quiet, oversubscribe=args.oversubscribe)
     else:
         folder = run(args.target, np=args.np, show_progress=not args.quiet, out=args.out,
-                     oversubscribe=args.oversubscribe)
+                     oversubscribe=args.oversubscribe, packing_from=args.packing_from)
     summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
     _emit({"run_dir": str(folder), **summary}, args.json, [
         f"{folder}: {summary['status']}" + (f" ({summary['failure']})" if summary.get("failure") else ""),

@@ -33,7 +33,9 @@ model), the hook positions are this module's.
 """
 from __future__ import annotations
 
+import hashlib
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable
 
@@ -45,6 +47,8 @@ from .particlekinds import PARTICLE_KINDS
 from .templating import environment
 
 DECK_NAME = "in.triaxial"
+#: The line of both cells' decks where the preparation ends and the loading begins.
+PREPARATION_END = "# " + "=" * 68 + " loading"
 
 
 def history_columns(n_panels: int) -> list[tuple[str, str]]:
@@ -178,6 +182,21 @@ def deck_text(inputs: DeckInputs) -> str:
         from . import periodic
         return periodic.render(inputs)[0]
     return render(inputs)[0]
+
+
+def preparation_key(inputs: DeckInputs) -> str:
+    """What makes a deck's prepared specimen, as a short hash: two decks with the same key prepare the
+    same packing, so one's cycle-0 restart can start the other's loading (:func:`srmgen.run.load_packing`).
+
+    The deck up to :data:`PREPARATION_END` under one name (a variant's name is not part of its packing),
+    the particle classes (the clump files the deck reads) and the cycle count (which sets the files' tags).
+    """
+    text = deck_text(replace(inputs, name="packing"))
+    head, found, _ = text.partition(PREPARATION_END)
+    if not found:
+        raise ValueError(f"the deck has no {PREPARATION_END!r} line")
+    key = f"{head}\n{inputs.particle_classes!r}\ncycles {inputs.cycles}"
+    return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
 def write_deck(inputs: DeckInputs, out_dir: str | Path) -> list[Path]:

@@ -32,14 +32,14 @@ import threading
 from collections.abc import Callable, Iterator
 from concurrent import futures
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
 from . import runfolder
-from .deck import deck_text
+from .deck import deck_text, preparation_key
 from .errors import InputError
 from .extras import require
 from .progress import Tally
@@ -68,6 +68,9 @@ class Job:
         MPI ranks of the run.
     values : dict
         What sets this run apart from its base case (dotted key to value), for tables.
+    packing_from : Path, optional
+        A run folder whose prepared specimen this run loads instead of preparing its own
+        (:func:`srmgen.run.load_packing`).
     """
 
     label: str
@@ -75,11 +78,12 @@ class Job:
     run_dir: Path
     np: int
     values: dict = field(default_factory=dict)
+    packing_from: Path | None = None
 
 
 def run_job(job: Job) -> str:
     """Generate and run ``job`` in a child interpreter; its last error line when the child failed, else ""."""
-    return run_in_child(job.case_file, job.run_dir, job.np)
+    return run_in_child(job.case_file, job.run_dir, job.np, job.packing_from)
 
 
 #: ``run_jobs(task, jobs, failed, report)``: ``task(job)`` for every job on the executor's workers, each
@@ -232,6 +236,48 @@ def run_key(data: dict, np: int) -> str:
     return case_key({"case": data, "deck": deck_text(resolve(parse_spec(data)).inputs), "np": np})
 
 
+def packing_key(data: dict, np: int) -> str:
+    """Key of the specimen a run of ``data`` on ``np`` ranks prepares: runs with equal keys prepare the
+    same packing (:func:`srmgen.deck.preparation_key`), so one's can start the others' loading."""
+    return case_key({"preparation": preparation_key(resolve(parse_spec(data)).inputs), "np": np})
+
+
+def share_packings(jobs: list[Job], done: dict[str, Path], keys: dict[Path, str]) -> tuple[list[Job], list[Job]]:
+    """Split ``jobs`` into those that prepare a specimen and those that load one prepared by another.
+
+    Parameters
+    ----------
+    jobs : list of Job
+        The runs to make.
+    done : dict
+        Preparation key -> a finished run folder of an earlier call that prepared it.
+    keys : dict
+        Run folder -> preparation key, for every job.
+
+    Returns
+    -------
+    (first, then) : lists of Job
+        ``first`` prepare their own specimens (one per key that has no finished run); ``then`` carry
+        ``packing_from`` (the run that prepares their key) and can start once ``first`` has ended.
+    """
+    donors = dict(done)
+    first, then = [], []
+    for job in jobs:
+        key = keys[job.run_dir]
+        if key in donors:
+            then.append(replace(job, packing_from=donors[key]))
+        else:
+            donors[key] = job.run_dir
+            first.append(job)
+    return first, then
+
+
+def _packing_of(run_dir: Path) -> str | None:
+    """The run folder whose prepared specimen ``run_dir`` loaded (its manifest's ``packing_from``), if any."""
+    manifest = run_dir / runfolder.MANIFEST_FILE
+    return runfolder.read_json(manifest).get("packing_from", {}).get("run") if manifest.is_file() else None
+
+
 def _outcome(variant: Variant, case_file: Path, run_dir: Path, error: str = "") -> Outcome:
     state = runfolder.status(run_dir) if (run_dir / runfolder.STATUS_FILE).is_file() else {"status": "missing"}
     status = state.get("status")
@@ -241,7 +287,7 @@ def _outcome(variant: Variant, case_file: Path, run_dir: Path, error: str = "") 
 
 
 def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers: int | None = None,
-            progress: str | None = None) -> dict[str, Outcome]:
+            progress: str | None = None, share: bool = True) -> dict[str, Outcome]:
     """Run every variant not run before; returns {label: Outcome} in the given order.
 
     Parameters
@@ -259,6 +305,12 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
     progress : str, optional
         A command name: then a line on stderr as each run ends (runs done / to run, elapsed, ETA,
         :class:`srmgen.progress.Tally`); runs reused from an earlier call are not counted.
+    share : bool
+        Runs whose decks prepare the same specimen (:func:`packing_key`: same seed, particles, cell and
+        contact-history model; effects that act from the loading on) prepare it once: the first prepares,
+        the others load its cycle-0 restart (:func:`share_packings`; the run's manifest says
+        ``packing_from``). The loading of a shared packing agrees with the run's own to the last digits
+        that chaos lets through (porosity within 1e-5 after 3 cycles, far below the seed spread).
     """
     variants = list(variants)
     labels = [v.label for v in variants]
@@ -271,19 +323,22 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
     work = Path(work_dir)
     # every variant is checked (a bad one refused) before the work folder is touched
     keyed = [(v, case_data(base, v)) for v in variants]
-    keyed = [(v, data, run_key(data, np)) for v, data in keyed]
+    keyed = [(v, data, run_key(data, np), packing_key(data, np)) for v, data in keyed]
     try:
         (work / CASES_DIR).mkdir(parents=True, exist_ok=True)
         (work / RUNS_DIR).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise runfolder.Unwritable("--work-dir", work, exc) from None
-    planned = []
-    for v, data, key in keyed:
+    planned, keys = [], {}
+    for v, data, key, packing in keyed:
         case_file = work / CASES_DIR / f"{v.label}-{key}.toml"
         if not case_file.exists():
             case_file.write_text(tomli_w.dumps(data))
         planned.append((v, case_file, work / RUNS_DIR / f"{v.label}-{key}"))
+        keys[planned[-1][2]] = packing
     todo = [Job(v.label, c, d, np) for v, c, d in planned if not d.exists()]
+    prepared = {keys[d]: d for _, _, d in planned if d.exists() and 0 in runfolder.restarts(d)}
+    first, then = share_packings(todo, prepared, keys) if share else (todo, [])
     errors = {}
     if todo:
         tally = Tally(len(todo), "run", prefix=progress or "", show=progress is not None)
@@ -292,10 +347,20 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
             job, error = result
             made = (job.run_dir / runfolder.STATUS_FILE).is_file()
             tally.finished(f"{job.label}: {runfolder.status(job.run_dir)['status'] if made else 'not made'}"
-                           + (f", {error}" if error else ""))
+                           + (" (shared packing)" if job.packing_from else "") + (f", {error}" if error else ""))
 
         with local_executor(min(len(todo), workers or default_workers(np))) as run_jobs:
-            for job, (_, error) in zip(todo, run_jobs(lambda job: (job, run_job(job)), todo,
-                                                      lambda job, reason: (job, reason), report)):
-                errors[job.run_dir] = error
+            # the runs that load a shared packing start once the runs that prepare them have ended; a
+            # preparation that failed leaves its runs to prepare their own
+            for second, wave in enumerate((first, then)):
+                if second:
+                    wave = [j if 0 in runfolder.restarts(j.packing_from) else replace(j, packing_from=None)
+                            for j in wave]
+                for job, (_, error) in zip(wave, run_jobs(lambda job: (job, run_job(job)), wave,
+                                                          lambda job, reason: (job, reason), report)):
+                    errors[job.run_dir] = error
+        saved = sum(1 for _, _, d in planned if d in errors and _packing_of(d))
+        if progress is not None and saved:
+            print(f"srmgen {progress}: {saved} of {len(todo)} runs loaded a specimen another run prepared "
+                  f"({saved} preparations saved)", file=sys.stderr, flush=True)
     return {v.label: _outcome(v, c, d, errors.get(d, "")) for v, c, d in planned}

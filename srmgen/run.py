@@ -141,13 +141,16 @@ def prepare(target: str | Path, runs_root: Path = RUNS_ROOT, out: str | Path | N
 
 
 def run(target: str | Path, np: int | None = None, runs_root: Path = RUNS_ROOT, show_progress: bool = True,
-        timeout_s: float | None = None, out: str | Path | None = None, oversubscribe: bool = False) -> Path:
+        timeout_s: float | None = None, out: str | Path | None = None, oversubscribe: bool = False,
+        packing_from: str | Path | None = None) -> Path:
     """Run a case (or a generated folder) to completion; returns the run folder.
 
     The folder ends ``complete`` or ``failed``; ``summary.json`` says why.
     ``np`` may exceed the cores present only with ``oversubscribe``; without
     it, the ranks the benchmarks support for the specimen
-    (:func:`srmgen.liggghts.default_ranks`).
+    (:func:`srmgen.liggghts.default_ranks`). With ``packing_from`` (a run
+    folder whose deck prepares the same specimen) the loading starts from
+    that run's prepared specimen instead of preparing one (:func:`load_packing`).
     """
     if np is not None:
         liggghts.check_ranks(np, oversubscribe)
@@ -157,9 +160,60 @@ def run(target: str | Path, np: int | None = None, runs_root: Path = RUNS_ROOT, 
     if np is None:
         np = _default_ranks(case, Path(target))
     liggghts.find_launcher(np)
+    if packing_from is not None:
+        donor = _packing_restart(Path(packing_from), deck.preparation_key(case.inputs) if case else
+                                 runfolder.read_json(Path(target) / runfolder.MANIFEST_FILE).get("preparation_key"))
     folder = prepare(target, runs_root, out)
+    if packing_from is not None:
+        load_packing(folder, Path(packing_from), donor)
+        return resume(folder, np, show_progress, timeout_s, oversubscribe)
     with _claimed(folder) as lock:
         return _execute(folder, np, {}, runfolder.SCREEN_FILE, show_progress, timeout_s, lock)
+
+
+def _packing_restart(donor: Path, key: str | None) -> Path:
+    """The cycle-0 restart of ``donor`` when its deck prepares the specimen of preparation key ``key``,
+    else InputError (checked before anything is written)."""
+    allowed = "a run folder with a prepared specimen (cycle-0 restart) whose deck prepares the same specimen"
+    manifest = donor / runfolder.MANIFEST_FILE
+    if not manifest.is_file():
+        raise InputError("--packing-from", f"{donor} is not a run folder", allowed)
+    theirs = runfolder.read_json(manifest, "--packing-from").get("preparation_key")
+    if key is None or theirs != key:
+        raise InputError("--packing-from", f"{donor} prepares another specimen (preparation key {theirs}, "
+                         f"this case {key})", allowed)
+    restart = runfolder.restarts(donor).get(0)
+    if restart is None or not liggghts.restart_readable(restart):
+        raise InputError("--packing-from", f"{donor} has no readable prepared specimen", allowed)
+    return restart
+
+
+def load_packing(folder: Path, donor: Path, restart: Path) -> None:
+    """Make the fresh run folder ``folder`` start its loading from ``donor``'s prepared specimen.
+
+    The donor's cycle-0 restart, dumps, preparation record and screen (whose
+    stiffness probe gives the first axial command) are copied in, the history
+    keeps only its title line, the manifest records where the packing came
+    from (with the restart's sha256), and the folder is left ``failed`` at
+    cycle 0 for :func:`resume`. The two decks prepare the same specimen
+    (equal :func:`srmgen.deck.preparation_key`), so this is the packing the
+    folder's own preparation would have made, without making it.
+    """
+    tag = restart.name[len("cycle_"):-len(".restart")]
+    (folder / runfolder.RESTART_DIR).mkdir(exist_ok=True)
+    (folder / runfolder.DUMPS_DIR).mkdir(exist_ok=True)
+    shutil.copy2(restart, folder / runfolder.RESTART_DIR / restart.name)
+    for path in (donor / runfolder.DUMPS_DIR).glob(f"*_c{tag}[._]*"):
+        shutil.copy2(path, folder / runfolder.DUMPS_DIR / path.name)
+    for name in (runfolder.PREP_FILE, runfolder.SCREEN_FILE):
+        if (donor / name).is_file():
+            shutil.copy2(donor / name, folder / name)
+    title = (donor / runfolder.HISTORY_FILE).read_text().splitlines()[0]
+    (folder / runfolder.HISTORY_FILE).write_text(title + "\n")
+    manifest = runfolder.read_json(folder / runfolder.MANIFEST_FILE)
+    manifest["packing_from"] = {"run": str(donor.resolve()), "restart_sha256": runfolder.sha256(restart)}
+    runfolder.write_json_atomic(folder / runfolder.MANIFEST_FILE, manifest)
+    runfolder.set_status(folder, "failed", reason=f"prepared specimen from {donor}: to be loaded")
 
 
 def _default_ranks(case, target: Path) -> int:
@@ -177,8 +231,9 @@ def default_workers(np: int) -> int:
     return max(1, (os.cpu_count() or 1) // np)
 
 
-def run_in_child(case_file: str | Path, run_dir: str | Path, np: int) -> str:
-    """Generate ``case_file`` into ``run_dir`` and run it in a child interpreter.
+def run_in_child(case_file: str | Path, run_dir: str | Path, np: int, packing_from: str | Path | None = None) -> str:
+    """Generate ``case_file`` into ``run_dir`` and run it in a child interpreter (its loading from
+    ``packing_from``'s prepared specimen when given: :func:`run`).
 
     For callers on threads (executor pools): the runner traps SIGINT/SIGTERM to
     stop LIGGGHTS cleanly, which Python allows only on an interpreter's main
@@ -187,7 +242,7 @@ def run_in_child(case_file: str | Path, run_dir: str | Path, np: int) -> str:
     ``failed`` says why in its folder).
     """
     args = [sys.executable, "-m", "srmgen.cli", "run", str(case_file), "--out", str(run_dir), "--np", str(np),
-            "--quiet"]
+            "--quiet", *(["--packing-from", str(packing_from)] if packing_from is not None else [])]
     done = subprocess.run(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, errors="replace")
     if done.returncode == 0:
         return ""

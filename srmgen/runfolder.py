@@ -51,6 +51,7 @@ SUMMARY_FILE = "summary.json"
 HISTORY_FILE = "history.txt"
 METRICS_FILE = "metrics.json"
 SCREEN_FILE = "screen.txt"
+PREP_FILE = "prep.txt"                   # the deck's preparation record
 LOG_FILE = "log.liggghts"
 LOCK_FILE = ".lock"
 DUMPS_DIR = "dumps"

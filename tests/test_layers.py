@@ -22,7 +22,7 @@ LAYERS = {
         "srmgen.spherefill", "srmgen.lumpysoil", "srmgen.multisphere", "srmgen.shapes", "srmgen.particlekinds",
         "srmgen.deckinputs", "srmgen.deckplan", "srmgen.deck", "srmgen.contactcheck", "srmgen.example", "srmgen.periodic",
         *EFFECT_MODULES, "srmgen.resolve",
-        "srmgen.liggghts", "srmgen.capacity"],
+        "srmgen.liggghts", "srmgen.capacity", "srmgen.densityscale"],
     2: ["srmgen.generate", "srmgen.assess", "srmgen.run", "srmgen.doctor", "srmgen.diff"],
     3: ["post", "srmgen.results"],
     4: ["srmgen.ensemble", "srmgen.seeds", "srmgen.sweep", "srmgen.diagnose", "srmgen.calibrate", "srmgen.loop"],

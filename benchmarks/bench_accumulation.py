@@ -25,6 +25,8 @@ Usage::
     .venv/bin/python benchmarks/bench_accumulation.py RUN_DIR RUN_DIR RUN_DIR ... [--json OUT]
     .venv/bin/python benchmarks/bench_accumulation.py --generate --seeds 11 12 13 --cycles 200 \\
         --work /work/scratch-accum          # srmgen run, 1 rank each, 2 at a time, then the table
+    .venv/bin/python benchmarks/bench_accumulation.py --generate --case decks/diagnose_periodic.toml \\
+        --seeds 11 12 13 14 --cycles 500 --work /work/scratch-accum500   # the long-horizon cell
 """
 from __future__ import annotations
 
@@ -32,10 +34,12 @@ import argparse
 import json
 import math
 import sys
+import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -50,16 +54,17 @@ FIT_FRACTION = 0.10
 SCHEMES = ("pooled", "new seed", "one run")
 
 
-def generate(work: Path, seeds, cycles: int, workers: int = 2) -> list[Path]:
-    """Long runs of the diagnosis-scale case, one per seed (kept when already complete)."""
-    text = CASE.read_text()
+def generate(work: Path, seeds, cycles: int, workers: int = 2, case_file: Path = CASE) -> list[Path]:
+    """Long runs of the diagnosis-scale case (``case_file``), one per seed (kept when already complete)."""
+    case_file = case_file.resolve()
+    base = tomllib.loads(case_file.read_text())
+    base["material"]["gradation"] = str(case_file.parent / base["material"]["gradation"])
     cases, folders = work / "cases", work / "runs"
     cases.mkdir(parents=True, exist_ok=True)
     jobs = []
     for seed in seeds:
         case = cases / f"accum_s{seed}.toml"
-        case.write_text(text.replace("seed = 1", f"seed = {seed}").replace("cycles = 3", f"cycles = {cycles}")
-                        .replace('name = "diagnose_smoke"', f'name = "accum_s{seed}"'))
+        case.write_text(tomli_w.dumps(dict(base, seed=seed, cycles=cycles, name=f"accum_s{seed}")))
         folder = folders / f"accum_s{seed}"
         if not (folder.is_dir() and runfolder.status(folder).get("status") == "complete"):
             jobs.append((case, folder))
@@ -126,11 +131,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[11, 12, 13])
     parser.add_argument("--cycles", type=int, default=200)
     parser.add_argument("--work", type=Path, default=Path("/work/scratch-accum"))
+    parser.add_argument("--case", type=Path, default=CASE, help="the case to run long (with --generate)")
     parser.add_argument("--fit-from", type=float, default=accumulation.DEFAULT_FIRST_CYCLE)
     parser.add_argument("--json", type=Path, default=None, help="write the figures here too")
     args = parser.parse_args()
-    run_dirs = generate(args.work, args.seeds, args.cycles) if args.generate else args.run_dirs
-    run_dirs = [d for d in run_dirs if runfolder.status(d).get("status") == "complete"]
+    run_dirs = generate(args.work, args.seeds, args.cycles, case_file=args.case) if args.generate else args.run_dirs
+    run_dirs = [d for d in run_dirs
+                if (d / runfolder.STATUS_FILE).is_file() and runfolder.status(d).get("status") == "complete"]
     if len(run_dirs) < 3:
         sys.exit(f"need >= 3 complete runs, have {len(run_dirs)}")
     print(f"{len(run_dirs)} runs: " + ", ".join(d.name for d in run_dirs))

@@ -7,7 +7,7 @@ periodic) is run per seed unscaled and at the largest scale srmgen allows there
 at 10 Hz, 29 at 2 Hz), each a full run (preparation and ``--cycles`` cycles) on
 one rank, ``--workers`` at a time. Printed: the steps per cycle of both decks
 (their ratio is the saving: the cost of a step does not depend on the mass),
-each run's wall time, and the plastic, resilient and volumetric strain and the
+each run's wall time and LIGGGHTS' loop time of its loading per cycle, and the plastic, resilient and volumetric strain and the
 porosity at the last cycle, mean and spread over the seeds, with the scaled
 minus unscaled difference in units of the larger seed spread.
 
@@ -22,6 +22,7 @@ import argparse
 import json
 import math
 import os
+import re
 import shutil
 import sys
 import tomllib
@@ -61,6 +62,17 @@ def steps_per_cycle(case_file: Path) -> int:
     return deckplan.plan(resolve(load_spec(case_file)).inputs).steps_per_cycle
 
 
+LOOP_RE = re.compile(r"^Loop time of (\S+)", re.MULTILINE)
+
+
+def loading_s_per_cycle(folder: Path) -> float:
+    """LIGGGHTS' loop time of the loading (every run after the 'SRMGEN prepared' line), per cycle, s."""
+    text = (folder / runfolder.LOG_FILE).read_text(errors="replace")
+    loading = text[text.find("SRMGEN prepared"):]
+    cycles = len(re.findall(r"^SRMGEN cycle ", loading, re.MULTILINE))
+    return sum(float(t) for t in LOOP_RE.findall(loading)) / max(cycles, 1)
+
+
 def run_all(jobs: list[tuple[str, Path, Path]], workers: int) -> dict:
     def one(job):
         _, case_file, folder = job
@@ -80,7 +92,8 @@ def run_all(jobs: list[tuple[str, Path, Path]], workers: int) -> dict:
         last = json.loads((folder / "metrics.json").read_text())["cycles"][-1]
         summary = json.loads((folder / "summary.json").read_text())
         found[name] = {"status": summary["status"], "failure": summary.get("failure", ""), "cycle": last["cycle"],
-                       "wall_time_s": summary.get("wall_time_s"), **{k: last.get(k) for k in RESPONSE_KEYS}}
+                       "wall_time_s": summary.get("wall_time_s"), "loading_s_per_cycle": loading_s_per_cycle(folder),
+                       **{k: last.get(k) for k in RESPONSE_KEYS}}
     return found
 
 
@@ -115,7 +128,8 @@ def main(argv=None) -> int:
               f"{steps['unscaled']} -> {steps['scaled']} ({steps['unscaled'] / steps['scaled']:.2f}x fewer)")
         for name, r in sorted(runs.items()):
             print(f"  {name}: {r.get('status')} {r.get('failure') or ''} cycle {r.get('cycle')} "
-                  f"wall {r.get('wall_time_s') or float('nan'):.0f} s")
+                  f"wall {r.get('wall_time_s') or float('nan'):.0f} s, loading {r.get('loading_s_per_cycle', float('nan')):.2f}"
+                  " s per cycle")
         print_compare(f"  {args.cycles}-cycle response, seeds {args.seeds} (b - a)", "unscaled (a)",
                       f"scaled {scale:g} (b)", table)
     report["loadavg_after"] = os.getloadavg()

@@ -392,12 +392,13 @@ def cmd_run(args) -> int:
     from . import runfolder
     from .run import resume, run
 
+    if args.packing_from is not None and (args.resume or args.seeds is not None):
+        raise InputError("--packing-from", f"given with {'--resume' if args.resume else '--seeds'}",
+                         "--packing-from only when one case starts")
     if args.seeds is not None:
         return _run_seeds(args)
     if args.workers is not None:
         raise InputError("--workers", f"{args.workers} without --seeds", "--workers only with --seeds N")
-    if args.packing_from is not None and (args.resume or args.seeds is not None):
-        raise InputError("--packing-from", "given with --resume", "--packing-from only when a case starts")
     if args.resume:
         folder = resume(args.target, np=args.np, show_progress=not args.quiet, oversubscribe=args.oversubscribe)
     else:

@@ -128,6 +128,11 @@ def prepare(target: str | Path, runs_root: Path = RUNS_ROOT, out: str | Path | N
     target = Path(target)
     if target.is_file():
         return generate(target, out=out, runs_root=runs_root)
+    return _fresh_folder(target, out)
+
+
+def _fresh_folder(target: Path, out) -> Path:
+    """``target`` when it is a freshly generated run folder (and no ``--out`` is given), else InputError."""
     if out is not None:
         raise InputError("--out", "a run folder is run where it is", "--out only with a case file")
     if not target.is_dir():
@@ -161,8 +166,9 @@ def run(target: str | Path, np: int | None = None, runs_root: Path = RUNS_ROOT, 
         np = _default_ranks(case, Path(target))
     liggghts.find_launcher(np)
     if packing_from is not None:
-        donor = _packing_restart(Path(packing_from), deck.preparation_key(case.inputs) if case else
-                                 runfolder.read_json(Path(target) / runfolder.MANIFEST_FILE).get("preparation_key"))
+        key = (deck.preparation_key(case.inputs) if case else
+               runfolder.read_json(_fresh_folder(Path(target), out) / runfolder.MANIFEST_FILE).get("preparation_key"))
+        donor = _packing_restart(Path(packing_from), key)
     folder = prepare(target, runs_root, out)
     if packing_from is not None:
         load_packing(folder, Path(packing_from), donor)

@@ -18,10 +18,12 @@ matters:
   the range of compacted granular soils and soil-rock fills
   (:data:`RESILIENT_MODULUS_PLAUSIBLE_MPA`); outside it the contact stiffness
   (often lowered for a longer timestep) sets the response, not the material.
-* ``inertia``: a density-scaled run (``[resolution] density_scale``) was let
-  through on an estimated modulus; with the measured one its first axial
-  natural frequency must still be at least the recorded ratio (10) times
-  the loading frequency (f1 grows as the square root of the modulus).
+* ``inertia``: the specimen's first axial natural frequency, from the
+  measured modulus (f1 grows as its square root) and the manifest's
+  ``inertia`` record, must be at least the recorded ratio (10) times the
+  loading frequency, or inertia is part of the response: a density-scaled
+  run was let through on an estimated modulus, and a soft model (the study's
+  contact moduli) makes a tall specimen's test dynamic even unscaled.
 """
 from __future__ import annotations
 
@@ -79,7 +81,7 @@ def concerns(run: RunFolder, metrics: dict | None = None) -> list[Concern]:
     found = [specimen_ratio(2e3 * run.specimen_radius_m, classes), particle_count(run.manifest.get("particles")),
              grain_overlap(classes, run.manifest.get("coarse_graining")),
              stiffness((metrics or {}).get("cycles", [])),
-             inertia(run.manifest.get("density_scale"), (metrics or {}).get("cycles", []))]
+             inertia(run.manifest.get("inertia"), (metrics or {}).get("cycles", []))]
     return [c for c in found if c is not None]
 
 
@@ -140,10 +142,10 @@ def stiffness(rows) -> Concern | None:
 
 
 def inertia(scaled: dict | None, rows) -> Concern | None:
-    """A density-scaled run's first axial natural frequency with its measured (median) resilient modulus,
-    when below the manifest's ``frequency_ratio_min`` times the loading frequency.
+    """A cyclic run's first axial natural frequency with its measured (median) resilient modulus, when below
+    the manifest's ``frequency_ratio_min`` times the loading frequency.
 
-    ``scaled`` is the manifest's ``density_scale`` record (:class:`srmgen.densityscale.Inertia`).
+    ``scaled`` is the manifest's ``inertia`` record (:class:`srmgen.densityscale.Inertia`).
     """
     moduli = _moduli_mpa(rows)
     if not scaled or not len(moduli):
@@ -153,8 +155,10 @@ def inertia(scaled: dict | None, rows) -> Concern | None:
     needed = scaled["frequency_ratio_min"] * scaled["loading_frequency_hz"]
     if f1 >= needed:
         return None
+    scaled_by = f"Density scaled {scaled['scale']:g}x: with" if scaled["scale"] > 1 else "With"
+    remedy = ("rerun with a smaller density_scale" if scaled["scale"] > 1 else
+              "the test is dynamic in the model (a stiffer contact model or a shorter specimen is not)")
     return Concern("inertia", f1, f">= {needed:g} Hz",
-                   f"Density scaled {scaled['scale']:g}x: with the measured resilient modulus ({measured:.3g} MPa) the "
-                   f"specimen's first axial natural frequency is {f1:.3g} Hz, below {scaled['frequency_ratio_min']:g} x "
-                   f"the loading frequency ({scaled['loading_frequency_hz']:g} Hz), so inertia is part of the "
-                   "response; rerun with a smaller density_scale.")
+                   f"{scaled_by} the measured resilient modulus ({measured:.3g} MPa) the specimen's first axial "
+                   f"natural frequency is {f1:.3g} Hz, below {scaled['frequency_ratio_min']:g} x the loading "
+                   f"frequency ({scaled['loading_frequency_hz']:g} Hz), so inertia is part of the response; {remedy}.")

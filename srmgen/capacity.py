@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import deckplan
+from . import deckplan, densityscale
 from .errors import InputError
 from .resolve import ResolvedCase
 
@@ -155,6 +155,8 @@ def describe(case: ResolvedCase, table: dict) -> list[str]:
                  "preparation not included")
     lines.append(f"specimen-to-largest-particle ratio: {case.spec.diameter_mm / largest_mm:.3g} "
                  f"(diameter {case.spec.diameter_mm:g} mm, largest particle {largest_mm:.3g} mm)")
+    if case.inertia is not None:
+        lines.append(densityscale.describe(case.inertia))
     return lines
 
 

@@ -67,7 +67,8 @@ def estimated_modulus_pa(phases) -> float:
 
 @dataclass(frozen=True)
 class Inertia:
-    """A cyclic case's inertia check at its density scale (recorded in the manifest as ``density_scale``).
+    """A cyclic case's natural frequency against its loading frequency, at its density scale (1 when it
+    sets none); recorded in the manifest as ``inertia``.
 
     Attributes
     ----------
@@ -113,6 +114,18 @@ def inertia(scale: float, phases, density_kg_m3: float, porosity: float, height_
                    (f1 / (FREQUENCY_RATIO_MIN * frequency_hz)) ** 2)
 
 
+def describe(found: Inertia) -> str:
+    """The line ``srmgen generate`` prints: the estimated natural frequency against the loading frequency."""
+    ratio = found.natural_frequency_hz / found.loading_frequency_hz
+    scaled = f", density scaled {found.scale:g}x" if found.scale > 1 else ""
+    line = (f"first axial natural frequency about {found.natural_frequency_hz:.3g} Hz (modulus estimated "
+            f"{found.modulus_estimate_pa / 1e6:.3g} MPa{scaled}) = {ratio:.3g} x the loading frequency")
+    if ratio < found.frequency_ratio_min:
+        return line + f": below {found.frequency_ratio_min:g}x, so inertia is part of the response (a dynamic test)"
+    return line + f" (density_scale up to {math.floor(found.largest_scale * 100) / 100:g} keeps it >= " \
+                  f"{found.frequency_ratio_min:g}x)"
+
+
 def check(found: Inertia) -> None:
     """Refuse a density scale that would bring inertia into the test.
 
@@ -121,7 +134,7 @@ def check(found: Inertia) -> None:
     InputError
         ``resolution.density_scale``, naming the natural frequency it would give and the allowed range.
     """
-    if found.scale <= max(found.largest_scale, 1.0):
+    if found.scale <= max(found.largest_scale, 1.0):     # an unscaled case is never refused: it is the physics
         return
     k_max = found.largest_scale
     allowed = f"[1, {math.floor(k_max * 100) / 100:g}] for this case" if k_max >= 1 else "1 for this case"

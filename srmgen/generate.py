@@ -55,7 +55,7 @@ def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Pa
         "coarse_graining": case.design.coarse_graining,
         "timestep": asdict(case.timestep),
         "preparation_key": deck.preparation_key(case.inputs),
-        **({"density_scale": asdict(case.inertia)} if case.inertia else {}),
+        **({"inertia": asdict(case.inertia)} if case.inertia else {}),
         # solid volume per sphere volume of each atom type (clump spheres overlap)
         "atom_types": [{"atom_type": pc.atom_type, "phase": pc.phase, "kind": pc.kind,
                         "volume_factor": float(pc.params.get("overlap_factor", 1.0))}

@@ -25,7 +25,7 @@ class ResolvedCase:
     design: specimen.SpecimenDesign
     inputs: DeckInputs
     timestep: timestep.TimestepChoice
-    inertia: densityscale.Inertia | None = None    # the check of a cyclic case that sets density_scale
+    inertia: densityscale.Inertia | None = None    # a cyclic case's natural frequency against its loading
 
 
 def atom_types(design: specimen.SpecimenDesign, density_kg_m3: float) -> list[contact.AtomType]:
@@ -59,7 +59,7 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     load = spec.loading
     scale = spec.resolution.density_scale or 1.0
     inertia = None
-    if spec.resolution.density_scale is not None and not load.monotonic:    # a monotonic deck's inertia is held by its inertial-number check
+    if not load.monotonic:    # a monotonic deck's inertia is held by its inertial-number check
         inertia = densityscale.inertia(scale, {c.phase for c in design.classes}, spec.density_kg_m3, spec.n0,
                                        spec.height_mm / 1e3, load.frequency_hz)
         densityscale.check(inertia)

@@ -71,7 +71,7 @@ def test_a_scaled_deck_has_heavier_grains_the_same_weight_and_damping_ratio(base
     decks_text = [deck_text(c.inputs) for c in (plain_case, scaled)]
     gamman = [np.array(matrix_line(text, "gamman")) for text in decks_text]
     np.testing.assert_allclose(gamman[1] * math.sqrt(scale), gamman[0], rtol=1e-6)
-    assert plain_case.inertia is None and scaled.inertia.scale == scale
+    assert plain_case.inertia.scale == 1.0 and scaled.inertia.scale == scale
 
 
 def test_a_scale_beyond_the_rule_is_refused_in_one_line_and_nothing_is_written(base_case, decks, tmp_path):
@@ -100,6 +100,19 @@ def test_a_density_scale_outside_its_range_names_the_field(base_case, decks, val
     assert refused.value.field == "resolution.density_scale"
 
 
+def test_generate_says_when_the_test_is_dynamic_unscaled(base_case, decks):
+    """The base case's 100 x 200 mm specimen with the Table 8 moduli: f1 about 52 Hz, so a 29 Hz loading
+    (the study's strong roller mode) is dynamic in the model; it is said, not refused."""
+    from srmgen import capacity
+
+    fast = resolve.resolve(_case(base_case, decks, None, 29))
+    assert fast.inertia.natural_frequency_hz == pytest.approx(
+        densityscale.axial_natural_frequency_hz(3e6, 2650, 0.35, 0.2), rel=1e-9)
+    assert "inertia is part of the response" in capacity.describe(fast, {})[-1]
+    slow = resolve.resolve(_case(base_case, decks, None, 2))
+    assert "density_scale up to" in capacity.describe(slow, {})[-1]
+
+
 def test_the_resolved_spec_keeps_the_scale(base_case, decks):
     case = _case(base_case, decks, 1.05)
     again = spec.parse_spec(spec.to_input_dict(case), decks)
@@ -117,3 +130,6 @@ def test_the_report_flags_a_scaled_run_whose_measured_modulus_is_too_soft():
     # f1 ~ sqrt(M): 105 Hz x sqrt(2.5 / 3)
     assert found.key == "inertia" and found.value == pytest.approx(105.0 * math.sqrt(2.5 / 3.0))
     assert trust.inertia(None, softer) is None
+    unscaled = dict(record, scale=1.0)
+    assert "dynamic" in trust.inertia(unscaled, softer).text and "density_scale" not in trust.inertia(unscaled,
+                                                                                                        softer).text

@@ -108,12 +108,17 @@ def evaluate(runs, law: str, first_cycle: float) -> dict:
     parts = [split(run, fit_to) for run in runs]
     early, later = [p[0] for p in parts], [p[1] for p in parts]
     found = {"pooled": [], "new seed": [], "one run": []}
-    pooled = accumulation.fit(early, law, first_cycle)
+    # "auto" as it would choose with every law offered: the benchmark is what decides the offer
+    every = {name: True for name in accumulation.LAWS}
+
+    def fitted(subset):
+        return accumulation.fit(subset, law, first_cycle, offered=every)
+
+    pooled = fitted(early)
     for k in range(len(runs)):
         found["pooled"].append(judge(pooled, later[k]))
-        others = accumulation.fit([e for j, e in enumerate(early) if j != k], law, first_cycle)
-        found["new seed"].append(judge(others, later[k]))
-        found["one run"].append(judge(accumulation.fit([early[k]], law, first_cycle), later[k]))
+        found["new seed"].append(judge(fitted([e for j, e in enumerate(early) if j != k]), later[k]))
+        found["one run"].append(judge(fitted([early[k]]), later[k]))
     out = {"fit_to": fit_to, "last": last, "law_chosen": pooled.law, "runs": len(runs)}
     for scheme, rows in found.items():
         out[scheme] = {"coverage": float(np.mean(np.concatenate([r["inside"] for r in rows]))),

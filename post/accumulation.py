@@ -57,7 +57,8 @@ ADEQUATE_COVERAGE = 0.80
 #: Laws ``auto`` may choose: those whose 90 % band held at least ADEQUATE_COVERAGE of the later cycles in
 #: every scheme of benchmarks/bench_accumulation.py. Measured on 4 seeds x 200 cycles of the diagnosis
 #: specimen (docs/post.md): worst coverage 0.71 (logarithmic), 0.68 (power), 0.47 (shakedown), so none is
-#: offered and ``auto`` asks for a law by name until a longer benchmark shows one holds its band.
+#: offered and ``auto`` asks for a law by name. On 4 seeds x 500 cycles in the periodic cell logarithmic
+#: (0.90) and shakedown (0.85) held, power did not (0.40); as ``auto`` cannot tell the cells apart, none yet.
 OFFERED = {"logarithmic": False, "power": False, "shakedown": False}
 #: Werkmeister's criterion on eps(5000) - eps(3000) (plastic axial strain): below A_LIMIT range A
 #: (plastic shakedown), up to B_LIMIT range B (plastic creep), above it range C (incremental collapse).

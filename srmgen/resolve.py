@@ -58,11 +58,6 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     design = specimen.design(spec)
     load = spec.loading
     scale = spec.resolution.density_scale or 1.0
-    inertia = None
-    if not load.monotonic:    # a monotonic deck's inertia is held by its inertial-number check
-        inertia = densityscale.inertia(scale, {c.phase for c in design.classes}, spec.density_kg_m3, spec.n0,
-                                       spec.height_mm / 1e3, load.frequency_hz)
-        densityscale.check(inertia)
     # the scaled density everywhere the deck uses mass, so the dashpots keep their damping ratio;
     # gravity divided by the scale keeps the weight
     types = atom_types(design, scale * spec.density_kg_m3)
@@ -83,6 +78,11 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     if spec.cell == "periodic":      # after the effects: they may turn stones into clumps
         inputs = periodic.configure(inputs)
     check_deck_limits(spec, inputs)
+    inertia = None
+    if not load.monotonic:    # a monotonic deck's inertia is held by its inertial-number check
+        inertia = densityscale.inertia(scale, {c.phase for c in design.classes}, spec.density_kg_m3, spec.n0,
+                                       spec.height_mm / 1e3, load.frequency_hz)
+        densityscale.check(inertia)
     if load.monotonic:
         check_quasi_static(inputs)
     return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deckplan.plan(inputs).timestep,

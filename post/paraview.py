@@ -73,11 +73,11 @@ class Walls:
 def walls_of(run: RunFolder) -> Walls:
     """The wall legend of a run from its ``meshes/`` (platens always; panels when the cell has them)."""
     folder = run.path / runfolder.MESHES_DIR
-    panels = [read_mesh(p) for p in sorted(folder.glob("panel_*.stl"))]
-    azimuths = np.array([_azimuth(_centroids(p).mean(axis=0)) for p in panels])
-    names = ("bottom", "top", *(p.stem for p in sorted(folder.glob("panel_*.stl"))))
-    triangles = tuple(len(read_mesh(folder / f"{name}.stl").triangles) for name in names[:2])
-    return Walls(names, azimuths, triangles + tuple(len(p.triangles) for p in panels))
+    paths = sorted(folder.glob("panel_*.stl"))
+    names = ("bottom", "top", *(p.stem for p in paths))
+    meshes = [read_mesh(folder / f"{name}.stl") for name in names]
+    azimuths = np.array([_azimuth(_centroids(m).mean(axis=0)) for m in meshes[2:]])
+    return Walls(names, azimuths, tuple(len(m.triangles) for m in meshes))
 
 
 def _centroids(mesh: TriangleMesh) -> np.ndarray:

@@ -233,13 +233,20 @@ def run_key(data: dict, np: int) -> str:
     """Key of a run of the input spec ``data`` on ``np`` ranks: the spec, the deck this version of
     srmgen writes for it (a run made by another generator is not reused) and the ranks (np = 1 and
     np = 2 are different realisations). Raises InputError for a bad spec."""
-    return case_key({"case": data, "deck": deck_text(resolve(parse_spec(data)).inputs), "np": np})
+    return _keys(data, np)[0]
 
 
 def packing_key(data: dict, np: int) -> str:
     """Key of the specimen a run of ``data`` on ``np`` ranks prepares: runs with equal keys prepare the
     same packing (:func:`srmgen.deck.preparation_key`), so one's can start the others' loading."""
-    return case_key({"preparation": preparation_key(resolve(parse_spec(data)).inputs), "np": np})
+    return _keys(data, np)[1]
+
+
+def _keys(data: dict, np: int) -> tuple[str, str]:
+    """:func:`run_key` and :func:`packing_key` of ``data`` from one resolution of the spec."""
+    inputs = resolve(parse_spec(data)).inputs
+    return (case_key({"case": data, "deck": deck_text(inputs), "np": np}),
+            case_key({"preparation": preparation_key(inputs), "np": np}))
 
 
 def share_packings(jobs: list[Job], done: dict[str, Path], keys: dict[Path, str]) -> tuple[list[Job], list[Job]]:
@@ -323,7 +330,7 @@ def run_all(base: CaseSpec, variants, work_dir: str | Path, np: int = 1, workers
     work = Path(work_dir)
     # every variant is checked (a bad one refused) before the work folder is touched
     keyed = [(v, case_data(base, v)) for v in variants]
-    keyed = [(v, data, run_key(data, np), packing_key(data, np)) for v, data in keyed]
+    keyed = [(v, data, *_keys(data, np)) for v, data in keyed]
     try:
         (work / CASES_DIR).mkdir(parents=True, exist_ok=True)
         (work / RUNS_DIR).mkdir(parents=True, exist_ok=True)

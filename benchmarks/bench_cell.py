@@ -1,7 +1,8 @@
 """Cost of the triaxial cell against a bare deck of the same particles.
 
-For the smoke case (427 particles) and the bench case (11,542 particles) it
-prepares the specimen once on 2 ranks (full deck), then times the cyclic
+For the smoke case (427 particles) and the bench case (11,542 particles), in
+each cell type (``--cells``: the cylinder of servo panels and the laterally
+periodic cell, docs/periodic.md), it prepares the specimen once on 2 ranks (full deck), then times the cyclic
 loading of that same prepared specimen (resumed from its cycle-0 restart) on
 1 and 2 ranks, and a bare deck (templates/triaxial/bare.j2: the same
 particles and contact model read from the restart, no walls, no servos, held
@@ -11,7 +12,8 @@ on a shared machine only ever adds time; every timing is printed too).
 Figures are particle-steps per second of the LIGGGHTS loop ("Loop time of
 ... for N steps with M atoms").
 
-    .venv/bin/python benchmarks/bench_cell.py [--out DIR] [--json FILE] [--cases smoke,bench] [--repeats 3]
+    .venv/bin/python benchmarks/bench_cell.py [--out DIR] [--json FILE] [--cases smoke,bench]
+        [--cells cylinder,periodic] [--repeats 3]
 
 Targets (docs/liggghts-notes.md): cell <= 1.3 x the bare deck's time per
 step; np=2 >= 1.5 x faster than np=1 at 10,000 particles.  The machine's other
@@ -31,7 +33,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from srmgen import deck, deckplan, example, liggghts  # noqa: E402
+from srmgen import deck, deckplan, example, liggghts, periodic  # noqa: E402
 
 LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.MULTILINE)
 PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)$", re.MULTILINE)
@@ -67,11 +69,12 @@ def best(samples: list[dict]) -> dict:
     return {**chosen, "samples_us_per_step": [round(r["us_per_step"], 1) for r in samples]}
 
 
-def bench_case(name: str, out: Path, repeats: int) -> dict:
+def bench_case(name: str, out: Path, repeats: int, cell: str = "cylinder") -> dict:
     inputs = example.example_inputs(name)
-    inputs = dataclasses.replace(inputs, dump_cycles=())       # one run per cycle
-    plan = deckplan.plan(inputs)
+    inputs = dataclasses.replace(inputs, dump_cycles=(), cell=cell)       # one run per cycle
+    plan = periodic.plan(inputs).base if cell == "periodic" else deckplan.plan(inputs)
     spc = plan.steps_per_cycle
+    name = name if cell == "cylinder" else f"{name}_{cell}"
     folder = out / name
     shutil.rmtree(folder, ignore_errors=True)
     deck.write_deck(inputs, folder)
@@ -80,7 +83,8 @@ def bench_case(name: str, out: Path, repeats: int) -> dict:
     wall_full = time.time() - t0
     cmd_p, cmd_q = PROBE_RE.search(full).groups()
     zero = "0" * len(str(inputs.cycles))
-    (folder / "in.bare").write_text(deck.render_bare(inputs, f"restart/cycle_{zero}.restart", BARE_STEPS[name]))
+    bare_steps = BARE_STEPS[name.split("_")[0]]
+    (folder / "in.bare").write_text(deck.render_bare(inputs, f"restart/cycle_{zero}.restart", bare_steps))
     # the loading of the same prepared specimen, resumed in a copy per rank count
     resumed = {}
     for np_ in (1, 2):
@@ -89,7 +93,8 @@ def bench_case(name: str, out: Path, repeats: int) -> dict:
         copy.mkdir(parents=True)
         shutil.copytree(folder / "meshes", copy / "meshes")
         (copy / "restart").mkdir()
-        shutil.copy(folder / "restart" / f"cycle_{zero}.restart", copy / "restart")
+        for f in (folder / "restart").glob(f"cycle_{zero}.*"):      # the periodic cell's platen fit too
+            shutil.copy(f, copy / "restart")
         shutil.copy(folder / deck.DECK_NAME, copy)
         resumed[np_] = copy
     samples = {(kind, np_): [] for kind in ("cell", "bare") for np_ in (1, 2)}
@@ -99,12 +104,12 @@ def bench_case(name: str, out: Path, repeats: int) -> dict:
                                                            "-var", "cmd_q", cmd_q])
             samples["cell", np_].append(rate([e for e in loops(cell) if e[2] == spc]))
             bare = run(folder, "in.bare", np_)
-            samples["bare", np_].append(rate([e for e in loops(bare) if e[2] == BARE_STEPS[name]]))
+            samples["bare", np_].append(rate([e for e in loops(bare) if e[2] == bare_steps]))
     cell1, cell2 = best(samples["cell", 1]), best(samples["cell", 2])
     bare1, bare2 = best(samples["bare", 1]), best(samples["bare", 2])
-    n_meshes = 2 + inputs.n_panels
+    n_meshes = 1 if cell == "periodic" else 2 + inputs.n_panels
     return {
-        "case": name, "atoms": cell2["atoms"], "steps_per_cycle": spc, "dt_s": plan.dt_s,
+        "case": name, "cell": cell, "atoms": cell2["atoms"], "steps_per_cycle": spc, "dt_s": plan.dt_s,
         "full_run_wall_s": wall_full, "repeats": repeats,
         "cell": {"np1": cell1, "np2": cell2}, "bare": {"np1": bare1, "np2": bare2},
         "cell_over_bare": {f"np{k}": c["us_per_step"] / b["us_per_step"]
@@ -120,16 +125,17 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="scratch/bench_cell")
     ap.add_argument("--json", default=None)
     ap.add_argument("--cases", default="smoke,bench")
+    ap.add_argument("--cells", default="cylinder,periodic", help="cell types, each timed on every case")
     ap.add_argument("--repeats", type=int, default=3, help="timings per configuration; the fastest is reported")
     args = ap.parse_args(argv)
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     load_before = os.getloadavg()
-    results = [bench_case(c, out, args.repeats) for c in args.cases.split(",")]
+    results = [bench_case(c, out, args.repeats, cell) for c in args.cases.split(",") for cell in args.cells.split(",")]
     report = {"liggghts": liggghts.version(), "loadavg_before": load_before,
               "loadavg_after": os.getloadavg(), "results": results}
     for r in results:
-        print(f"{r['case']}: {r['atoms']} atoms, dt {r['dt_s']:.3g} s, {r['steps_per_cycle']} steps/cycle, "
+        print(f"{r['case']} ({r['cell']} cell): {r['atoms']} atoms, dt {r['dt_s']:.3g} s, {r['steps_per_cycle']} steps/cycle, "
               f"full run {r['full_run_wall_s']:.0f} s on 2 ranks")
         for k in ("np1", "np2"):
             c, b = r["cell"][k], r["bare"][k]

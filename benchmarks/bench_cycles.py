@@ -6,7 +6,9 @@ sigma3 200 kPa, amplitude 60 kPa) is prepared once on one rank; then its
 loading, resumed from the cycle-0 restart for ``TIMED_CYCLES`` cycles, is
 timed on 1 and 2 ranks, and so is a bare deck of the same particles
 (templates/triaxial/bare.j2: the particles of the restart with the deck's
-contact model, no walls, no servos, held in place).  Each cell runs at its
+contact model, no walls, no servos, held in place), and with ``--before REV`` on 1 rank the same loading with
+the deck srmgen at git revision REV generates (``generate_at``): a lever
+measured side by side against the code before it.  Each cell runs at its
 own time step (the cylinder at today's margin, the periodic cell at the
 margin its convergence check justified, docs/periodic.md); the bare deck's
 time per step is given at both.  Every configuration is timed ``--repeats``
@@ -26,7 +28,8 @@ differs too) and (b) paired: the packing prepared at dt/2 loaded at dt (its
 cycle-0 restart resumed with the dt deck), against its own loading at dt/2.
 
     .venv/bin/python benchmarks/bench_cycles.py [--out DIR] [--repeats 3] [--seeds 1 2 3]
-        [--cycles 20] [--dt-check periodic] [--workers 2] [--skip-cost] [--skip-response] [--json FILE]
+        [--cycles 20] [--dt-check periodic] [--workers 2] [--skip-cost] [--skip-response] [--before REV]
+        [--json FILE]
 
 Run folders are kept under ``--out`` and reused when they hold a metrics.json
 (``runs/<cell>_s<seed>_m<margin>``), so a rerun only times.
@@ -107,7 +110,37 @@ def run_deck(folder: Path, deck_file: str, np_: int, extra: list[str]) -> tuple[
     return proc.stdout, wall, cpu
 
 
-def prepare(cell: str, out: Path) -> dict:
+def generate_at(rev: str, case_file: Path, folder: Path, out: Path) -> Path:
+    """Generate ``case_file`` into ``folder`` with srmgen as it was at git revision ``rev``.
+
+    The revision's tree is exported once under ``out`` (``git archive``: the
+    repository itself is not touched) and its generator run in a child with
+    that tree first on the path; the deck is then run by today's runner.
+    """
+    tree = out / f"srmgen_at_{rev}"
+    if not (tree / "srmgen").is_dir():
+        tree.mkdir(parents=True, exist_ok=True)
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(tree)], input=archive, check=True)
+    shutil.rmtree(folder, ignore_errors=True)
+    code = "import sys; from srmgen.generate import generate; generate(sys.argv[1], out=sys.argv[2])"
+    subprocess.run([sys.executable, "-c", code, str(case_file), str(folder)], cwd=tree, check=True,
+                   env={**os.environ, "PYTHONPATH": str(tree)})
+    return folder
+
+
+def resumable_copy(folder: Path, copy: Path, deck_from: Path) -> Path:
+    """``copy``: the cycle-0 restart of ``folder`` with the deck and meshes of ``deck_from``."""
+    shutil.rmtree(copy, ignore_errors=True)
+    (copy / "restart").mkdir(parents=True)
+    shutil.copytree(deck_from / "meshes", copy / "meshes")
+    for f in (folder / "restart").glob("cycle_0.*"):
+        shutil.copy(f, copy / "restart")
+    shutil.copy(deck_from / deck.DECK_NAME, copy)
+    return copy
+
+
+def prepare(cell: str, out: Path, before_rev: str | None = None) -> dict:
     """One prepared specimen of ``cell`` (run of TIMED_CYCLES cycles on one rank) and its resumable copies."""
     data = case_data(cell, 1, TIMED_CYCLES)
     case_file = write_case(out / "cases" / f"cost_{cell}.toml", data)
@@ -120,16 +153,10 @@ def prepare(cell: str, out: Path) -> dict:
     case, plan = plan_of(case_file)
     screen = (folder / "screen.txt").read_text()
     cmd_p, cmd_q = PROBE_RE.search(screen).groups()
-    copies = {}
-    for np_ in (1, 2):
-        copy = out / "cost" / f"{cell}_np{np_}"
-        shutil.rmtree(copy, ignore_errors=True)
-        (copy / "restart").mkdir(parents=True)
-        shutil.copytree(folder / "meshes", copy / "meshes")
-        for f in (folder / "restart").glob("cycle_0.*"):
-            shutil.copy(f, copy / "restart")
-        shutil.copy(folder / deck.DECK_NAME, copy)
-        copies[np_] = copy
+    copies = {np_: resumable_copy(folder, out / "cost" / f"{cell}_np{np_}", folder) for np_ in (1, 2)}
+    if before_rev:
+        before = generate_at(before_rev, case_file, out / "cost" / f"{cell}_before_deck", out)
+        copies["before"] = resumable_copy(folder, out / "cost" / f"{cell}_before", before)
     bare = folder / "in.bare"
     bare.write_text(deck.render_bare(case.inputs, "restart/cycle_0.restart", BARE_STEPS))
     return {"cell": cell, "folder": folder, "copies": copies, "cmd": ["-var", "resume", "0", "-var", "cmd_p", cmd_p,
@@ -138,8 +165,8 @@ def prepare(cell: str, out: Path) -> dict:
             "atoms": case.design.particles}
 
 
-def time_cell(prep: dict, np_: int) -> dict:
-    out, wall, cpu = run_deck(prep["copies"][np_], deck.DECK_NAME, np_, prep["cmd"])
+def time_cell(prep: dict, np_: int, copy: int | str | None = None) -> dict:
+    out, wall, cpu = run_deck(prep["copies"][np_ if copy is None else copy], deck.DECK_NAME, np_, prep["cmd"])
     loops = [(float(t), int(n)) for t, _, n, _ in LOOP_RE.findall(out)]
     cycle_runs = [(t, n) for t, n in loops if n == prep["steps_per_cycle"]]
     if len(cycle_runs) != TIMED_CYCLES:
@@ -162,20 +189,24 @@ def fastest(samples: list[dict], key: str = "us_per_step") -> dict:
     return {**best, "samples_us_per_step": [round(s[key], 1) for s in samples]}
 
 
-def cost(out: Path, repeats: int) -> dict:
-    preps = {cell: prepare(cell, out) for cell in CELLS}
+def cost(out: Path, repeats: int, before_rev: str | None = None) -> dict:
+    preps = {cell: prepare(cell, out, before_rev) for cell in CELLS}
     samples: dict[tuple, list] = {}
     for _ in range(repeats):                      # interleaved: a slow spell hits every configuration
         for cell, prep in preps.items():
             for np_ in (1, 2):
                 samples.setdefault((cell, np_), []).append(time_cell(prep, np_))
                 samples.setdefault((f"bare_{cell}", np_), []).append(time_bare(prep, np_))
-    result = {"cells": {}, "bare": {}}
+            if before_rev:
+                samples.setdefault((f"before_{cell}", 1), []).append(time_cell(prep, 1, "before"))
+    result = {"cells": {}, "bare": {}, "before": {}}
     for cell, prep in preps.items():
         result["cells"][cell] = {"dt_s": prep["dt_s"], "margin": prep["margin"],
                                  "steps_per_cycle": prep["steps_per_cycle"], "atoms": prep["atoms"],
                                  **{f"np{k}": fastest(samples[cell, k]) for k in (1, 2)}}
         result["bare"][cell] = {f"np{k}": fastest(samples[f"bare_{cell}", k]) for k in (1, 2)}
+        if before_rev:
+            result["before"][cell] = {"np1": fastest(samples[f"before_{cell}", 1]), "rev": before_rev}
     return result
 
 
@@ -205,6 +236,11 @@ def print_cost(result: dict) -> None:
               f" ({cyl[k]['us_per_step'] / per[k]['us_per_step']:.2f}x per step); periodic/bare per step"
               f" {per[k]['us_per_step'] / result['bare']['periodic'][k]['us_per_step']:.2f},"
               f" cylinder/bare {cyl[k]['us_per_step'] / result['bare']['cylinder'][k]['us_per_step']:.2f}")
+    for cell, b in result["before"].items():
+        now, then = result["cells"][cell]["np1"], b["np1"]
+        print(f"  {cell}, 1 rank: {now['s_per_cycle']:.2f} s/cycle against {then['s_per_cycle']:.2f} with the"
+              f" deck srmgen {b['rev']} generates (same prepared specimen; samples {then['samples_us_per_step']}"
+              f" us/step): {then['s_per_cycle'] / now['s_per_cycle']:.3f}x faster")
     print(f"  goal <= 1.8 s per cycle on one rank: periodic {per['np1']['s_per_cycle']:.2f} s"
           f" ({'met' if per['np1']['s_per_cycle'] <= 1.8 else 'not met'})")
 
@@ -214,27 +250,37 @@ def run_name(cell: str, seed: int, margin: float) -> str:
     return f"{cell[:3]}_s{seed}_m{round(margin, 2):g}"
 
 
-def response_runs(out: Path, plans: list[tuple[str, int, float | None]], cycles: int, workers: int) -> dict:
-    """Full runs (and their metrics) of (cell, seed, time step or None) on one rank each; reused if done."""
+def response_runs(out: Path, plans: list[tuple], cycles: int, workers: int) -> dict:
+    """Full runs (and their metrics) of (cell, seed, time step or None[, git revision]) on one rank each.
+
+    With a revision the deck is the one srmgen at that revision generates
+    (:func:`generate_at`), run by today's runner.  Finished runs are reused.
+    """
     jobs = []
-    for cell, seed, dt in plans:
+    for cell, seed, dt, *rev in plans:
         case_file = write_case(out / "cases" / f"{cell}_s{seed}_{dt or 'default'}.toml",
                                case_data(cell, seed, cycles, dt))
         _, plan = plan_of(case_file)
-        name = run_name(cell, seed, plan.timestep.margin)
-        jobs.append((name, case_file, out / "runs" / name))
+        name = run_name(cell, seed, plan.timestep.margin) + (f"_at_{rev[0]}" if rev else "")
+        jobs.append((name, case_file, out / "runs" / name, rev[0] if rev else None))
 
     def run_one(job):
-        name, case_file, folder = job
+        name, case_file, folder, rev = job
         finished = runfolder.status(folder).get("status") in ("complete", "failed") if folder.is_dir() else False
-        if not finished:
-            shutil.rmtree(folder, ignore_errors=True)
+        if finished:
+            return
+        shutil.rmtree(folder, ignore_errors=True)
+        if rev is None:
             run_in_child(case_file, folder, 1)
+            return
+        generate_at(rev, case_file, folder, out)
+        subprocess.run([sys.executable, "-m", "srmgen.cli", "run", str(folder), "--np", "1", "--quiet"],
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
     with ThreadPoolExecutor(max_workers=workers) as pool:       # LIGGGHTS in child processes
         list(pool.map(run_one, jobs))
     found = {}
-    for name, _, folder in jobs:             # post-processing here, one at a time (numba compiles once)
+    for name, _, folder, _ in jobs:          # post-processing here, one at a time (numba compiles once)
         if runfolder.status(folder).get("status") not in ("complete", "failed"):
             found[name] = {"error": "did not finish"}
             continue
@@ -319,13 +365,16 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="response runs at once (1 rank each)")
     ap.add_argument("--skip-cost", action="store_true")
     ap.add_argument("--skip-response", action="store_true")
+    ap.add_argument("--before", default=None, metavar="REV",
+                    help="git revision whose generated decks are timed (1 rank) and run (response) side by side"
+                         " with the working tree's")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
     report = {"liggghts": liggghts.version(), "loadavg_before": os.getloadavg(), "cpus": os.cpu_count()}
     if not args.skip_cost:
-        report["cost"] = cost(out, args.repeats)
+        report["cost"] = cost(out, args.repeats, args.before)
         print_cost(report["cost"])
     if not args.skip_response:
         plans = [(cell, seed, None) for cell in CELLS for seed in args.seeds]
@@ -334,6 +383,8 @@ def main(argv=None) -> int:
             _, plan = plan_of(write_case(out / "cases" / f"plan_{cell}.toml", case_data(cell, 1, args.cycles)))
             margins[cell], halves[cell] = plan.timestep.margin, 0.5 * plan.dt_s
         plans += [(cell, seed, halves[cell]) for cell in args.dt_check for seed in args.seeds]
+        if args.before:
+            plans += [(cell, seed, None, args.before) for cell in CELLS for seed in args.seeds]
         runs = response_runs(out, plans, args.cycles, args.workers)
         report["runs"] = runs
         print(f"\n{args.cycles}-cycle response at the last cycle, seeds {args.seeds}, one rank each")
@@ -346,6 +397,12 @@ def main(argv=None) -> int:
         report["cylinder_vs_periodic"] = table
         print_compare("\nCylinder against periodic cell (each at its own time step; b - a)", "cylinder (a)",
                       "periodic (b)", table)
+        if args.before:
+            for cell in CELLS:
+                table = compare(runs, [f"{n}_at_{args.before}" for n in default[cell]], default[cell])
+                report[f"before_{cell}"] = table
+                print_compare(f"\n{cell}: decks of srmgen {args.before} (a) against the working tree's (b), b - a",
+                              f"at {args.before} (a)", "now (b)", table)
         for cell in args.dt_check:
             halved = [run_name(cell, seed, 2 * margins[cell]) for seed in args.seeds]
             table = compare(runs, default[cell], halved)

@@ -125,12 +125,34 @@ class Plan:
 MONOTONIC_FORCE_FACTOR = 1000.0
 MONOTONIC_KP = 2.0
 
+#: Samples of each cycle's first harmonic of the axial stress (the servo's cycle-by-cycle
+#: correction) every this many steps: one sample per step cost 9 % of the cylinder's loading.
+FOURIER_EVERY = 10
+
 #: LIGGGHTS refuses ``run N`` for N above its MAXSMALLINT ("Invalid run command N value").
 MAX_RUN_STEPS = 2**31 - 1
 
 
-def _skin_m(inputs: DeckInputs) -> float:
-    return 0.5 * min(min(pc.radii_m) for pc in inputs.particle_classes)
+#: The neighbour skin, in smallest particle radii: at least SKIN_FRACTION, at most SKIN_MAX_FRACTION.
+#: A thin skin costs more list builds (about 30 per cycle of the diagnosis specimen at 0.1) but
+#: fewer pairs and wall-element candidates to test on every step: at 0.1 instead of 0.5 the
+#: loading cycle costs 7-10 % less in both cells (docs/periodic.md, "Cost").
+SKIN_FRACTION = 0.1
+SKIN_MAX_FRACTION = 0.5
+#: The skin is widened, up to the maximum, to SKIN_WALL_STEPS steps of the fastest wall, so that
+#: LIGGGHTS' check that no wall moves half the skin per step passes wherever the widest skin does.
+SKIN_WALL_STEPS = 2.5
+
+
+def _skin_max_m(inputs: DeckInputs) -> float:
+    return SKIN_MAX_FRACTION * min(min(pc.radii_m) for pc in inputs.particle_classes)
+
+
+def _skin_m(inputs: DeckInputs, dt_s: float, fastest_wall_m_s: float) -> float:
+    """Neighbour skin, m: a tenth of the smallest radius, widened for fast walls (see above)."""
+    widest = _skin_max_m(inputs)
+    thin = SKIN_FRACTION / SKIN_MAX_FRACTION * widest
+    return min(widest, max(thin, SKIN_WALL_STEPS * fastest_wall_m_s * dt_s))
 
 
 def _servos(inputs: DeckInputs) -> tuple[ServoGains, ServoGains]:
@@ -142,9 +164,13 @@ def _servos(inputs: DeckInputs) -> tuple[ServoGains, ServoGains]:
 
 
 def _wall_speeds(inputs: DeckInputs, axial: ServoGains, lateral: ServoGains) -> list[tuple[str, float]]:
-    """The top speeds of the walls: the platen's approach and both servos' ``vel_max``, m/s."""
-    return [("prep_approach_speed_m_s", inputs.prep_approach_speed_m_s),
-            ("axial servo vel_max", axial.vel_max_m_s), ("lateral servo vel_max", lateral.vel_max_m_s)]
+    """The top speeds of the walls: the platen's approach, both servos' ``vel_max`` and a
+    monotonic platen's constant speed, m/s."""
+    speeds = [("prep_approach_speed_m_s", inputs.prep_approach_speed_m_s),
+              ("axial servo vel_max", axial.vel_max_m_s), ("lateral servo vel_max", lateral.vel_max_m_s)]
+    if inputs.monotonic:
+        speeds.append(("monotonic platen speed", inputs.axial_strain_rate_per_s * inputs.height_m))
+    return speeds
 
 
 def timestep_range_s(inputs: DeckInputs) -> tuple[float, float, str]:
@@ -152,13 +178,13 @@ def timestep_range_s(inputs: DeckInputs) -> tuple[float, float, str]:
 
     The longest is the smaller of the stability limit of the criterion
     (:func:`timestep_choice`, ``dt_crit``) and LIGGGHTS' check that no wall
-    moves half the neighbour skin in one step (``vel_max < skin / (2 dt)``);
-    it is exclusive. The shortest keeps every ``run`` of the deck (a whole
+    moves half the neighbour skin in one step (``vel_max < skin / (2 dt)``,
+    with the widest skin :func:`_skin_m` gives); it is exclusive. The shortest keeps every ``run`` of the deck (a whole
     cycle, a settling stage of four preparation chunks, a millimetre of
     approach) within :data:`MAX_RUN_STEPS`.
     """
     crit = timestep_choice(inputs).dt_crit_s
-    skin = _skin_m(inputs)
+    skin = _skin_max_m(inputs)
     name, speed = max(_wall_speeds(inputs, *_servos(inputs)), key=lambda item: item[1])
     by_speed = skin / (2 * speed)
     longest_run_s = max(1.0 / inputs.frequency_hz, inputs.prep_stage_time_s, 1e-3 / inputs.prep_approach_speed_m_s)
@@ -193,12 +219,13 @@ def plan(inputs: DeckInputs) -> Plan:
     )
     half = 1.2 * geom.platen_radius + 2 * r_max
     box = (-half, half, -half, half, -8 * r_max, panel_top + 8 * r_max)
-    skin = _skin_m(inputs)
+    axial, lateral = _servos(inputs)
+    speeds = _wall_speeds(inputs, axial, lateral)
+    skin = _skin_m(inputs, dt, max(speed for _, speed in speeds))
     ramp = spc // 2 if abs(inputs.sigma1_min_pa - inputs.sigma3_pa) > 1e-9 * inputs.sigma3_pa else 0
     chunk = max(1, round(inputs.prep_stage_time_s / dt / 4))
     approach_chunk = max(1, round(1e-3 / (inputs.prep_approach_speed_m_s * dt)))
-    axial, lateral = _servos(inputs)
-    for name, speed in _wall_speeds(inputs, axial, lateral):
+    for name, speed in speeds:
         if speed >= skin / (2 * dt):
             raise ValueError(f"{name} {speed} m/s must stay below skin/(2 dt) = {skin / (2 * dt):.4g} m/s "
                              "(LIGGGHTS check)")

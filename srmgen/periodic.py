@@ -71,14 +71,13 @@ LATERAL_LOOP_GAIN = 0.25
 #: Largest lateral strain rate the servo commands (1/s): a loose packing far
 #: from sigma3 (the start of the consolidation) is squeezed no faster.
 MAX_STRAIN_RATE_PER_S = 20.0
-#: Squares per side of each platen mesh.
-PLATEN_SQUARES = 4
+#: Squares per side of each platen mesh (two triangles each): one square costs about 4 % less per
+#: cycle than 4 x 4 (fewer wall elements to test near the platen; docs/periodic.md, "Cost").
+PLATEN_SQUARES = 1
 #: Relative drift of the box side from the top platen's side at which the
 #: platen is made anew at a cycle end (the platen overlaps its periodic image,
 #: or leaves a gap, along strips of that width).
 REFIT_TOLERANCE = 0.005
-#: Samples of the cycle's first harmonic every this many steps.
-FOURIER_EVERY = 10
 
 
 @dataclass(frozen=True)
@@ -177,7 +176,7 @@ def plan(inputs: DeckInputs) -> PeriodicPlan:
         affine_modulus_pa=m_aff, lateral_gain_per_pa_s=gain, max_strain_rate_per_s=MAX_STRAIN_RATE_PER_S,
         history_every=history_every, thermo_every=thermo, prep_print_every=prep_print,
         prep_friction_scales=tuple(inputs.prep_friction_scales),
-        refit_tolerance=REFIT_TOLERANCE, fourier_every=FOURIER_EVERY,
+        refit_tolerance=REFIT_TOLERANCE, fourier_every=deckplan.FOURIER_EVERY,
     )
 
 
@@ -191,12 +190,14 @@ def history_columns() -> list[tuple[str, str]]:
     return cols + [("lx_m", "lx_now"), ("ly_m", "ly_now"), ("sig_xx_pa", "sig_xx"), ("sig_yy_pa", "sig_yy")]
 
 
-def platen_mesh(width_m: float, z_m: float, normal_up: bool, squares: int = PLATEN_SQUARES):
+def platen_mesh(width_m: float, z_m: float, normal_up: bool, squares: int | None = None):
     """Square platen spanning the box cross-section ``[-W/2, W/2]^2`` at height ``z_m``.
 
-    ``squares`` x ``squares`` squares of two triangles, normal +z or -z.  The
-    deck scales it about the axis to the box side when it makes the platen.
+    ``squares`` x ``squares`` squares of two triangles (default
+    :data:`PLATEN_SQUARES`), normal +z or -z.  The deck scales it about the
+    axis to the box side when it makes the platen.
     """
+    squares = PLATEN_SQUARES if squares is None else squares
     edges = np.linspace(-0.5 * width_m, 0.5 * width_m, squares + 1)
     vertices = np.array([(x, y, z_m) for y in edges for x in edges])
     faces = []

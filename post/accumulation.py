@@ -23,7 +23,7 @@ was not taken: permanent strain grows with log N over decades, which an
 exponential in N cannot follow.
 
 * :func:`fit` fits one law, or every law and picks the lowest AICc
-  (``law="auto"``, among the laws :data:`OFFERED`), to one run or to seed
+  (``law="auto"``, among the laws :data:`OFFERED` for the runs' cell), to one run or to seed
   replicates: each replicate is fitted (mean and spread of the parameters
   over the seeds) and all their points together (the pooled fit).
 * :func:`predict` gives the pooled law at any N with a band (default 90 %)
@@ -54,12 +54,13 @@ LEVEL = 0.90
 #: A law's band is adequate when it held at least this fraction of the later cycles in the benchmark
 #: (nominal 0.90; a few seeds of strongly correlated cycles measure a coverage to about +-0.1).
 ADEQUATE_COVERAGE = 0.80
-#: Laws ``auto`` may choose: those whose 90 % band held at least ADEQUATE_COVERAGE of the later cycles in
-#: every scheme of benchmarks/bench_accumulation.py. Measured on 4 seeds x 200 cycles of the diagnosis
-#: specimen (docs/post.md): worst coverage 0.71 (logarithmic), 0.68 (power), 0.47 (shakedown), so none is
-#: offered and ``auto`` asks for a law by name. On 4 seeds x 500 cycles in the periodic cell logarithmic
-#: (0.90) and shakedown (0.85) held, power did not (0.40); as ``auto`` cannot tell the cells apart, none yet.
-OFFERED = {"logarithmic": False, "power": False, "shakedown": False}
+#: Laws ``auto`` may choose, per cell type (``[specimen] cell``): those whose 90 % band held at least
+#: ADEQUATE_COVERAGE of the later cycles in every scheme of benchmarks/bench_accumulation.py on that cell
+#: (docs/post.md). Cylinder, 4 seeds x 200 cycles of the diagnosis specimen: worst coverage 0.71
+#: (logarithmic), 0.68 (power), 0.47 (shakedown): none. Periodic cell, 4 seeds x 500 cycles: logarithmic
+#: 0.90, shakedown 0.85, power 0.40 (a left-out seed's power law runs away).
+OFFERED = {"cylinder": {"logarithmic": False, "power": False, "shakedown": False},
+           "periodic": {"logarithmic": True, "power": False, "shakedown": True}}
 #: Werkmeister's criterion on eps(5000) - eps(3000) (plastic axial strain): below A_LIMIT range A
 #: (plastic shakedown), up to B_LIMIT range B (plastic creep), above it range C (incremental collapse).
 WERKMEISTER_A_LIMIT = 0.045e-3
@@ -307,6 +308,15 @@ class Shakedown:
 
 
 # ------------------------------------------------------------------ fitting
+def offered_for(cells) -> dict:
+    """The laws ``auto`` may choose for runs of these cell types: those :data:`OFFERED` in every one.
+
+    ``cells``: cell names (``"cylinder"``, ``"periodic"``); an unknown or empty set offers none.
+    """
+    cells = set(cells)
+    return {law: bool(cells) and all(OFFERED.get(c, {}).get(law, False) for c in cells) for law in LAWS}
+
+
 def fit(runs, law: str = "auto", first_cycle: float = DEFAULT_FIRST_CYCLE, last_cycle: float | None = None,
         offered: dict | None = None) -> AccumulationFit:
     """Fit an accumulation law to one run or to seed replicates.
@@ -323,7 +333,9 @@ def fit(runs, law: str = "auto", first_cycle: float = DEFAULT_FIRST_CYCLE, last_
         The cycles fitted, first_cycle <= N <= last_cycle (default: all from
         first_cycle on).
     offered : dict of str to bool, optional
-        Laws ``auto`` may choose (default :data:`OFFERED`).
+        Laws ``auto`` may choose (default: those offered in every cell,
+        :func:`offered_for`; a caller that knows its runs' cell passes
+        ``offered_for({cell})``).
 
     Returns
     -------
@@ -337,7 +349,7 @@ def fit(runs, law: str = "auto", first_cycle: float = DEFAULT_FIRST_CYCLE, last_
         parameters plus two.
     """
     if law == "auto":
-        return _auto(runs, first_cycle, last_cycle, OFFERED if offered is None else offered)
+        return _auto(runs, first_cycle, last_cycle, offered_for(OFFERED) if offered is None else offered)
     if law not in LAW:
         raise InputError("law", f"{law!r} is unknown", ", ".join(LAWS + ("auto",)))
     if first_cycle < 1:

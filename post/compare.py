@@ -167,6 +167,8 @@ def compare(meas_csv, run_dirs, tolerance: float = DEFAULT_TOLERANCE, out_dir=No
         why = "; ".join(f"{sid}: {reason}" for sid, reason in matching.unmatched_series.items())
         raise InputError("run_dirs", f"no run matches any measured series ({why})",
                          "runs whose loading and material agree with a series, or a series map")
+    if extrapolate is not None:
+        extrapolation.check_offered(extrapolate, matching)
     results, skipped = errors_all(matching, tolerance)
     beyond, not_beyond = ([], {}) if extrapolate is None else extrapolation.extrapolate_all(
         matching, extrapolate, tolerance, first_cycle, level)

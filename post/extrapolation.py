@@ -72,6 +72,11 @@ class Extrapolated:
         return "+".join(self.runs)
 
     @property
+    def cells(self) -> set:
+        """The cell types of the runs behind the fit."""
+        return cells_of(self.pairings)
+
+    @property
     def in_band(self) -> int:
         return int(self.points["inside"].sum())
 
@@ -88,18 +93,36 @@ class Extrapolated:
                 **self.fit.to_json(), "shakedown": None if self.shakedown is None else self.shakedown.to_json()}
 
 
+def cells_of(pairings) -> set:
+    """The cell types (``[specimen] cell``) of the runs behind ``pairings``."""
+    return {m.cell for p in pairings for m in p.run.replicates}
+
+
+def _no_law(cells) -> InputError:
+    return InputError("extrapolate", f"auto offers no law for the {' and '.join(sorted(cells))} cell: none held its "
+                      f"90 % band in >= {accumulation.ADEQUATE_COVERAGE:.0%} of the later cycles in "
+                      "benchmarks/bench_accumulation.py", "a law named explicitly: " + ", ".join(accumulation.LAWS))
+
+
 def check(law, first_cycle, level) -> None:
-    """Refuse an unknown ``law`` (:data:`EXTRAPOLATE_CHOICES`), ``auto`` while no law is offered
+    """Refuse an unknown ``law`` (:data:`EXTRAPOLATE_CHOICES`), ``auto`` while no cell offers a law
     (:data:`post.accumulation.OFFERED`), ``first_cycle`` < 1 or ``level`` outside (0, 1)."""
     if law not in EXTRAPOLATE_CHOICES:
         raise InputError("extrapolate", f"{law!r} is unknown", ", ".join(EXTRAPOLATE_CHOICES))
-    if law == "auto" and not any(accumulation.OFFERED.values()):
-        # refused up front, not series by series: auto has nothing to choose from (docs/post.md)
-        raise InputError("extrapolate", "auto offers no law: none held its 90 % band in >= "
-                         f"{accumulation.ADEQUATE_COVERAGE:.0%} of the later cycles in benchmarks/bench_accumulation.py",
-                         "a law named explicitly: " + ", ".join(accumulation.LAWS))
+    if law == "auto" and not any(any(laws.values()) for laws in accumulation.OFFERED.values()):
+        raise _no_law(accumulation.OFFERED)
     require_range("first_cycle", first_cycle, 1.0, None)
     require_range("level", level, 0.0, 1.0, lo_open=True, hi_open=True)
+
+
+def check_offered(law, pairings) -> None:
+    """Refuse ``auto`` when none of the paired runs' cells offers a law (before any series is fitted,
+    so that a comparison of cylinder runs only is refused in one line, as before per-cell offers)."""
+    if law != "auto":
+        return
+    cells = cells_of(pairings)
+    if not any(any(accumulation.offered_for({cell}).values()) for cell in cells):
+        raise _no_law(cells)
 
 
 def extrapolated_errors(pairings, quantity: str, law: str = "auto", tolerance: float = DEFAULT_TOLERANCE,
@@ -137,7 +160,12 @@ def extrapolated_errors(pairings, quantity: str, law: str = "auto", tolerance: f
         raise InputError("measurements.cycle", f"series {pairings[0].series_id} {quantity}: no measured cycle beyond "
                          f"the simulated {last:g}", "measured cycles beyond the runs")
     data = [(r["cycle"].to_numpy(), r[quantity].to_numpy()) for r in runs]
-    fitted = accumulation.fit(data, law, first_cycle)
+    cells = cells_of(pairings)
+    offered = accumulation.offered_for(cells)
+    if law == "auto" and not any(offered.values()):
+        error = _no_law(cells)
+        raise InputError("law", error.problem, error.allowed)
+    fitted = accumulation.fit(data, law, first_cycle, offered=offered)
     cycles, values = beyond["cycle"].to_numpy(), beyond["value"].to_numpy()
     band = fitted.predict(cycles, level)
     points = residual_table(cycles, values, band.value, relative_floor(measured), -np.inf)

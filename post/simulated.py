@@ -55,6 +55,9 @@ class Simulation:
         have the cycle); None for one run.
     members : tuple of Simulation
         For a seed set, its complete runs; empty for one run.
+    cell : str
+        The cell type of the run (``[specimen] cell``: ``"cylinder"`` or
+        ``"periodic"``); which accumulation laws ``auto`` may choose depends on it.
     """
 
     path: Path
@@ -63,6 +66,7 @@ class Simulation:
     cycles: pd.DataFrame
     spread: pd.DataFrame | None = None
     members: tuple = ()
+    cell: str = "cylinder"
 
     @property
     def last_cycle(self) -> int:
@@ -100,7 +104,7 @@ def simulation(run_dir) -> Simulation:
     cycles = pd.DataFrame(rows).astype(float)
     if cycles[list(CYCLIC_COLUMNS)].isna().all().all():
         cycles = _with_cyclic(cycles, run)
-    return Simulation(run.path, run.path.name, run_conditions(run), cycles)
+    return Simulation(run.path, run.path.name, run_conditions(run), cycles, cell=run.spec.cell)
 
 
 def seed_simulation(set_dir) -> Simulation:
@@ -121,7 +125,7 @@ def seed_simulation(set_dir) -> Simulation:
     grouped = stacked.groupby("cycle")
     mean = grouped.mean().reset_index()
     spread = grouped.std(ddof=1).reset_index().assign(runs=grouped.size().to_numpy())
-    return Simulation(found.path, found.path.name, members[0].conditions, mean, spread, members)
+    return Simulation(found.path, found.path.name, members[0].conditions, mean, spread, members, members[0].cell)
 
 
 def _with_cyclic(cycles: pd.DataFrame, run: RunFolder) -> pd.DataFrame:

@@ -119,9 +119,11 @@ def extrapolation_statement(done: list[Extrapolated], why: dict, settings: dict)
             f"at the last measured cycle {100 * e.errors.last_rel_error:.0f} %, "
             f"{'within' if e.passed else 'beyond'} the tolerance.")
     if settings["law"] == "auto":
-        offered = [law for law in accumulation.LAWS if accumulation.OFFERED.get(law)]
-        sentences.append(f"The law is the lowest AICc among those whose band held in the benchmark "
-                         f"({', '.join(offered)}).")
+        cells = sorted({cell for e in done for cell in e.cells})
+        offered = {cell: [law for law, ok in accumulation.offered_for({cell}).items() if ok] for cell in cells}
+        sentences.append("The law is the lowest AICc among those whose band held in the benchmark of the run's "
+                         "cell (" + "; ".join(f"{cell}: {', '.join(laws) or 'none'}" for cell, laws in offered.items())
+                         + ").")
     if why:
         sentences.append("Not extrapolated: " + "; ".join(f"{k} ({v})" for k, v in why.items()) + ".")
     return " ".join(sentences)

@@ -93,13 +93,28 @@ def test_auto_chooses_only_among_the_offered_laws():
 
 
 def test_auto_offers_only_the_laws_whose_band_held_in_the_benchmark():
-    """OFFERED follows bench_accumulation's verdict (docs/post.md: no law reached ADEQUATE_COVERAGE),
-    so auto without a law offered says so and names the laws instead of choosing one silently."""
+    """OFFERED follows bench_accumulation's verdict per cell (docs/post.md): the cylinder's 200-cycle
+    benchmark held no law's band, the periodic cell's 500-cycle one held logarithmic and shakedown."""
+    assert not any(acc.offered_for({"cylinder"}).values())
+    assert acc.offered_for({"periodic"}) == {"logarithmic": True, "power": False, "shakedown": True}
+    assert not any(acc.offered_for({"cylinder", "periodic"}).values())     # runs of both: offered in both
+    assert not any(acc.offered_for(set()).values()) and not any(acc.offered_for({"box"}).values())
     runs = [run("shakedown", TRUE["shakedown"], np.random.default_rng(3))]
-    assert not any(acc.OFFERED.values())
     with pytest.raises(InputError) as refused:
-        acc.fit(runs, "auto")
+        acc.fit(runs, "auto", offered=acc.offered_for({"cylinder"}))
     assert "benchmark" in refused.value.problem and all(law in refused.value.allowed for law in acc.LAWS)
+    with pytest.raises(InputError):
+        acc.fit(runs, "auto")                        # default: the laws offered in every cell (none)
+
+
+def test_auto_never_picks_a_law_the_cell_does_not_offer():
+    # power-law data: power has the lowest AICc, yet the periodic cell does not offer it
+    runs = [run("power", TRUE["power"], np.random.default_rng(5))]
+    every = acc.fit_all(runs)
+    assert min(every, key=lambda law: every[law].aicc) == "power"
+    chosen = acc.fit(runs, "auto", offered=acc.offered_for({"periodic"}))
+    assert chosen.law in ("logarithmic", "shakedown")
+    assert chosen.law == min(("logarithmic", "shakedown"), key=lambda law: every[law].aicc)
 
 
 def coverage(law, replicates, reps, seed):

@@ -307,12 +307,36 @@ def test_auto_takes_the_lowest_aicc_of_the_offered_laws(tmp_path, long_run, monk
     csv = long_csv(tmp_path / "m.csv", long_run, [(100.0, 1e-3)])
     with pytest.raises(InputError):         # as measured, the benchmark offers no law (docs/post.md)
         cmp.compare(csv, [long_run], extrapolate="auto")
-    monkeypatch.setattr(accumulation, "OFFERED", {"logarithmic": True, "power": True, "shakedown": False})
+    monkeypatch.setitem(accumulation.OFFERED, "cylinder", {"logarithmic": True, "power": True, "shakedown": False})
     result = cmp.compare(csv, [long_run], extrapolate="auto")
     fit = result.extrapolated[0].fit
-    offered = {law: aicc for law, aicc in fit.candidates.items() if accumulation.OFFERED[law]}
+    offered = {law: aicc for law, aicc in fit.candidates.items() if accumulation.OFFERED["cylinder"][law]}
     assert set(fit.candidates) == set(accumulation.LAWS) and fit.law == min(offered, key=offered.get)
     assert "lowest AICc" in result.statement
+
+
+@pytest.fixture(scope="module")
+def periodic_long_run(tmp_path_factory, periodic_run_from_deck):
+    """decks/diagnose_periodic.toml, 6 cycles: the periodic cell, whose benchmark offers laws to auto."""
+    return periodic_run_from_deck(tmp_path_factory.mktemp("periodic_long"), "diagnose_periodic.toml",
+                                  "periodic_long", lambda data: data.update(cycles=6))
+
+
+@pytest.mark.liggghts
+def test_auto_chooses_among_the_laws_of_the_runs_cell(tmp_path, periodic_long_run, long_run):
+    from post import accumulation
+
+    csv = long_csv(tmp_path / "m.csv", periodic_long_run, [(100.0, 1e-3)])
+    result = cmp.compare(csv, [periodic_long_run], extrapolate="auto")
+    fit = result.extrapolated[0].fit
+    offered = {law for law, ok in accumulation.offered_for({"periodic"}).items() if ok}
+    assert offered and fit.law in offered and fit.law == min(offered, key=fit.candidates.get)
+    assert "periodic: " + ", ".join(sorted(offered)) in result.statement
+    # a series whose runs come from both cells gets only the laws both offer (none): not extrapolated,
+    # and the comparison says why instead of failing
+    both = cmp.compare(csv, [periodic_long_run, long_run], extrapolate="auto")
+    assert not both.extrapolated
+    assert any("cylinder and periodic" in why for why in both.not_extrapolated.values())
 
 
 @pytest.mark.liggghts

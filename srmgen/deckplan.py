@@ -133,26 +133,16 @@ FOURIER_EVERY = 10
 MAX_RUN_STEPS = 2**31 - 1
 
 
-#: The neighbour skin, in smallest particle radii: at least SKIN_FRACTION, at most SKIN_MAX_FRACTION.
-#: A thin skin costs more list builds (about 30 per cycle of the diagnosis specimen at 0.1) but
-#: fewer pairs and wall-element candidates to test on every step: at 0.1 instead of 0.5 the
-#: loading cycle costs 7-10 % less in both cells (docs/periodic.md, "Cost").
-SKIN_FRACTION = 0.1
-SKIN_MAX_FRACTION = 0.5
-#: The skin is widened, up to the maximum, to SKIN_WALL_STEPS steps of the fastest wall, so that
-#: LIGGGHTS' check that no wall moves half the skin per step passes wherever the widest skin does.
-SKIN_WALL_STEPS = 2.5
+#: The neighbour skin, in smallest particle radii. A thinner skin (0.1) made the loading cycle 4-8 %
+#: cheaper, but the cylinder's specimens prepared with it held sigma3 less well: 0.76-0.96 % largest
+#: error over the loading in three of five (seeds 1-5) against 0.30-0.47 % in all five at 0.5, with the
+#: same deck otherwise (2026-12-16). A skin should only change the order of the sums; not adopted
+#: until that is understood (docs/liggghts-notes.md, "Performance").
+SKIN_FRACTION = 0.5
 
 
-def _skin_max_m(inputs: DeckInputs) -> float:
-    return SKIN_MAX_FRACTION * min(min(pc.radii_m) for pc in inputs.particle_classes)
-
-
-def _skin_m(inputs: DeckInputs, dt_s: float, fastest_wall_m_s: float) -> float:
-    """Neighbour skin, m: a tenth of the smallest radius, widened for fast walls (see above)."""
-    widest = _skin_max_m(inputs)
-    thin = SKIN_FRACTION / SKIN_MAX_FRACTION * widest
-    return min(widest, max(thin, SKIN_WALL_STEPS * fastest_wall_m_s * dt_s))
+def _skin_m(inputs: DeckInputs) -> float:
+    return SKIN_FRACTION * min(min(pc.radii_m) for pc in inputs.particle_classes)
 
 
 def _servos(inputs: DeckInputs) -> tuple[ServoGains, ServoGains]:
@@ -178,13 +168,13 @@ def timestep_range_s(inputs: DeckInputs) -> tuple[float, float, str]:
 
     The longest is the smaller of the stability limit of the criterion
     (:func:`timestep_choice`, ``dt_crit``) and LIGGGHTS' check that no wall
-    moves half the neighbour skin in one step (``vel_max < skin / (2 dt)``,
-    with the widest skin :func:`_skin_m` gives); it is exclusive. The shortest keeps every ``run`` of the deck (a whole
+    moves half the neighbour skin in one step (``vel_max < skin / (2 dt)``);
+    it is exclusive. The shortest keeps every ``run`` of the deck (a whole
     cycle, a settling stage of four preparation chunks, a millimetre of
     approach) within :data:`MAX_RUN_STEPS`.
     """
     crit = timestep_choice(inputs).dt_crit_s
-    skin = _skin_max_m(inputs)
+    skin = _skin_m(inputs)
     name, speed = max(_wall_speeds(inputs, *_servos(inputs)), key=lambda item: item[1])
     by_speed = skin / (2 * speed)
     longest_run_s = max(1.0 / inputs.frequency_hz, inputs.prep_stage_time_s, 1e-3 / inputs.prep_approach_speed_m_s)
@@ -221,7 +211,7 @@ def plan(inputs: DeckInputs) -> Plan:
     box = (-half, half, -half, half, -8 * r_max, panel_top + 8 * r_max)
     axial, lateral = _servos(inputs)
     speeds = _wall_speeds(inputs, axial, lateral)
-    skin = _skin_m(inputs, dt, max(speed for _, speed in speeds))
+    skin = _skin_m(inputs)
     ramp = spc // 2 if abs(inputs.sigma1_min_pa - inputs.sigma3_pa) > 1e-9 * inputs.sigma3_pa else 0
     chunk = max(1, round(inputs.prep_stage_time_s / dt / 4))
     approach_chunk = max(1, round(1e-3 / (inputs.prep_approach_speed_m_s * dt)))

@@ -156,24 +156,6 @@ def test_plan_has_whole_cycles_and_stable_servos(inputs):
     assert len({c for c, _ in cols}) == len(cols)
 
 
-def test_skin_is_thin_but_never_below_what_the_walls_need(inputs):
-    r_min = min(min(pc.radii_m) for pc in inputs.particle_classes)
-    plan = deckplan.plan(inputs)
-    fastest = max(inputs.prep_approach_speed_m_s, plan.axial_servo.vel_max_m_s, plan.lateral_servo.vel_max_m_s)
-    expected = min(0.5 * r_min, max(0.1 * r_min, deckplan.SKIN_WALL_STEPS * fastest * plan.dt_s))
-    assert plan.skin_m == pytest.approx(expected, rel=1e-12)
-    # at every allowed time step the walls move less than half the skin per step (LIGGGHTS' check)
-    shortest, longest, _ = deckplan.timestep_range_s(inputs)
-    for dt in (0.999 * longest, 0.5 * longest, 0.1 * longest):
-        wide = deckplan.plan(dataclasses.replace(inputs, timestep_s=dt))
-        speeds = (inputs.prep_approach_speed_m_s, wide.axial_servo.vel_max_m_s, wide.lateral_servo.vel_max_m_s)
-        assert 0.1 * r_min - 1e-15 <= wide.skin_m <= 0.5 * r_min + 1e-15
-        assert all(v < wide.skin_m / (2 * wide.dt_s) for v in speeds)
-    # a faster approach widens the skin, up to half the smallest radius
-    fast = dataclasses.replace(inputs, prep_approach_speed_m_s=0.2 * r_min / plan.dt_s)
-    assert deckplan.plan(fast).skin_m == pytest.approx(0.5 * r_min)
-
-
 def test_a_second_kind_plugs_in_without_changing_the_generator(inputs, tmp_path, monkeypatch):
     # a kind is a registry entry plus a template fragment; here the sphere
     # fragment stands in for it

@@ -100,16 +100,16 @@ def bench_case(name: str, out: Path, repeats: int, cell: str = "cylinder") -> di
     samples = {(kind, np_): [] for kind in ("cell", "bare") for np_ in (1, 2)}
     for _ in range(repeats):                    # interleaved, so slow spells hit every configuration
         for np_ in (1, 2):
-            cell = run(resumed[np_], deck.DECK_NAME, np_, ["-var", "resume", zero, "-var", "cmd_p", cmd_p,
-                                                           "-var", "cmd_q", cmd_q])
-            samples["cell", np_].append(rate([e for e in loops(cell) if e[2] == spc]))
+            loaded = run(resumed[np_], deck.DECK_NAME, np_, ["-var", "resume", zero, "-var", "cmd_p", cmd_p,
+                                                             "-var", "cmd_q", cmd_q])
+            samples["cell", np_].append(rate([e for e in loops(loaded) if e[2] == spc]))
             bare = run(folder, "in.bare", np_)
             samples["bare", np_].append(rate([e for e in loops(bare) if e[2] == bare_steps]))
     cell1, cell2 = best(samples["cell", 1]), best(samples["cell", 2])
     bare1, bare2 = best(samples["bare", 1]), best(samples["bare", 2])
     n_meshes = 1 if cell == "periodic" else 2 + inputs.n_panels
     return {
-        "case": name, "cell": cell, "atoms": cell2["atoms"], "steps_per_cycle": spc, "dt_s": plan.dt_s,
+        "case": name, "cell_type": cell, "atoms": cell2["atoms"], "steps_per_cycle": spc, "dt_s": plan.dt_s,
         "full_run_wall_s": wall_full, "repeats": repeats,
         "cell": {"np1": cell1, "np2": cell2}, "bare": {"np1": bare1, "np2": bare2},
         "cell_over_bare": {f"np{k}": c["us_per_step"] / b["us_per_step"]
@@ -135,7 +135,7 @@ def main(argv=None) -> int:
     report = {"liggghts": liggghts.version(), "loadavg_before": load_before,
               "loadavg_after": os.getloadavg(), "results": results}
     for r in results:
-        print(f"{r['case']} ({r['cell']} cell): {r['atoms']} atoms, dt {r['dt_s']:.3g} s, {r['steps_per_cycle']} steps/cycle, "
+        print(f"{r['case']} ({r['cell_type']} cell): {r['atoms']} atoms, dt {r['dt_s']:.3g} s, {r['steps_per_cycle']} steps/cycle, "
               f"full run {r['full_run_wall_s']:.0f} s on 2 ranks")
         for k in ("np1", "np2"):
             c, b = r["cell"][k], r["bare"][k]

@@ -15,6 +15,10 @@ time per step is given at both.  Every configuration is timed ``--repeats``
 times, interleaved, and the fastest is reported (other load on a shared
 machine only ever adds time); the CPU time of the process is printed too.
 
+With ``--large`` part 1 also times bench_cell.py's ~10,000-particle specimen
+(srmgen.example "bench": 11,542 spheres, 90 x 180 mm, 40 Hz) in each cell on
+1 and 2 ranks against its bare deck (``bench_cell.bench_case``).
+
 Part 2, response (``--seeds``, default 1 2 3): each cell's full run (preparation
 and ``--cycles`` cycles, default 20) per seed, post-processed; the plastic,
 resilient and volumetric strain and the porosity at the last cycle, mean and
@@ -28,8 +32,8 @@ differs too) and (b) paired: the packing prepared at dt/2 loaded at dt (its
 cycle-0 restart resumed with the dt deck), against its own loading at dt/2.
 
     .venv/bin/python benchmarks/bench_cycles.py [--out DIR] [--repeats 3] [--seeds 1 2 3]
-        [--cycles 20] [--dt-check periodic] [--workers 2] [--skip-cost] [--skip-response] [--before REV]
-        [--json FILE]
+        [--cycles 20] [--dt-check periodic] [--workers 2] [--skip-cost] [--skip-response] [--large]
+        [--before REV] [--json FILE]
 
 Run folders are kept under ``--out`` and reused when they hold a metrics.json
 (``runs/<cell>_s<seed>_m<margin>``), so a rerun only times.
@@ -55,6 +59,9 @@ import tomli_w
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import bench_cell  # noqa: E402
 from post.rundir import write_metrics  # noqa: E402
 from srmgen import deck, deckplan, liggghts, runfolder  # noqa: E402
 from srmgen.resolve import resolve  # noqa: E402
@@ -245,6 +252,19 @@ def print_cost(result: dict) -> None:
           f" ({'met' if per['np1']['s_per_cycle'] <= 1.8 else 'not met'})")
 
 
+def print_large(results: list[dict]) -> None:
+    """The large specimen's cost per cycle (its own case: bench_cell.py's, 40 Hz) in each cell."""
+    print("\nCost per loading cycle, ~10,000-particle specimen (srmgen.example 'bench', 40 Hz; fastest of the"
+          " repeats)")
+    for r in results:
+        for k in ("np1", "np2"):
+            c, b = r["cell"][k], r["bare"][k]
+            s = c["us_per_step"] * 1e-6 * r["steps_per_cycle"]
+            print(f"  {r['cell_type']:9s} {r['atoms']} particles, {k[2:]} rank(s): {c['us_per_step']:.0f} us/step,"
+                  f" {s:.2f} s/cycle ({3600 / s:.0f} cycles/h); bare deck {b['us_per_step']:.0f} us/step;"
+                  f" cell/bare {r['cell_over_bare'][k]:.2f}")
+
+
 # ------------------------------------------------------------------ parts 2 and 3: response
 def run_name(cell: str, seed: int, margin: float) -> str:
     return f"{cell[:3]}_s{seed}_m{round(margin, 2):g}"
@@ -365,6 +385,9 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=2, help="response runs at once (1 rank each)")
     ap.add_argument("--skip-cost", action="store_true")
     ap.add_argument("--skip-response", action="store_true")
+    ap.add_argument("--large", action="store_true",
+                    help="also time the ~10,000-particle specimen of bench_cell.py in each cell (1 and 2 ranks,"
+                         " and its bare deck)")
     ap.add_argument("--before", default=None, metavar="REV",
                     help="git revision whose generated decks are timed (1 rank) and run (response) side by side"
                          " with the working tree's")
@@ -376,6 +399,9 @@ def main(argv=None) -> int:
     if not args.skip_cost:
         report["cost"] = cost(out, args.repeats, args.before)
         print_cost(report["cost"])
+        if args.large:
+            report["large"] = [bench_cell.bench_case("bench", out / "large", args.repeats, cell) for cell in CELLS]
+            print_large(report["large"])
     if not args.skip_response:
         plans = [(cell, seed, None) for cell in CELLS for seed in args.seeds]
         margins, halves = {}, {}

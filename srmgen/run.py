@@ -359,32 +359,37 @@ def _execute(folder: Path, np: int, variables: dict, screen_name: str, show_prog
     t0 = time.monotonic()
     returncode = None
     try:
-        with (folder / screen_name).open("w") as screen:
-            # The ranks inherit the folder's lock: it is held while any of them lives, even
-            # when this process is killed, so no second run can start on the folder.
-            proc = subprocess.Popen(args, cwd=folder, env=liggghts.mpi_env(), stdout=subprocess.PIPE,
-                                    stderr=subprocess.STDOUT, text=True, errors="replace", bufsize=1,
-                                    start_new_session=True, pass_fds=(lock.fd,))
-            runfolder.set_status(folder, "running", pid=os.getpid(), mpi_ranks=np, liggghts_pgid=proc.pid)
-            try:
-                for line in proc.stdout:
-                    screen.write(line)
-                    done = progress.cycle
-                    progress.feed(line)
-                    if progress.cycle > done:
-                        runfolder.prune_restarts(folder, progress.cycle - 1)
-                    if timeout_s is not None and time.monotonic() - t0 > timeout_s:
-                        raise Interrupted(f"timeout after {timeout_s:g} s")
-                returncode = proc.wait()
-                liggghts.stop_ranks(folder)
-            except Interrupted as exc:
-                interrupted = exc
-                _stop(proc, folder)
-                returncode = proc.returncode
-            except OSError as exc:
-                # the folder filled up or went read-only under the run: nothing more can be recorded
-                _stop(proc, folder)
-                raise runfolder.Unwritable("run folder", folder / screen_name, exc) from None
+        try:
+            with (folder / screen_name).open("w") as screen:
+                # The ranks inherit the folder's lock: it is held while any of them lives, even
+                # when this process is killed, so no second run can start on the folder.
+                proc = subprocess.Popen(args, cwd=folder, env=liggghts.mpi_env(), stdout=subprocess.PIPE,
+                                        stderr=subprocess.STDOUT, text=True, errors="replace", bufsize=1,
+                                        start_new_session=True, pass_fds=(lock.fd,))
+                runfolder.set_status(folder, "running", pid=os.getpid(), mpi_ranks=np, liggghts_pgid=proc.pid)
+                try:
+                    for line in proc.stdout:
+                        screen.write(line)
+                        done = progress.cycle
+                        progress.feed(line)
+                        if progress.cycle > done:
+                            runfolder.prune_restarts(folder, progress.cycle - 1)
+                        if timeout_s is not None and time.monotonic() - t0 > timeout_s:
+                            raise Interrupted(f"timeout after {timeout_s:g} s")
+                    returncode = proc.wait()
+                    liggghts.stop_ranks(folder)
+                except Interrupted as exc:
+                    interrupted = exc
+                    _stop(proc, folder)
+                    returncode = proc.returncode
+                except OSError as exc:
+                    # the folder filled up or went read-only under the run: nothing more can be recorded
+                    _stop(proc, folder)
+                    raise runfolder.Unwritable("run folder", folder / screen_name, exc) from None
+        except OSError as exc:
+            # a full disk also fails the screen file's last write when it is closed, after (or
+            # instead of) the error above: that too is one line, not a traceback
+            raise runfolder.Unwritable("run folder", folder / screen_name, exc) from None
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)

@@ -98,19 +98,17 @@ def cells_of(pairings) -> set:
     return {m.cell for p in pairings for m in p.run.replicates}
 
 
-def _no_law(cells) -> InputError:
-    return InputError("extrapolate", f"auto offers no law for the {' and '.join(sorted(cells))} cell: none held its "
+def _no_law(cells, field: str = "extrapolate") -> InputError:
+    return InputError(field, f"auto offers no law for the {' and '.join(sorted(cells))} cell: none held its "
                       f"90 % band in >= {accumulation.ADEQUATE_COVERAGE:.0%} of the later cycles in "
                       "benchmarks/bench_accumulation.py", "a law named explicitly: " + ", ".join(accumulation.LAWS))
 
 
 def check(law, first_cycle, level) -> None:
-    """Refuse an unknown ``law`` (:data:`EXTRAPOLATE_CHOICES`), ``auto`` while no cell offers a law
-    (:data:`post.accumulation.OFFERED`), ``first_cycle`` < 1 or ``level`` outside (0, 1)."""
+    """Refuse an unknown ``law`` (:data:`EXTRAPOLATE_CHOICES`), ``first_cycle`` < 1 or ``level``
+    outside (0, 1); whether ``auto`` has a law to choose depends on the runs (:func:`check_offered`)."""
     if law not in EXTRAPOLATE_CHOICES:
         raise InputError("extrapolate", f"{law!r} is unknown", ", ".join(EXTRAPOLATE_CHOICES))
-    if law == "auto" and not any(any(laws.values()) for laws in accumulation.OFFERED.values()):
-        raise _no_law(accumulation.OFFERED)
     require_range("first_cycle", first_cycle, 1.0, None)
     require_range("level", level, 0.0, 1.0, lo_open=True, hi_open=True)
 
@@ -163,8 +161,7 @@ def extrapolated_errors(pairings, quantity: str, law: str = "auto", tolerance: f
     cells = cells_of(pairings)
     offered = accumulation.offered_for(cells)
     if law == "auto" and not any(offered.values()):
-        error = _no_law(cells)
-        raise InputError("law", error.problem, error.allowed)
+        raise _no_law(cells, "law")
     fitted = accumulation.fit(data, law, first_cycle, offered=offered)
     cycles, values = beyond["cycle"].to_numpy(), beyond["value"].to_numpy()
     band = fitted.predict(cycles, level)

@@ -34,9 +34,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from srmgen import deck, deckplan, example, liggghts, periodic  # noqa: E402
+from srmgen.run import probe_command  # noqa: E402
 
 LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.MULTILINE)
-PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)$", re.MULTILINE)
 BARE_STEPS = {"smoke": 4000, "bench": 1500}
 
 
@@ -81,7 +81,7 @@ def bench_case(name: str, out: Path, repeats: int, cell: str = "cylinder") -> di
     t0 = time.time()
     full = run(folder, deck.DECK_NAME, 2)
     wall_full = time.time() - t0
-    cmd_p, cmd_q = PROBE_RE.search(full).groups()
+    command = probe_command(full)
     zero = "0" * len(str(inputs.cycles))
     bare_steps = BARE_STEPS[name.split("_")[0]]
     (folder / "in.bare").write_text(deck.render_bare(inputs, f"restart/cycle_{zero}.restart", bare_steps))
@@ -100,8 +100,7 @@ def bench_case(name: str, out: Path, repeats: int, cell: str = "cylinder") -> di
     samples = {(kind, np_): [] for kind in ("cell", "bare") for np_ in (1, 2)}
     for _ in range(repeats):                    # interleaved, so slow spells hit every configuration
         for np_ in (1, 2):
-            loaded = run(resumed[np_], deck.DECK_NAME, np_, ["-var", "resume", zero, "-var", "cmd_p", cmd_p,
-                                                             "-var", "cmd_q", cmd_q])
+            loaded = run(resumed[np_], deck.DECK_NAME, np_, ["-var", "resume", zero, *liggghts.var_args(command)])
             samples["cell", np_].append(rate([e for e in loops(loaded) if e[2] == spc]))
             bare = run(folder, "in.bare", np_)
             samples["bare", np_].append(rate([e for e in loops(bare) if e[2] == bare_steps]))

@@ -66,7 +66,7 @@ from post.rundir import write_metrics  # noqa: E402
 from srmgen import deck, deckplan, liggghts, runfolder  # noqa: E402
 from srmgen.resolve import resolve  # noqa: E402
 from srmgen.generate import generate  # noqa: E402
-from srmgen.run import load_packing, resume, run_in_child  # noqa: E402
+from srmgen.run import load_packing, probe_command, resume, run_in_child  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
 
 CASE = ROOT / "decks" / "diagnose_smoke.toml"
@@ -74,7 +74,6 @@ CELLS = ("cylinder", "periodic")
 TIMED_CYCLES = 2
 BARE_STEPS = 4000
 LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.MULTILINE)
-PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)$", re.MULTILINE)
 RESPONSE_KEYS = ("plastic_axial_strain", "resilient_axial_strain", "volumetric_strain", "porosity")
 
 
@@ -159,15 +158,15 @@ def prepare(cell: str, out: Path, before_rev: str | None = None) -> dict:
             raise RuntimeError(f"{cell}: {error}")
     case, plan = plan_of(case_file)
     screen = (folder / "screen.txt").read_text()
-    cmd_p, cmd_q = PROBE_RE.search(screen).groups()
+    command = probe_command(screen)
     copies = {np_: resumable_copy(folder, out / "cost" / f"{cell}_np{np_}", folder) for np_ in (1, 2)}
     if before_rev:
         before = generate_at(before_rev, case_file, out / "cost" / f"{cell}_before_deck", out)
         copies["before"] = resumable_copy(folder, out / "cost" / f"{cell}_before", before)
     bare = folder / "in.bare"
     bare.write_text(deck.render_bare(case.inputs, "restart/cycle_0.restart", BARE_STEPS))
-    return {"cell": cell, "folder": folder, "copies": copies, "cmd": ["-var", "resume", "0", "-var", "cmd_p", cmd_p,
-                                                                      "-var", "cmd_q", cmd_q],
+    return {"cell": cell, "folder": folder, "copies": copies, "cmd": ["-var", "resume", "0",
+                                                                      *liggghts.var_args(command)],
             "dt_s": plan.dt_s, "margin": plan.timestep.margin, "steps_per_cycle": plan.steps_per_cycle,
             "atoms": case.design.particles}
 

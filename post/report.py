@@ -189,7 +189,9 @@ def run_section(run: RunFolder, facts: dict) -> str:
             ("Cycles done / planned", f"{summary.get('cycles_done', '?')} / {facts.get('cycles_planned', '?')}"),
             ("Cycles with dumps analysed", facts.get("cycles_processed")),
             ("Largest σ<sub>3</sub> error", _percent(summary.get("sigma3_error_max"))),
-            ("Largest axial amplitude error", _percent(summary.get("axial_amplitude_error_max"))),
+            ("Largest axial amplitude error (after cycle 1)", _percent(summary.get("axial_amplitude_error_max"))),
+            ("Axial amplitude error of cycle 1 (the servo's learning cycle)",
+             _percent(summary.get("axial_amplitude_error_first_cycle"))),
             ("Peak σ<sub>1</sub>/σ<sub>3</sub> carried (target)",
              f"{_number(summary.get('peak_stress_ratio'), '{:.3f}')} "
              f"({_number(summary.get('target_stress_ratio'), '{:.3f}')})"),

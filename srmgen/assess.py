@@ -21,6 +21,10 @@ from . import runfolder
 TOLERANCE = 0.05                 # sigma3 and axial amplitude must stay within 5 %
 PANEL_TOLERANCE = 0.15           # and each lateral panel alone within 15 %
 CARRY_FRACTION = 0.9             # a cycle whose axial peak stays below 90 % of target was not carried
+# Cycle 1 is the axial servo's learning cycle: it is commanded from the stiffness probe's first-order
+# model, which a dynamic loading (a specimen whose natural frequency is a few times the loading's)
+# misses by several per cent; the cycle-by-cycle correction holds the later cycles within TOLERANCE.
+FIRST_CYCLE_TOLERANCE = 0.15
 
 LOOP_RE = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.MULTILINE)
 POROSITY_RE = re.compile(r"^SRMGEN prepared porosity (\S+)", re.MULTILINE)
@@ -62,7 +66,10 @@ def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float
     panel moves it far more than the mean.
     ``axial_amplitude_error_max``: max over cycles of |amplitude of the measured
     axial stress at the loading frequency - target amplitude| / target amplitude
-    (:func:`harmonic_amplitudes`). ``axial_peak_error_max``: the same of the
+    (:func:`harmonic_amplitudes`), over the cycles after the first when there are
+    several; ``axial_amplitude_error_first_cycle``: the same of cycle 1 (the
+    servo's learning cycle, judged against FIRST_CYCLE_TOLERANCE).
+    ``axial_peak_error_max``: the same of the
     sampled (max - min) / 2, which includes the platen's rattle (reported, not judged).
     ``peak_stress_ratio``: the largest sigma1/sigma3 the specimen carried.
     A ``monotonic`` compression has no axial target (the platen moves at a set
@@ -71,26 +78,29 @@ def loading_errors(history: pd.DataFrame, sigma3_pa: float, sigma1_min_pa: float
     loading = history[history["cycle"] >= 1]
     if loading.empty:
         return {"sigma3_error_max": None, "panel_stress_error_max": None, "axial_amplitude_error_max": None,
-                "axial_peak_error_max": None, "peak_stress_ratio": None, "cycles_carried": 0}
+                "axial_amplitude_error_first_cycle": None, "axial_peak_error_max": None, "peak_stress_ratio": None,
+                "cycles_carried": 0}
     panels = [c for c in loading.columns if re.fullmatch(r"sig_p\d+_pa", c)] or ["sig_lateral_pa"]
     sigma3_error = float(np.max(np.abs(loading["sig_lateral_pa"].to_numpy() - sigma3_pa)) / sigma3_pa)
     panel_error = float(np.max(np.abs(loading[panels].to_numpy() - sigma3_pa)) / sigma3_pa)
     ratio = loading["sig_axial_pa"] / loading["sig_lateral_pa"].where(loading["sig_lateral_pa"] > 0)
     if monotonic:
         return {"sigma3_error_max": sigma3_error, "panel_stress_error_max": panel_error,
-                "axial_amplitude_error_max": None, "axial_peak_error_max": None,
-                "peak_stress_ratio": float(np.nanmax(ratio.to_numpy())),
+                "axial_amplitude_error_max": None, "axial_amplitude_error_first_cycle": None,
+                "axial_peak_error_max": None, "peak_stress_ratio": float(np.nanmax(ratio.to_numpy())),
                 "cycles_carried": int(loading["cycle"].nunique()), "first_cycle_not_carried": None}
     amplitude = 0.5 * (sigma1_max_pa - sigma1_min_pa)
     per_cycle = loading.groupby("cycle")["sig_axial_pa"].agg(["min", "max"])
     sampled = 0.5 * (per_cycle["max"] - per_cycle["min"])
     harmonic = harmonic_amplitudes(loading, "sig_axial_pa", frequency_hz)
-    amplitude_error = float(np.nanmax(np.abs(harmonic - amplitude)) / amplitude)
+    errors = np.abs(harmonic - amplitude) / amplitude
+    later = errors.iloc[1:] if len(errors) > 1 else errors
     carried = per_cycle["max"] >= sigma1_min_pa + CARRY_FRACTION * (sigma1_max_pa - sigma1_min_pa)
     return {
         "sigma3_error_max": sigma3_error,
         "panel_stress_error_max": panel_error,
-        "axial_amplitude_error_max": amplitude_error,
+        "axial_amplitude_error_max": float(np.nanmax(later)),
+        "axial_amplitude_error_first_cycle": float(errors.iloc[0]),
         "axial_peak_error_max": float(np.max(np.abs(sampled - amplitude)) / amplitude),
         "peak_stress_ratio": float(np.nanmax(ratio.to_numpy())),
         "target_stress_ratio": sigma1_max_pa / sigma3_pa,
@@ -223,7 +233,7 @@ def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted,
                 f"sigma1/sigma3 reached {summary['peak_stress_ratio']:.2f} of {summary['target_stress_ratio']:.2f}")
     targets = [("sigma3_error_max", TOLERANCE), ("panel_stress_error_max", PANEL_TOLERANCE)]
     if not monotonic:
-        targets.insert(1, ("axial_amplitude_error_max", TOLERANCE))
+        targets[1:1] = [("axial_amplitude_error_first_cycle", FIRST_CYCLE_TOLERANCE), ("axial_amplitude_error_max", TOLERANCE)]
     for key, limit in targets:
         value = summary.get(key)
         if value is None or not math.isfinite(value) or value > limit:

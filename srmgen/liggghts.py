@@ -155,6 +155,11 @@ def mpi_env() -> dict[str, str]:
     return env
 
 
+def var_args(variables: dict) -> list[str]:
+    """``-var NAME VALUE`` arguments of LIGGGHTS' command line, one triple per deck variable."""
+    return [arg for name, value in variables.items() for arg in ("-var", str(name), str(value))]
+
+
 def command(input_file: str | Path, np: int = 2, log_file: str | Path = "log.liggghts",
             variables: dict[str, str] | None = None) -> list[str]:
     """Argument list that runs ``input_file`` on ``np`` MPI ranks.
@@ -172,8 +177,7 @@ def command(input_file: str | Path, np: int = 2, log_file: str | Path = "log.lig
     # ERROR line would die with the process.
     unbuffered = [UNBUFFER, "-o0", "-e0"] if UNBUFFER else []
     args = [*unbuffered, exe, "-in", str(input_file), "-log", str(log_file), "-echo", "screen"]
-    for name, value in (variables or {}).items():
-        args += ["-var", str(name), str(value)]
+    args += var_args(variables or {})
     if np == 1:
         return args
     return [str(find_mpirun()), "-np", str(np), *args]

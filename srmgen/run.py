@@ -258,8 +258,17 @@ def run_in_child(case_file: str | Path, run_dir: str | Path, np: int, packing_fr
 
 # The axial command the deck had learned at a cycle boundary: after cycle k
 # from its cycle line, after preparation (tag 0) from the stiffness probe.
-COMMAND_RE = re.compile(r"^SRMGEN cycle (\d+)/\d+ .* cmd_p (\S+) cmd_q (\S+)", re.MULTILINE)
-PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)", re.MULTILINE)
+# (cmd_m, the command's mean, is absent from the lines of decks made before it)
+COMMAND_RE = re.compile(r"^SRMGEN cycle (\d+)/\d+ .* cmd_p (\S+) cmd_q (\S+)(?: cmd_m (\S+))?", re.MULTILINE)
+PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)(?: cmd_m (\S+))?", re.MULTILINE)
+COMMAND_NAMES = ("cmd_p", "cmd_q", "cmd_m")
+
+
+def probe_command(text: str) -> dict[str, str]:
+    """The deck variables of the axial command the stiffness probe chose, from a screen text
+    (``{}`` if it has no probe line): pass them with ``-var`` to load a prepared specimen."""
+    match = PROBE_RE.search(text)
+    return {} if match is None else {name: value for name, value in zip(COMMAND_NAMES, match.groups()) if value}
 
 
 def resume(folder: str | Path, np: int | None = None, show_progress: bool = True,
@@ -286,12 +295,11 @@ def resume(folder: str | Path, np: int | None = None, show_progress: bool = True
         variables = {"resume": tag}
         screens = runfolder.screen_files(folder)
         texts = [path.read_text(errors="replace") for path in screens]
-        commands = {int(c): (p, q) for text in texts for c, p, q in COMMAND_RE.findall(text)}
+        commands = {int(c): rest for text in texts for c, *rest in COMMAND_RE.findall(text)}
         probes = [match for text in texts for match in PROBE_RE.findall(text)]
         if probes:
             commands.setdefault(0, probes[0])
-        if cycle in commands:
-            variables["cmd_p"], variables["cmd_q"] = commands[cycle]
+        variables.update((name, value) for name, value in zip(COMMAND_NAMES, commands.get(cycle, ())) if value)
         screen = f"screen.resume{len(screens)}.txt"
         _rewind_history(folder, cycle, keep_as=f"history.before_resume{len(screens)}.txt")
         manifest.setdefault("resumed", []).append({"from_cycle": cycle, "at": runfolder.now_iso(),

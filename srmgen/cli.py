@@ -442,6 +442,8 @@ def _sweep_arguments(p) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="a running Dask scheduler, with --executor dask (default: a local cluster)")
     p.add_argument("--out", help="campaign folder to create (default: campaigns/<name>-<time>)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the campaign folder --out: keep its finished cases, resume or run the others")
 
 
 @command("sweep", "run every case of a campaign (base case x grid of overrides) and tabulate",
@@ -451,7 +453,7 @@ def cmd_sweep(args) -> int:
 
     try:
         result = sweep(args.campaign, executor=args.executor, workers=args.workers, np=args.np,
-                       scheduler=args.scheduler, out=args.out, show_progress=not args.json)
+                       scheduler=args.scheduler, out=args.out, show_progress=not args.json, resume=args.resume)
     except KeyboardInterrupt:
         # only the dask executor lets Ctrl-C through (its workers die of it); the cases stopped themselves
         print("srmgen: error: sweep interrupted; each running case stopped and marked its run failed",

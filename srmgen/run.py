@@ -247,13 +247,27 @@ def run_in_child(case_file: str | Path, run_dir: str | Path, np: int, packing_fr
     child's last error line when it exited non-zero, else "" (a run that ends
     ``failed`` says why in its folder).
     """
-    args = [sys.executable, "-m", "srmgen.cli", "run", str(case_file), "--out", str(run_dir), "--np", str(np),
-            "--quiet", *(["--packing-from", str(packing_from)] if packing_from is not None else [])]
+    return _child([str(case_file), "--out", str(run_dir), "--np", str(np), "--quiet",
+                   *(["--packing-from", str(packing_from)] if packing_from is not None else [])])
+
+
+def _child(run_args: list[str]) -> str:
+    """``srmgen run RUN_ARGS`` in a child interpreter: its last error line when it exited non-zero, else ""."""
+    args = [sys.executable, "-m", "srmgen.cli", "run", *run_args]
     done = subprocess.run(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, errors="replace")
     if done.returncode == 0:
         return ""
     lines = [line.removeprefix("srmgen: error: ") for line in done.stderr.splitlines() if line.strip()]
     return lines[-1] if lines else f"srmgen run exited with status {done.returncode}"
+
+
+def continue_in_child(run_dir: str | Path, np: int) -> str:
+    """Go on with a run folder in a child interpreter: run it if it was only generated, else resume
+    it from its last restart (:func:`resume`). Returns the child's last error line, as
+    :func:`run_in_child`."""
+    state = runfolder.status(Path(run_dir))["status"]
+    args = [str(run_dir), "--np", str(np), "--quiet", *(["--resume"] if state != "generated" else [])]
+    return _child(args)
 
 
 # The axial command the deck had learned at a cycle boundary: after cycle k

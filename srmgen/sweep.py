@@ -11,13 +11,20 @@ gives the cases::
     "loading.frequency_hz" = [5, 10]
     "material.rock_content_percent" = [30, 50]
 
+A campaign whose cases are not a product (the study's: two modes at one
+rock content, one mode at three) lists them as ``points``, each a table
+of dotted keys; the cases are then every point times the grid (if any)
+times the seeds.
+
 Every derived case is checked by :func:`srmgen.spec.parse_spec` and
 resolved before anything is written, so a bad key or value is one
 :class:`~srmgen.errors.InputError` naming it. The campaign folder holds
 ``campaign.toml`` (as given), ``cases/*.toml`` (the derived cases),
 ``runs/*`` (one run folder per case), and, once every case has ended,
 ``results.csv``, ``results.json`` and ``plastic_strain.png``. It is never
-overwritten.
+overwritten; ``resume=True`` continues one made from the same campaign file:
+finished cases are kept, interrupted or crashed ones resumed from their last
+restart, the ones never started run.
 
 The cases are jobs of the engine of many runs (:mod:`srmgen.ensemble`):
 each runs in a child interpreter on its executor, a thread pool on this
@@ -40,7 +47,7 @@ from . import inputfiles, runfolder
 from .ensemble import CASES_DIR, RUNS_DIR, Job, dask_executor, local_executor, run_job
 from .errors import InputError, plain
 from .resolve import resolve
-from .run import default_workers
+from .run import continue_in_child, default_workers
 from .spec import NAME_MAX, SEED_RANGE, check_int, check_name, parse_spec
 
 CAMPAIGNS_ROOT = Path("campaigns")
@@ -49,8 +56,11 @@ TABLE_CSV = "results.csv"
 TABLE_JSON = "results.json"
 PLOT_FILE = "plastic_strain.png"
 EXECUTORS = ("local", "dask")
-CAMPAIGN_KEYS = {"name", "base", "seeds", "grid"}
+CAMPAIGN_KEYS = {"name", "base", "seeds", "grid", "points"}
 GRID_ALLOWED = "a table of dotted case keys, each with a non-empty list of values"
+POINTS_ALLOWED = "a non-empty list of tables of dotted case keys (one case each)"
+# A run that ended for one of these reasons did not finish its own course: a resumed sweep continues it.
+UNFINISHED = ("interrupted", "stopped after cycle", "LIGGGHTS exited with code")
 RESULT_COLUMNS = ("status", "failure", "achieved_porosity", "achieved_rock_content_percent", "plastic_axial_strain",
                   "resilient_axial_strain", "wall_time_s", "run_dir")
 
@@ -104,10 +114,13 @@ def load_campaign(path: str | Path) -> Campaign:
     name = check_name("name", data.get("name", path.stem), NAME_MAX - 10)
     base_path = _base_path(data.get("base"), path.parent)
     base = _read_toml(base_path, "base")
-    grid = _grid(data.get("grid"))
-    seeds = _seeds(data.get("seeds"), grid)
-    keys = tuple(grid) + (("seed",) if seeds else ())
-    values = [dict(zip(grid, combo)) for combo in itertools.product(*grid.values())]
+    points = _points(data.get("points"))
+    grid = _grid(data.get("grid"), required=not points)
+    point_keys = [key for point in points for key in point]
+    seeds = _seeds(data.get("seeds"), {*grid, *point_keys})
+    keys = tuple(dict.fromkeys(point_keys + list(grid))) + (("seed",) if seeds else ())
+    values = [{**point, **dict(zip(grid, combo))} for point in (points or [{}])
+              for combo in itertools.product(*grid.values())]
     if seeds:
         values = [{**v, "seed": seed} for v in values for seed in seeds]
     width = max(2, len(str(len(values))))
@@ -131,24 +144,42 @@ def _base_path(value, campaign_dir: Path) -> Path:
     return path
 
 
-def _grid(grid) -> dict[str, list]:
+def _grid(grid, required: bool = True) -> dict[str, list]:
+    if grid is None and not required:
+        return {}
     if not isinstance(grid, dict) or not grid:
         raise InputError("grid", "missing or empty" if not grid else f"{grid!r} is not a table", GRID_ALLOWED)
     for key, values in grid.items():
-        if not all(key.split(".")):
-            raise InputError("grid", f"key {key!r} is not a dotted case key", GRID_ALLOWED)
-        if key == "name":
-            raise InputError("grid.name", "case names are given by the campaign", "any case key but name")
+        _check_key("grid", key)
         if not isinstance(values, list) or not values:
             raise InputError(f"grid.{key}", f"{plain(values)} is not a non-empty list", GRID_ALLOWED)
     return grid
 
 
-def _seeds(seeds, grid: dict) -> tuple:
+def _check_key(field_name: str, key: str) -> None:
+    if not all(key.split(".")):
+        raise InputError(field_name, f"key {key!r} is not a dotted case key", GRID_ALLOWED)
+    if key == "name":
+        raise InputError(f"{field_name}.name", "case names are given by the campaign", "any case key but name")
+
+
+def _points(points) -> list[dict]:
+    if points is None:
+        return []
+    if not isinstance(points, list) or not points or not all(isinstance(p, dict) and p for p in points):
+        raise InputError("points", f"{plain(points)} is not a list of tables", POINTS_ALLOWED)
+    for point in points:
+        for key in point:
+            _check_key("points", key)
+    return points
+
+
+def _seeds(seeds, keys: set) -> tuple:
     if seeds is None:
         return ()
-    if "seed" in grid:
-        raise InputError("seeds", "cannot be combined with a grid key 'seed'", "one of seeds, grid.seed")
+    if "seed" in keys:
+        raise InputError("seeds", "cannot be combined with a case key 'seed' of the grid or points",
+                         "one of seeds, a grid or points key seed")
     allowed = f"a non-empty list of distinct integers in [{SEED_RANGE[0]}, {SEED_RANGE[1]}]"
     if not isinstance(seeds, list) or not seeds:
         raise InputError("seeds", f"{plain(seeds)} is not a non-empty list", allowed)
@@ -291,7 +322,8 @@ class SweepResult:
 
 
 def sweep(campaign_path: str | Path, executor: str = "local", workers: int | None = None, np: int = 1,
-          scheduler: str | None = None, out: str | Path | None = None, show_progress: bool = True) -> SweepResult:
+          scheduler: str | None = None, out: str | Path | None = None, show_progress: bool = True,
+          resume: bool = False) -> SweepResult:
     """Run every case of a campaign and gather the results table and comparison plot.
 
     Parameters
@@ -308,6 +340,10 @@ def sweep(campaign_path: str | Path, executor: str = "local", workers: int | Non
         Address of a running Dask scheduler (dask only).
     out : path, optional
         Campaign folder to create (default ``campaigns/<name>-<time>``).
+    resume : bool
+        Continue the campaign folder ``out`` (made by an earlier sweep of the
+        same campaign file): its finished cases are kept, the others run or
+        resumed (:func:`pending_jobs`).
 
     Raises
     ------
@@ -317,17 +353,51 @@ def sweep(campaign_path: str | Path, executor: str = "local", workers: int | Non
     workers = _check_options(executor, workers, np, scheduler)
     campaign = load_campaign(campaign_path)
     destination = Path(out) if out else runfolder.default_run_dir(CAMPAIGNS_ROOT, campaign.name)
+    if resume:
+        _check_resumable(campaign, destination, out)
     if executor == "dask":
         context = dask_executor(workers, scheduler, "sweep")
     else:
         context = local_executor(workers, "sweep", cancel_on_interrupt=True)
     # Connecting to the executor first: an unreachable scheduler leaves no folder behind.
     with context as run_jobs:
-        folder = write_campaign(campaign, destination).resolve()
+        folder = (destination if resume else write_campaign(campaign, destination)).resolve()
         jobs = [Job(p.name, folder / CASES_DIR / f"{p.name}.toml", folder / RUNS_DIR / p.name, np, p.values)
                 for p in campaign.points]
-        results = run_jobs(run_case, jobs, failed_case, _progress if show_progress else lambda *_: None)
-    return write_results(folder, campaign, results)
+        kept = {job.label: collect(job, "") for job in jobs if finished(job.run_dir)}
+        todo = [job for job in jobs if job.label not in kept]
+        report = _progress if show_progress else lambda *_: None
+        done = dict(zip((job.label for job in todo), run_jobs(continue_case, todo, failed_case, report)))
+    return write_results(folder, campaign, [kept.get(job.label) or done[job.label] for job in jobs])
+
+
+def _check_resumable(campaign: Campaign, folder: Path, out) -> None:
+    if out is None:
+        raise InputError("--resume", "needs --out, the campaign folder to continue", "--resume --out DIR")
+    given = folder / CAMPAIGN_FILE
+    if not given.is_file():
+        raise InputError("--out", f"{folder} is not a campaign folder (no {CAMPAIGN_FILE})",
+                         "with --resume, a folder an earlier sweep of this campaign made")
+    if given.read_text() != campaign.source.read_text():
+        raise InputError("--out", f"{folder} was made by another campaign file ({given} differs from "
+                         f"{campaign.source})", "with --resume, a folder made by this campaign file")
+
+
+def finished(run_dir: Path) -> bool:
+    """Whether a case's run folder ran its course: complete, or failed for a reason of its own
+    (a run stopped from outside, or whose LIGGGHTS died, is not)."""
+    path = run_dir / runfolder.SUMMARY_FILE
+    if not path.is_file():
+        return False
+    summary = runfolder.read_json(path)
+    return summary["status"] == "complete" or not summary.get("failure", "").startswith(UNFINISHED)
+
+
+def continue_case(job: Job) -> CaseResult:
+    """Run a case that has no run folder yet, or go on with the one it has (:func:`run_case`)."""
+    if not job.run_dir.exists():
+        return run_case(job)
+    return collect(job, continue_in_child(job.run_dir, job.np) or "the case left no summary")
 
 
 def _check_options(executor: str, workers: int | None, np: int, scheduler: str | None) -> int:

@@ -18,6 +18,7 @@ import signal
 import sys
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 from . import __version__, contact, gradation, porosity, roller
 from .errors import InputError
@@ -829,6 +830,77 @@ def cmd_demo(args) -> int:
     if args.json:
         _print_json(result)
     return 0 if result["status"] == "complete" else 1
+
+
+def _reproduce_arguments(p) -> None:
+    p.add_argument("campaign", metavar="CAMPAIGN.toml", nargs="?", default="decks/campaigns/paper.toml",
+                   help="the reproduction campaign (default: decks/campaigns/paper.toml)")
+    p.add_argument("--work", default="campaigns/paper",
+                   help="the campaign folder the runs live in, continued when it exists (default: campaigns/paper)")
+    p.add_argument("--out", default="runs/paper",
+                   help="the record: tables, each run's metrics (no dumps), trend table, figures (default: runs/paper)")
+    p.add_argument("--workers", type=int, default=None, help="cases at a time (default: cpu count // np)")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks per case")
+    p.add_argument("--table-only", action="store_true", help="only regenerate the trend table and figures of --out")
+
+
+@command("reproduce", "run the study's campaign (resumable) and regenerate its trend table",
+         "srmgen reproduce --table-only", _reproduce_arguments)
+def cmd_reproduce(args) -> int:
+    from post.trends import write_trends
+    from .reproduce import reproduce
+
+    if args.table_only:
+        if not (Path(args.out) / "results.json").is_file():
+            raise InputError("--out", f"{args.out} holds no campaign record (results.json)",
+                             "a record made by srmgen reproduce")
+        table = write_trends(args.out)
+    else:
+        table = reproduce(args.campaign, work=args.work, record=args.out, workers=args.workers, np=args.np,
+                          show_progress=not args.json)
+    data = json.loads((table.parent / "trends.json").read_text())
+    lines = [f"{row['verdict']:>15}  {row['finding']}\n{'':>17}{row['measured']}" for row in data["findings"]]
+    lines.append(f"table {table}")
+    _emit({"table": str(table), **data}, args.json, lines)
+    return 0
+
+
+def _recommend_arguments(p) -> None:
+    p.add_argument("--rock-content", type=float, required=True, metavar="R", help="rock content (percent by mass)")
+    p.add_argument("--n0", type=float, required=True, metavar="X", help="initial porosity (fraction)")
+    p.add_argument("--target-porosity", type=float, default=None, metavar="P",
+                   help="the porosity to reach: the cycles each mode needs")
+    p.add_argument("--campaign", action="append", default=None, metavar="DIR",
+                   help="a campaign record or folder (repeatable; default: runs/paper)")
+
+
+@command("recommend", "which roller mode compacts a mixture in fewer cycles, from campaigns",
+         "srmgen recommend --rock-content 40 --n0 0.30 --target-porosity 0.33", _recommend_arguments)
+def cmd_recommend(args) -> int:
+    from post.recommend import advise, verdict
+    from post.trends import read_runs
+
+    runs = []
+    for folder in args.campaign or ["runs/paper"]:
+        if not (Path(folder) / "results.json").is_file():
+            raise InputError("--campaign", f"{folder} holds no campaign results (results.json)",
+                             "a campaign folder or record made by srmgen sweep / srmgen reproduce")
+        runs += read_runs(folder)
+    advice = advise(runs, args.rock_content, args.n0, args.target_porosity)
+    sentence = verdict(advice, args.target_porosity)
+    lines = [f"R {args.rock_content:g} %, n0 {args.n0:g}" +
+             (f", target porosity {args.target_porosity:g}" if args.target_porosity is not None else "")]
+    for a in advice:
+        target = ("" if args.target_porosity is None else
+                  f"; cycles to the target: {a.cycles_to_target_mean:.0f} +- {a.cycles_to_target_sd:.0f}"
+                  if a.cycles_to_target_mean is not None else f"; target {a.reached}")
+        lines.append(f"  {a.mode}: porosity {a.initial_porosity_mean:.4f} -> {a.final_porosity_mean:.4f} "
+                     f"+- {a.final_porosity_sd:.4f} after {a.cycles} cycles{target}  "
+                     f"[{', '.join(a.corners)}; {a.seeds} seeds each]")
+    lines.append(sentence)
+    _emit({"rock_content_percent": args.rock_content, "n0": args.n0, "target_porosity": args.target_porosity,
+           "modes": [asdict(a) for a in advice], "verdict": sentence}, args.json, lines)
+    return 0
 
 
 def build_parser() -> Parser:

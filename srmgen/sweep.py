@@ -375,8 +375,8 @@ def _check_resumable(campaign: Campaign, folder: Path, out) -> None:
     if out is None:
         raise InputError("--resume", "needs --out, the campaign folder to continue", "--resume --out DIR")
     given = folder / CAMPAIGN_FILE
-    if not given.is_file():
-        raise InputError("--out", f"{folder} is not a campaign folder (no {CAMPAIGN_FILE})",
+    if not given.is_file() or not (folder / CASES_DIR).is_dir():
+        raise InputError("--out", f"{folder} is not a campaign folder (no {CAMPAIGN_FILE} and {CASES_DIR}/)",
                          "with --resume, a folder an earlier sweep of this campaign made")
     if given.read_text() != campaign.source.read_text():
         raise InputError("--out", f"{folder} was made by another campaign file ({given} differs from "
@@ -394,7 +394,15 @@ def finished(run_dir: Path) -> bool:
 
 
 def continue_case(job: Job) -> CaseResult:
-    """Run a case that has no run folder yet, or go on with the one it has (:func:`run_case`)."""
+    """Run a case that has no run folder yet, or go on with the one it has (:func:`run_case`).
+
+    A run stopped before its specimen was prepared has no restart to resume from: its folder is
+    kept beside, as ``<case>.stopped-<k>`` with its log, and the case runs afresh.
+    """
+    if job.run_dir.exists() and runfolder.status(job.run_dir)["status"] != "generated" \
+            and not runfolder.restarts(job.run_dir):
+        k = 1 + sum(1 for _ in job.run_dir.parent.glob(f"{job.run_dir.name}.stopped-*"))
+        job.run_dir.rename(job.run_dir.with_name(f"{job.run_dir.name}.stopped-{k}"))
     if not job.run_dir.exists():
         return run_case(job)
     return collect(job, continue_in_child(job.run_dir, job.np) or "the case left no summary")

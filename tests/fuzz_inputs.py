@@ -781,13 +781,14 @@ def cli_flags() -> list[Case]:
     add("srmgen", "unknown command", ["frobnicate"], "command")
     add("srmgen", "unknown top-level option", ["--colour"], "command")   # argparse asks for the command first
     for command in ("doctor", "effects", "demo", "generate", "run", "post", "report", "diff", "sweep", "gradation",
-                    "stress", "porosity", "contact", "metrics", "compare", "diagnose", "calibrate"):
+                    "stress", "porosity", "contact", "metrics", "compare", "diagnose", "calibrate", "reproduce",
+                    "recommend"):
         add(command, "unknown option", [command, *_required(command), "--colour", "red"], "--colour", case_files)
     for command, missing_field in (("generate", "case"), ("run", "target"), ("post", "run_dir"),
                                    ("report", "run_dir"), ("diff", "b"), ("sweep", "CAMPAIGN.toml"),
                                    ("gradation", "file"), ("porosity", "--n0"), ("contact", "phase_1"),
                                    ("metrics", "--dump"), ("compare", "RUN_DIR"), ("diagnose", "CASE.toml"),
-                                   ("calibrate", "--effect")):
+                                   ("calibrate", "--effect"), ("recommend", "--rock-content")):
         argv = {"diff": ["diff", "a"], "porosity": ["porosity", "--rock-content", "30"],
                 "calibrate": ["calibrate", "meas.csv", "case.toml"], "compare": ["compare", "meas.csv"],
                 "diagnose": ["diagnose", "meas.csv"]}.get(command, [command])
@@ -850,6 +851,17 @@ def cli_flags() -> list[Case]:
     add("generate", "--out not empty", ["generate", "case.toml", "--out", "full"], "--out",
         {**case_files, "full/x": b"keep\n"})
     add("demo", "--out not empty", ["demo", "--out", "full"], "--out", {"full/x": b"keep\n"})
+    # reproduce and recommend: a campaign record is read before anything else
+    add("reproduce", "campaign missing", ["reproduce", "absent.toml", "--work", "w", "--out", "r"], "CAMPAIGN")
+    add("reproduce", "--table-only without a record", ["reproduce", "--table-only", "--out", "r"], "--out")
+    add("reproduce", "--np 0", ["reproduce", "c.toml", "--work", "w", "--out", "r", "--np", "0"], "--np",
+        {"c.toml": toml_bytes(CAMPAIGN), "case.toml": toml_bytes(CASE)})
+    add("recommend", "no campaign record", ["recommend", "--rock-content", "30", "--n0", "0.3"], "--campaign")
+    add("recommend", "--campaign a file", ["recommend", "--rock-content", "30", "--n0", "0.3", "--campaign",
+                                           "g.csv"], "--campaign", case_files)
+    for flag, value in (("--rock-content", "abc"), ("--n0", "x"), ("--target-porosity", "1,5")):
+        add("recommend", f"{flag} not a number", _set_flag(["recommend", "--rock-content", "30", "--n0", "0.3"],
+                                                             flag, value), flag)
     return cases
 
 
@@ -860,7 +872,8 @@ def _required(command: str) -> list[str]:
             "stress": ["--mode", "strong"], "porosity": ["--n0", "0.3", "--rock-content", "30"],
             "contact": ["soil", "wall", "--radius-1-mm", "1"], "metrics": ["--dump", "d.txt"],
             "compare": ["meas.csv", "run"], "diagnose": ["meas.csv", "case.toml"],
-            "calibrate": ["meas.csv", "case.toml", "--effect", "cohesion"]}.get(command, [])
+            "calibrate": ["meas.csv", "case.toml", "--effect", "cohesion"],
+            "recommend": ["--rock-content", "30", "--n0", "0.3"]}.get(command, [])
 
 
 def _set_flag(base: list[str], flag: str, value: str) -> list[str]:

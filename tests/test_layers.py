@@ -25,7 +25,8 @@ LAYERS = {
         "srmgen.liggghts", "srmgen.capacity", "srmgen.densityscale"],
     2: ["srmgen.generate", "srmgen.assess", "srmgen.run", "srmgen.doctor", "srmgen.diff"],
     3: ["post", "srmgen.results"],
-    4: ["srmgen.ensemble", "srmgen.seeds", "srmgen.sweep", "srmgen.diagnose", "srmgen.calibrate", "srmgen.loop"],
+    4: ["srmgen.ensemble", "srmgen.seeds", "srmgen.sweep", "srmgen.reproduce", "srmgen.diagnose", "srmgen.calibrate",
+        "srmgen.loop"],
     5: ["srmgen.cli", "srmgen.demo", "srmgen.__init__", "srmgen.__main__"],
 }
 #: post sits above generation in the data flow, but reads runs only through the run-folder contract.

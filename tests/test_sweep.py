@@ -16,7 +16,8 @@ from srmgen.sweep import load_campaign, sweep
 
 
 def write_campaign(folder, repo, grid, **keys):
-    data = {"name": "t", "base": str(repo / "decks" / "smoke.toml"), **keys, "grid": grid}
+    data = {"name": "t", "base": str(repo / "decks" / "smoke.toml"), **keys,
+            **({} if grid is None else {"grid": grid})}
     path = folder / "campaign.toml"
     path.write_text(tomli_w.dumps(data))
     return path
@@ -113,6 +114,18 @@ def test_ctrl_c_stops_the_running_case_cancels_the_rest_and_still_writes_the_tab
     assert not (out / "runs" / "t-02").exists()
     assert subprocess.run(["pgrep", "-f", str(out)], capture_output=True).stdout == b""
 
+    # --resume: the interrupted case goes on from its restart, the cancelled ones run
+    result = sweep(path, workers=2, out=out, resume=True, show_progress=False)
+    assert result.ok, [c.failure for c in result.cases]
+    check_table(result, ["cycles", "loading.frequency_hz"])
+    # (stopped during its preparation, before any restart: kept beside with its log, and run afresh)
+    assert (out / "runs" / "t-01.stopped-1" / "screen.txt").is_file()
+    assert runfolder.status(out / "runs" / "t-01.stopped-1")["status"] == "failed"
+    # and a finished campaign resumed again runs nothing: every run folder stays as it was
+    stamps = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/summary.json")}
+    again = sweep(path, workers=2, out=out, resume=True, show_progress=False)
+    assert again.ok and {p: p.stat().st_mtime_ns for p in stamps} == stamps
+
 
 BAD = [
     ({"grid": {"loading.frequency": [5]}}, "loading.frequency"),
@@ -123,6 +136,11 @@ BAD = [
     ({"grid": {"cycles": [1]}, "seeds": [0]}, "seed"),
     ({"grid": {"cycles": [1]}, "base": "no_such_case.toml"}, "base"),
     ({"grid": {"cycles": [1]}, "colour": "red"}, "colour"),
+    ({"grid": None}, "grid"),                                       # neither grid nor points
+    ({"grid": None, "points": []}, "points"),
+    ({"grid": None, "points": [{"name": "x"}]}, "points.name"),
+    ({"grid": None, "points": [{"seed": 4}], "seeds": [1, 2]}, "seeds"),
+    ({"grid": None, "points": [{"material.n0": 0.9}]}, "material.n0"),
 ]
 
 
@@ -167,6 +185,52 @@ def test_bad_executor_options(tmp_path, repo, options, field):
         sweep(path, out=tmp_path / "out", show_progress=False, **options)
     assert caught.value.field == field
     assert not (tmp_path / "out").exists()
+
+
+def test_points_times_grid_times_seeds(tmp_path, repo):
+    path = write_campaign(tmp_path, repo, {"cycles": [1, 2]}, seeds=[1, 2],
+                          points=[{"loading": {"mode": "strong"}}, {"loading.frequency_hz": 5, "material.n0": 0.38}])
+    campaign = load_campaign(path)
+    assert campaign.keys == ("loading", "loading.frequency_hz", "material.n0", "cycles", "seed")
+    assert len(campaign.points) == 2 * 2 * 2
+    assert campaign.points[0].values == {"loading": {"mode": "strong"}, "cycles": 1, "seed": 1}
+    last = campaign.points[-1]
+    assert last.values == {"loading.frequency_hz": 5, "material.n0": 0.38, "cycles": 2, "seed": 2}
+    assert last.data["loading"]["frequency_hz"] == 5 and last.data["material"]["n0"] == 0.38
+
+
+def test_resume_needs_a_folder_of_the_same_campaign(tmp_path, repo):
+    path = write_campaign(tmp_path, repo, {"cycles": [1]})
+    with pytest.raises(InputError) as caught:
+        sweep(path, resume=True, show_progress=False)
+    assert caught.value.field == "--resume"
+    with pytest.raises(InputError) as caught:
+        sweep(path, out=tmp_path, resume=True, show_progress=False)      # holds campaign.toml: not a folder of it
+    assert caught.value.field == "--out"
+    other = tmp_path / "other"
+    (other / "cases").mkdir(parents=True)
+    (other / "campaign.toml").write_text("name = 'another'\n")
+    with pytest.raises(InputError, match="another campaign file"):
+        sweep(path, out=other, resume=True, show_progress=False)
+
+
+def test_the_paper_campaign_is_the_studys_cases(repo):
+    """decks/campaigns/paper.toml: Table 2's modes at R30 n0 0.35, the weak mode at R30/50/70 n0 0.25
+    (100 cycles), the lab loading at 1/5/10 Hz, each at three seeds."""
+    campaign = load_campaign(repo / "decks" / "campaigns" / "paper.toml")
+    seeds = {p.values["seed"] for p in campaign.points}
+    assert seeds == {1, 2, 3}
+    def has(mode=None, rock=30, n0=0.35, frequency=None, cycles=50):
+        matching = [p for p in campaign.points
+                    if p.data["loading"].get("mode") == mode and p.data["material"]["rock_content_percent"] == rock
+                    and p.data["material"]["n0"] == n0 and p.data["loading"].get("frequency_hz") == frequency
+                    and p.data["cycles"] == cycles]
+        return sorted(p.values["seed"] for p in matching) == [1, 2, 3]
+    assert has("strong") and has("weak")
+    assert all(has("weak", rock, 0.25, cycles=100) for rock in (30, 50, 70))
+    assert all(has(None, frequency=f) for f in (1, 5, 10))
+    lab = [p.data["loading"] for p in campaign.points if "frequency_hz" in p.data["loading"]]
+    assert all(load["confining_kpa"] == 200 and load["axial_amplitude_kpa"] == 200 for load in lab)
 
 
 def test_the_shipped_campaign_derives_self_contained_cases(repo):

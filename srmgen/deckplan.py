@@ -129,6 +129,12 @@ MONOTONIC_KP = 2.0
 #: correction) every this many steps: one sample per step cost 9 % of the cylinder's loading.
 FOURIER_EVERY = 10
 
+#: Largest lead ``w tau`` cycle 1's axial command may take from the stiffness probe's lag (a guard
+#: against a probe that found almost no stiffness). 1 left the study's weak mode (35 Hz, specimen
+#: f1 about 2.8 x f) 18 % short of its amplitude in cycle 1 (the lag sat at the cap); 1.5 and 2 both
+#: gave 9.9 % (the probe's own lag, not the cap), and every later cycle is corrected from measurement.
+LEAD_MAX = 2.0
+
 #: LIGGGHTS refuses ``run N`` for N above its MAXSMALLINT ("Invalid run command N value").
 MAX_RUN_STEPS = 2**31 - 1
 

@@ -101,6 +101,7 @@ class PeriodicPlan:
     prep_friction_scales: tuple[float, ...]
     refit_tolerance: float
     fourier_every: int
+    lead_max: float
     thermo_every: int
     prep_print_every: int
 
@@ -177,6 +178,7 @@ def plan(inputs: DeckInputs) -> PeriodicPlan:
         history_every=history_every, thermo_every=thermo, prep_print_every=prep_print,
         prep_friction_scales=tuple(inputs.prep_friction_scales),
         refit_tolerance=REFIT_TOLERANCE, fourier_every=deckplan.FOURIER_EVERY,
+        lead_max=deckplan.LEAD_MAX,
     )
 
 

@@ -839,6 +839,9 @@ def _reproduce_arguments(p) -> None:
                    help="the campaign folder the runs live in, continued when it exists (default: campaigns/paper)")
     p.add_argument("--out", default="runs/paper",
                    help="the record: tables, each run's metrics (no dumps), trend table, figures (default: runs/paper)")
+    p.add_argument("--executor", choices=["local", "dask"], default="local", help="where the cases run")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running Dask scheduler, with --executor dask (default: a local cluster)")
     p.add_argument("--workers", type=int, default=None, help="cases at a time (default: cpu count // np)")
     p.add_argument("--np", type=int, default=1, help="MPI ranks per case")
     p.add_argument("--table-only", action="store_true", help="only regenerate the trend table and figures of --out")
@@ -857,7 +860,7 @@ def cmd_reproduce(args) -> int:
         table = write_trends(args.out)
     else:
         table = reproduce(args.campaign, work=args.work, record=args.out, workers=args.workers, np=args.np,
-                          show_progress=not args.json)
+                          executor=args.executor, scheduler=args.scheduler, show_progress=not args.json)
     data = json.loads((table.parent / "trends.json").read_text())
     lines = [f"{row['verdict']:>15}  {row['finding']}\n{'':>17}{row['measured']}" for row in data["findings"]]
     lines.append(f"table {table}")

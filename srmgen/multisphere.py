@@ -32,8 +32,17 @@ from .templating import TEMPLATE_DIR, fmt
 # Committed clump files and the sphere budget they were made with.
 CLUMPS_DIR = TEMPLATE_DIR / "multisphere" / "clumps"
 LIBRARY_SPHERES = 20
+#: Spheres per stone of the committed overlapping fills (the coarser ones for cheaper clump models).
+STONE_FILLS = (5, 10, LIBRARY_SPHERES)
+
+
+def stone_glob(n_spheres: int = LIBRARY_SPHERES) -> str:
+    """File pattern of the committed overlapping fills of the stone templates with ``n_spheres`` each."""
+    return f"stone_*_n{n_spheres}.txt"
+
+
 #: The overlapping fills of the stone templates in CLUMPS_DIR.
-STONE_GLOB = f"stone_*_n{LIBRARY_SPHERES}.txt"
+STONE_GLOB = stone_glob()
 
 
 def template_text(clump: Clump, comment: str = "") -> str:
@@ -137,9 +146,9 @@ def write_clump_library(stones: list[trimesh.Trimesh], names: list[str],
                         n_spheres: int = LIBRARY_SPHERES) -> list[SphereFill]:
     """Write the sphere files of the stone templates and of the lumpy soil.
 
-    Files: ``<name>_n<N>.txt`` (overlapping fill), ``<name>_n<N>_disjoint.txt``
-    (non-overlapping) for every stone, and ``lump_<k>.txt`` for the lumpy
-    soil clumps of k = 2, 3, 4 spheres.
+    Files: ``<name>_n<N>.txt`` (overlapping fill, also at every other size of
+    STONE_FILLS), ``<name>_n<N>_disjoint.txt`` (non-overlapping) for every stone,
+    and ``lump_<k>.txt`` for the lumpy soil clumps of k = 2, 3, 4 spheres.
 
     Returns
     -------
@@ -152,6 +161,8 @@ def write_clump_library(stones: list[trimesh.Trimesh], names: list[str],
         fills.append(fill(mesh, n_spheres))
         write_template(fills[-1], directory / f"{name}_n{n_spheres}.txt")
         write_template(fill(mesh, n_spheres, overlapping=False), directory / f"{name}_n{n_spheres}_disjoint.txt")
+        for coarser in (k for k in STONE_FILLS if k != n_spheres):
+            write_template(fill(mesh, coarser), directory / f"{name}_n{coarser}.txt")
     for lump in lumpy_soil_clumps():
         write_template(lump, directory / f"lump_{lump.n_spheres}.txt",
                        comment="lumpy soil clump (2.5-5 mm), equivalent diameter 1 m")

@@ -27,10 +27,11 @@ RECORD_FILES = ("case.toml", runfolder.RESOLVED_SPEC, runfolder.MANIFEST_FILE, r
 
 def reproduce(campaign: str | Path = DEFAULT_CAMPAIGN, work: str | Path = DEFAULT_WORK,
               record: str | Path = DEFAULT_RECORD, workers: int | None = None, np: int = 1,
-              show_progress: bool = True) -> Path:
+              executor: str = "local", scheduler: str | None = None, show_progress: bool = True) -> Path:
     """Run (or continue) the campaign in ``work``, export its record to ``record``, write the trend table.
 
-    Returns the path of the record's ``trends.md``.
+    ``executor``, ``scheduler``, ``workers`` and ``np`` are :func:`srmgen.sweep.sweep`'s. Returns
+    the path of the record's ``trends.md``.
     """
     from post.trends import write_trends
 
@@ -38,8 +39,8 @@ def reproduce(campaign: str | Path = DEFAULT_CAMPAIGN, work: str | Path = DEFAUL
     if not campaign.is_file():
         raise InputError("CAMPAIGN", f"{campaign} not found", "a campaign .toml (default decks/campaigns/paper.toml, "
                                                               "from the repository's root)")
-    result = sweep(campaign, workers=workers, np=np, out=work, resume=(work / CAMPAIGN_FILE).is_file(),
-                   show_progress=show_progress)
+    result = sweep(campaign, executor=executor, workers=workers, np=np, scheduler=scheduler, out=work,
+                   resume=(work / CAMPAIGN_FILE).is_file(), show_progress=show_progress)
     export_record(result.folder, Path(record))
     return write_trends(record)
 

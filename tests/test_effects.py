@@ -2,10 +2,11 @@
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
-from srmgen import deck, deckplan, effects, particlekinds
+from srmgen import deck, deckplan, effects, multisphere, particlekinds
 from srmgen.errors import InputError
 
 
@@ -156,6 +157,22 @@ def test_real_shape_leaves_the_particle_kinds_as_they_were(resolved):
     assert {pc.kind for pc in shaped.inputs.particle_classes} == {"sphere", "multisphere"}
     assert particlekinds.PARTICLE_KINDS.keys() == before.keys()
     assert all(particlekinds.PARTICLE_KINDS[kind] is entry for kind, entry in before.items())
+
+
+@pytest.mark.parametrize("asked, used", [(5, 5), (7, 5), (8, 10), (10, 10), (15, 20), (20, 20)])
+def test_real_shape_fills_stones_with_the_nearest_committed_fill(resolved, asked, used):
+    shaped = resolved(["real_shape"], {"real_shape": {"spheres_per_stone": asked}})
+    stones = [pc for pc in shaped.inputs.particle_classes if pc.kind == "multisphere"]
+    assert stones
+    for pc in stones:
+        templates = pc.params["templates"]
+        assert len(templates) == 10
+        assert {t["nspheres"] for t in templates} == {used}
+        assert all(t["file"].endswith(f"_n{used}.txt") for t in templates)
+        # each file holds that many spheres, one line each
+        for t in templates:
+            lines = (multisphere.CLUMPS_DIR / Path(t["file"]).name).read_text().splitlines()
+            assert sum(1 for line in lines if line and not line.startswith("#")) == used
 
 
 def test_an_outside_effect_brings_its_own_fragments(tmp_path, repo):

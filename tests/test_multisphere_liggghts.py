@@ -1,7 +1,7 @@
 """Multisphere clumps checked in the real LIGGGHTS binary.
 
 1. LIGGGHTS' own Monte Carlo mass, volume and principal moments of every
-   shipped clump file agree with srmgen's union integration within 2 %.
+   shipped clump file (the stone fills at 5, 10 and 20 spheres too) agree with srmgen's union integration within 2 %.
 2. Stones, lumpy-soil clumps and free spheres settle on 2 ranks with no
    lost atoms; every body is rigid and has exactly its template's geometry.
 """
@@ -55,8 +55,8 @@ def read_dump(path: Path) -> np.ndarray:
     return data[np.argsort(data[:, 0])]
 
 
-STONE_FILES = [multisphere.CLUMPS_DIR / f"{shapes.template_name(i)}_n{multisphere.LIBRARY_SPHERES}.txt"
-               for i in range(shapes.N_TEMPLATES)]
+STONE_FILES = [multisphere.CLUMPS_DIR / f"{shapes.template_name(i)}_n{k}.txt"
+               for k in multisphere.STONE_FILLS for i in range(shapes.N_TEMPLATES)]
 DISJOINT_FILE = multisphere.CLUMPS_DIR / f"{shapes.template_name(0)}_n{multisphere.LIBRARY_SPHERES}_disjoint.txt"
 LUMP_FILES = [multisphere.CLUMPS_DIR / f"lump_{k}.txt" for k in (2, 3, 4)]
 
@@ -85,7 +85,7 @@ def test_liggghts_template_mass_and_inertia_match_converter(tmp_path):
 def test_clumps_and_spheres_settle_rigidly_on_two_ranks(tmp_path):
     seeds = _seed_stream(11)
     n_stones, n_lumps, n_free = 12, 16, 120
-    stone_files = STONE_FILES[:3]
+    stone_files = [f for f in STONE_FILES if f.name.endswith(f"_n{multisphere.LIBRARY_SPHERES}.txt")][:3]
     stones, stone_clumps = class_context("stone", 1, stone_files, [STONE_D_M] * 3, [0.4, 0.3, 0.3],
                                          seeds, 1, True, cumulative_count=n_stones)
     lumps, lump_clumps = class_context("lump", 2, LUMP_FILES, [LUMP_D_M] * 3, [0.3, 0.3, 0.4],

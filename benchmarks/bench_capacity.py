@@ -1,7 +1,8 @@
 """Capacity of the particle models: monotonic drained compressions, peak and residual sigma1/sigma3.
 
 For every particle model (spheres; spheres with the ``rolling_resistance``
-effect at each ``--mu-r``), every ``--sigma3-kpa`` and every ``--seeds`` the
+effect at each ``--mu-r``; stones as ``real_shape`` clumps of each ``--clumps``
+spheres), every ``--sigma3-kpa`` and every ``--seeds`` the
 smoke specimen (decks/smoke.toml: about 400 particles, 50 x 100 mm, n0 0.40)
 is compressed with ``[loading] kind = "monotonic"`` to ``--strain-percent``
 axial strain in the ``--cell`` cell, one run at a time on ``--np`` ranks.  The
@@ -57,18 +58,23 @@ FIGURES = ("peak_stress_ratio", "residual_stress_ratio", "peak_friction_angle_de
            "axial_strain_at_peak", "dilatancy_angle_at_peak_deg")
 
 
-def case_file(root: Path, mu_r: float, sigma3_kpa: float, seed: int, args) -> Path:
-    """The smoke case as a monotonic compression of one model, sigma3 and seed, at the chosen rate."""
+def case_file(root: Path, mu_r: float, sigma3_kpa: float, seed: int, args, clumps: int | None = None) -> Path:
+    """The smoke case as a monotonic compression of one model (spheres with rolling resistance
+    ``mu_r``, or stones as clumps of ``clumps`` spheres), sigma3 and seed, at the chosen rate."""
     data = tomllib.loads((ROOT / "decks" / "smoke.toml").read_text())
     del data["cycles"]
-    model = "spheres" if mu_r == 0 else f"rr{mu_r:g}"          # case names are plain (no space, no '=')
+    # case names are plain (no space, no '=')
+    model = f"clumps{clumps}" if clumps else "spheres" if mu_r == 0 else f"rr{mu_r:g}"
     name = f"{model}_s3_{sigma3_kpa:g}_seed{seed}"
     data.update(name=name, seed=seed)
     data["material"]["gradation"] = str(ROOT / "decks" / data["material"]["gradation"])
     data["specimen"]["cell"] = args.cell
     data["loading"] = {"kind": "monotonic", "confining_kpa": sigma3_kpa,
                        "axial_strain_percent": args.strain_percent, "strain_rate_per_s": PROBE_RATE_PER_S}
-    if mu_r > 0:
+    if clumps:
+        data["effects"] = ["real_shape"]
+        data["effect_parameters"] = {"real_shape": {"spheres_per_stone": clumps}}
+    elif mu_r > 0:
         data["effects"] = ["rolling_resistance"]
         data["effect_parameters"] = {"rolling_resistance": {"coefficient": mu_r}}
     path = root / f"{name}.toml"
@@ -110,7 +116,8 @@ def table(rows: list[dict], provenance: dict) -> dict:
     for row in rows:
         if row["status"] != "complete":
             continue
-        entry = models.setdefault(row["model"], {"mu_r": row["mu_r"], "sigma3_kpa": {}, "_cost": []})
+        entry = models.setdefault(row["model"], {"mu_r": row["mu_r"], "spheres_per_stone": row.get("clumps"),
+                                                 "sigma3_kpa": {}, "_cost": []})
         entry["_cost"].append(1e6 / row["particle_steps_per_s"])
         cell = entry["sigma3_kpa"].setdefault(f"{row['sigma3_kpa']:g}", {
             **{key: {} for key in FIGURES}, "runs_with_a_peak": 0, "runs_at_critical_state": 0})
@@ -138,7 +145,8 @@ def markdown(capacity_table: dict) -> str:
     lines = ["| model | sigma3 (kPa) | peak s1/s3 | residual s1/s3 | peak phi (deg) | residual phi (deg) | "
              "strain at peak (%) | psi at peak (deg) | runs with a peak / at critical state | us per particle-step |",
              "|" + " --- |" * 10]
-    for name, entry in sorted(capacity_table["models"].items(), key=lambda item: item[1]["mu_r"]):
+    order = lambda item: (item[1].get("spheres_per_stone") or 0, item[1]["mu_r"])  # noqa: E731
+    for name, entry in sorted(capacity_table["models"].items(), key=order):
         for sigma3, figures in sorted(entry["sigma3_kpa"].items(), key=lambda item: float(item[0])):
             strain = {**figures["axial_strain_at_peak"]}
             strain.update(mean=100 * strain["mean"], sd=None if strain["sd"] is None else 100 * strain["sd"])
@@ -156,6 +164,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sigma3-kpa", type=float, nargs="+", default=[10.0, 50.0, 200.0])
     parser.add_argument("--mu-r", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.2, 0.4])
+    parser.add_argument("--clumps", type=int, nargs="*", default=[], choices=[5, 10, 20],
+                        help="also the real-shape clump models with this many spheres per stone")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     parser.add_argument("--strain-percent", type=float, default=12.0)
     parser.add_argument("--inertial-number", type=float, default=5e-4)
@@ -179,10 +189,10 @@ def main(argv=None) -> int:
     # seeds outermost: a cut-short campaign has every model and sigma3 at least once
     for seed in args.seeds:
         for sigma3 in args.sigma3_kpa:
-            for mu_r in args.mu_r:
-                case = case_file(args.out, mu_r, sigma3, seed, args)
+            for mu_r, clumps in [(m, None) for m in args.mu_r] + [(0.0, k) for k in args.clumps]:
+                case = case_file(args.out, mu_r, sigma3, seed, args, clumps)
                 row = measure(case, args.out / case.stem, args.np)
-                row.update(model=capacity.model_name(mu_r), mu_r=mu_r, sigma3_kpa=sigma3)
+                row.update(model=capacity.model_name(mu_r, clumps), mu_r=mu_r, clumps=clumps, sigma3_kpa=sigma3)
                 rows.append(row)
                 print(f"{row['model']:>24} sigma3 {sigma3:6g} kPa seed {seed}: {row['status']}, peak "
                       f"{row.get('peak_stress_ratio', float('nan')):.3f}, residual "

@@ -2,7 +2,8 @@
 
 ``srmgen/data/capacity.json`` is written by ``benchmarks/bench_capacity.py``
 (docs/capacity.md): per particle model (spheres; spheres with the
-``rolling_resistance`` effect at a coefficient mu_r) and sigma3, the peak and
+``rolling_resistance`` effect at a coefficient mu_r; stones as the ``real_shape``
+effect's clumps of 5, 10 or 20 spheres) and sigma3, the peak and
 residual sigma1/sigma3 of monotonic drained compressions over seeds, and the
 model's cost per particle-step.  :func:`check_case` compares a cyclic case's
 peak sigma1/sigma3 with the peak its model carried there: a case asking more
@@ -17,14 +18,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import deckplan, densityscale
+from .effects import real_shape
 from .errors import InputError
 from .resolve import ResolvedCase
 
 TABLE_PATH = Path(__file__).resolve().parent / "data" / "capacity.json"
 
 
-def model_name(mu_r: float) -> str:
-    """The table's name of a sphere model with rolling resistance ``mu_r`` (0: plain spheres)."""
+def model_name(mu_r: float, spheres_per_stone: int | None = None) -> str:
+    """The table's name of a particle model: spheres with rolling resistance ``mu_r`` (0: plain
+    spheres), or with ``spheres_per_stone`` the stones as real-shape clumps of that many spheres."""
+    if spheres_per_stone is not None:
+        return f"real_shape clumps n={spheres_per_stone}"
     return "spheres" if mu_r == 0 else f"rolling_resistance mu_r={mu_r:g}"
 
 
@@ -53,13 +58,18 @@ def read_table(path: Path = TABLE_PATH) -> dict:
 
 def case_model(case: ResolvedCase) -> str | None:
     """The table's model name of a case, or None when the table cannot describe it: any effect but
-    rolling resistance (cohesion, clumps, ...) makes a model the table has not measured."""
+    rolling resistance or real-shape clumps of all ten templates (cohesion, ...) makes a model the
+    table has not measured."""
     effects = set(case.spec.effects)
     if not effects:
         return model_name(0.0)
     if effects == {"rolling_resistance"}:
         params = case.spec.effect_parameters.get("rolling_resistance", {})
         return model_name(float(params.get("coefficient", 0.1)))
+    if effects == {"real_shape"}:
+        params = case.spec.effect_parameters.get("real_shape", {})
+        if int(params.get("templates", 10)) == 10:
+            return model_name(0.0, real_shape.fill_size(float(params.get("spheres_per_stone", 20))))
     return None
 
 

@@ -82,3 +82,14 @@ def test_rolling_resistance_is_judged_by_its_own_row_and_other_effects_not_at_al
     assert refused.value.field == "loading"
     cohesive = resolve(load_spec(smoke_case(tmp_path, 10.0, {"cohesion": {}})))
     assert capacity.check_case(cohesive, TABLE) is None            # a model the table has not measured
+
+
+@pytest.mark.parametrize("parameters, model", [
+    ({"spheres_per_stone": 20}, "real_shape clumps n=20"),
+    ({"spheres_per_stone": 8}, "real_shape clumps n=10"),      # the fill the deck uses
+    ({"spheres_per_stone": 5, "templates": 10}, "real_shape clumps n=5"),
+    ({"templates": 4}, None),                                  # fewer shapes: a model not measured
+])
+def test_clump_models_are_named_by_the_fill_they_use(tmp_path, parameters, model):
+    case = resolve(load_spec(smoke_case(tmp_path, 1.6, {"real_shape": parameters})))
+    assert capacity.case_model(case) == model

@@ -163,7 +163,8 @@ def markdown(capacity_table: dict) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sigma3-kpa", type=float, nargs="+", default=[10.0, 50.0, 200.0])
-    parser.add_argument("--mu-r", type=float, nargs="+", default=[0.0, 0.05, 0.1, 0.2, 0.4])
+    parser.add_argument("--mu-r", type=float, nargs="*", default=[0.0, 0.05, 0.1, 0.2, 0.4],
+                        help="the sphere models (0: plain spheres); none with --clumps alone")
     parser.add_argument("--clumps", type=int, nargs="*", default=[], choices=[5, 10, 20],
                         help="also the real-shape clump models with this many spheres per stone")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])

@@ -19,7 +19,7 @@ import numpy as np
 
 from srmgen.errors import InputError
 
-from .trends import Run, Stat
+from .trends import RESOLVED, Run, Stat
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,8 @@ class ModeAdvice:
     final_porosity_mean: float
     final_porosity_sd: float
     initial_porosity_mean: float
+    reduction_mean: float              # porosity at cycle 0 minus at ``cycles``: the compaction the mode did
+    reduction_sd: float
     cycles_to_target_mean: float | None
     cycles_to_target_sd: float | None
     reached: str
@@ -122,6 +124,7 @@ def _advise_mode(runs: list[Run], mode: str, rock: float, n0: float, target: flo
 
     final_mean, final_sd, _ = blend(lambda r: r.at("porosity", cycles))
     initial_mean, _, _ = blend(lambda r: r.at("porosity", 0))
+    reduction_mean, reduction_sd, _ = blend(lambda r: r.at("porosity", 0) - r.at("porosity", cycles))
     to_mean = to_sd = None
     reached = "no target"
     if target is not None:
@@ -129,7 +132,8 @@ def _advise_mode(runs: list[Run], mode: str, rock: float, n0: float, target: flo
         reached = f"reached by every seed at {k} of the {len(corners)} surrounding campaign points"
         if k == len(corners):
             to_mean, to_sd = m, s
-    return ModeAdvice(mode, cycles, final_mean, final_sd, initial_mean, to_mean, to_sd, reached,
+    return ModeAdvice(mode, cycles, final_mean, final_sd, initial_mean, reduction_mean, reduction_sd, to_mean, to_sd,
+                      reached,
                       tuple(f"R{c[0]:g} n0={c[1]:g} (weight {w:.2f})" for c, w in corners),
                       min(len(group) for group in at.values()))
 
@@ -138,7 +142,6 @@ def verdict(advice: list[ModeAdvice], target: float | None) -> str:
     """Which mode to use, in a sentence, with the seed spread that makes it certain or not."""
     if len(advice) < 2:
         return f"only the {advice[0].mode} mode was run: nothing to choose between"
-    a, b = sorted(advice, key=lambda x: x.final_porosity_mean)[:2]
     if target is not None and all(x.cycles_to_target_mean is not None for x in advice):
         a, b = sorted(advice, key=lambda x: x.cycles_to_target_mean)[:2]
         gap = b.cycles_to_target_mean - a.cycles_to_target_mean
@@ -146,12 +149,22 @@ def verdict(advice: list[ModeAdvice], target: float | None) -> str:
         what = f"{a.mode} reaches porosity {target:g} in {a.cycles_to_target_mean:.0f} cycles against " \
                f"{b.mode}'s {b.cycles_to_target_mean:.0f}"
     else:
-        gap = b.final_porosity_mean - a.final_porosity_mean
-        spread = math.hypot(a.final_porosity_sd, b.final_porosity_sd)
-        what = (f"{a.mode} ends at porosity {a.final_porosity_mean:.4f} after {a.cycles} cycles against "
-                f"{b.mode}'s {b.final_porosity_mean:.4f}")
+        # the compaction each mode did: the prepared porosities differ with the modes' confining stress
+        a, b = sorted(advice, key=lambda x: -x.reduction_mean)[:2]
+        if a.reduction_mean <= RESOLVED * a.reduction_sd / math.sqrt(a.seeds):
+            return (f"neither mode lowered the porosity by more than its seed spread over the campaign's "
+                    f"{min(x.cycles for x in advice)} cycles (the most: {a.mode}, {a.reduction_mean:+.4f} +- "
+                    f"{a.reduction_sd:.4f}): this campaign gives no advice here")
+        gap = a.reduction_mean - b.reduction_mean
+        spread = math.hypot(a.reduction_sd, b.reduction_sd)
+        what = (f"{a.mode} lowers the porosity by {a.reduction_mean:+.4f} over {a.cycles} cycles "
+                f"(to {a.final_porosity_mean:.4f}) against {b.mode}'s {b.reduction_mean:+.4f} "
+                f"(to {b.final_porosity_mean:.4f})")
         if target is not None:
             what = f"the target porosity {target:g} is not reached by every mode within the campaign's cycles; " + what
-    if gap <= spread:
-        return f"{what}: a difference within the seed spread ({spread:.3g}), so the campaign cannot tell the modes apart"
-    return f"{what}: use {a.mode} (the difference is {gap / spread if spread else math.inf:.1f} x the seed spread)"
+    # the trend table's rule: a difference counts above RESOLVED standard errors of the seed means
+    se = spread / math.sqrt(min(x.seeds for x in advice))
+    if gap <= RESOLVED * se:
+        return (f"{what}: a difference within {RESOLVED:g} standard errors of the seed means ({RESOLVED * se:.3g}), "
+                "so the campaign cannot tell the modes apart")
+    return f"{what}: use {a.mode} (the difference is {gap / se if se else math.inf:.1f} standard errors)"

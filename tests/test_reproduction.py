@@ -99,7 +99,9 @@ def test_every_rows_numbers_and_verdict_from_the_metrics_files(regenerated):
     assert len(findings) == len(ROWS)
     for row, spec in zip(findings, ROWS):
         samples = []
-        for (point, name), (label, group) in zip(spec, row["groups"].items()):
+        for point, name in spec:
+            label = f"{point} N{name.split(':')[1]}" if name.startswith("share") else point
+            group = row["groups"][label]
             values = {seed: quantity(name, rows) for seed, rows in groups.get(point, {}).items()}
             values = {seed: v for seed, v in values.items() if v is not None}
             assert group["n"] == len(values), (row["finding"], label)

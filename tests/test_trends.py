@@ -107,3 +107,18 @@ def test_advice_refuses_outside_the_campaign_points():
     with pytest.raises(InputError) as info:
         advise(runs, 40.0, 0.20)
     assert info.value.field == "--n0"
+
+
+def test_no_advice_where_no_mode_compacts():
+    runs = [run(mode, rock, n0, seed, n0 + 1e-4 * seed + 1e-5 * np.arange(51))     # slight dilation
+            for mode in ("strong", "weak") for rock in (30, 70) for n0 in (0.25, 0.35) for seed in (1, 2, 3)]
+    advice = advise(runs, 50.0, 0.30)
+    assert all(a.reduction_mean == pytest.approx(-5e-4) for a in advice)
+    assert "gives no advice" in verdict(advice, None)
+
+
+def test_without_a_target_the_mode_that_compacts_more_is_advised():
+    advice = advise(linear_campaign(), 40.0, 0.30)
+    reductions = {a.mode: a.reduction_mean for a in advice}
+    assert reductions["strong"] == pytest.approx(2 * reductions["weak"])
+    assert "use strong" in verdict(advice, None)

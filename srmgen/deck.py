@@ -41,7 +41,7 @@ from typing import Callable
 
 from . import runfolder, walls
 from .deckinputs import DeckInputs, ParticleClass
-from .deckplan import FOURIER_EVERY, LEAD_MAX, Plan, plan
+from .deckplan import FOURIER_EVERY, LEAD_MAX, MEAN_COMMAND_MIN_BIAS, Plan, plan
 from .effects import HOOKS
 from .particlekinds import PARTICLE_KINDS
 from .templating import environment
@@ -158,6 +158,7 @@ def render_context(inputs: DeckInputs, p: Plan) -> dict:
         "sector_area_factor": math.pi / g.n_panels,
         "fourier_every": FOURIER_EVERY,
         "lead_max": LEAD_MAX,
+        "mean_min_bias": MEAN_COMMAND_MIN_BIAS,
         "hist": history_columns(g.n_panels),
         "dump_cycle_condition": " || ".join(f"${{c}} == {c}" for c in sorted(set(inputs.dump_cycles))),
         "snapshot_condition": snapshot_condition(inputs),

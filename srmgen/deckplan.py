@@ -135,6 +135,12 @@ FOURIER_EVERY = 10
 #: gave 9.9 % (the probe's own lag, not the cap), and every later cycle is corrected from measurement.
 LEAD_MAX = 2.0
 
+#: The axial command's mean is corrected (docs/deck.md, "Axial command") only when the probe's lag
+#: biases it by more than this fraction of the amplitude: below it (quasi-static loadings, about 1 %
+#: at the diagnosis decks' 10 Hz) the measured cycle means would feed their noise back into the load,
+#: which moved the twin-experiment diagnoses; above it (the study's 29/35 Hz modes: 12-24 %) it holds.
+MEAN_COMMAND_MIN_BIAS = 0.02
+
 #: LIGGGHTS refuses ``run N`` for N above its MAXSMALLINT ("Invalid run command N value").
 MAX_RUN_STEPS = 2**31 - 1
 

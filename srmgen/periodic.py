@@ -102,6 +102,7 @@ class PeriodicPlan:
     refit_tolerance: float
     fourier_every: int
     lead_max: float
+    mean_min_bias: float
     thermo_every: int
     prep_print_every: int
 
@@ -178,7 +179,7 @@ def plan(inputs: DeckInputs) -> PeriodicPlan:
         history_every=history_every, thermo_every=thermo, prep_print_every=prep_print,
         prep_friction_scales=tuple(inputs.prep_friction_scales),
         refit_tolerance=REFIT_TOLERANCE, fourier_every=deckplan.FOURIER_EVERY,
-        lead_max=deckplan.LEAD_MAX,
+        lead_max=deckplan.LEAD_MAX, mean_min_bias=deckplan.MEAN_COMMAND_MIN_BIAS,
     )
 
 

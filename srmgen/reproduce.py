@@ -53,7 +53,9 @@ def export_record(folder: Path, record: Path) -> Path:
         for name in (CAMPAIGN_FILE, TABLE_CSV, TABLE_JSON):
             shutil.copy2(folder / name, staging / name)
         shutil.copytree(folder / CASES_DIR, staging / CASES_DIR)
-        for run_dir in sorted(p for p in (folder / RUNS_DIR).iterdir() if (folder / CASES_DIR / f"{p.name}.toml").is_file()):
+        # the campaign's cases only: a run set aside by --resume (<case>.stopped-k) stays in the work folder
+        cases = sorted(p for p in (folder / RUNS_DIR).iterdir() if (folder / CASES_DIR / f"{p.name}.toml").is_file())
+        for run_dir in cases:
             target = staging / RUNS_DIR / run_dir.name
             target.mkdir(parents=True)
             for name in RECORD_FILES:

@@ -342,8 +342,8 @@ def sweep(campaign_path: str | Path, executor: str = "local", workers: int | Non
         Campaign folder to create (default ``campaigns/<name>-<time>``).
     resume : bool
         Continue the campaign folder ``out`` (made by an earlier sweep of the
-        same campaign file): its finished cases are kept, the others run or
-        resumed (:func:`pending_jobs`).
+        same campaign file): its finished cases are kept (:func:`finished`), the
+        others run or resumed (:func:`continue_case`).
 
     Raises
     ------

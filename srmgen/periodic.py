@@ -34,14 +34,18 @@ Numbers
 * Time step: ``TIMESTEP_SAFETY`` times the criterion of
   :mod:`srmgen.timestep` (the cylinder keeps its 0.5), justified by the
   response at dt and dt/2 (docs/periodic.md).
-* Top platen: a square mesh must tile the periodic box exactly (LIGGGHTS
-  wraps every triangle whose centre leaves the box, so a larger mesh meets its
-  own images and a smaller one leaves a gap), and a mesh cannot follow the
-  box.  The deck makes the platen anew at the box's side after the
-  preparation and at any cycle end where the side drifted by more than
-  ``REFIT_TOLERANCE``, by starting over from that cycle's restart (``clear``,
-  as a resumed run does; a wall contact compute cannot be made after the
-  first run, so the walls cannot simply be replaced in place).
+* Top platen: a mesh cannot follow the box, and where it is smaller than
+  the box a gap opens at the periodic seam through which a grain under the
+  platen's edge escapes upwards (LIGGGHTS wraps every triangle whose centre
+  leaves the box); where it is larger, the strip it overlaps its image by
+  presses twice, a small error (docs/periodic.md).  So the platen is never
+  smaller than the box: at each cycle end the deck predicts the side the box
+  will reach in the next cycle (:data:`PLATEN_PEAK_FACTOR`; cycle 1 from the
+  probe's stiffness, :data:`FIRST_CYCLE_POISSON`) and makes the platen anew,
+  :data:`REFIT_TOLERANCE` / 2 larger than that, when it is smaller or more
+  than :data:`REFIT_TOLERANCE` larger, by starting over from that cycle's
+  restart (``clear``, as a resumed run does; a wall contact compute cannot be
+  made after the first run, so the walls cannot simply be replaced in place).
 """
 from __future__ import annotations
 
@@ -74,10 +78,20 @@ MAX_STRAIN_RATE_PER_S = 20.0
 #: Squares per side of each platen mesh (two triangles each): one square costs about 4 % less per
 #: cycle than 4 x 4 (fewer wall elements to test near the platen; docs/periodic.md, "Cost").
 PLATEN_SQUARES = 1
-#: Relative drift of the box side from the top platen's side at which the
-#: platen is made anew at a cycle end (the platen overlaps its periodic image,
-#: or leaves a gap, along strips of that width).
+#: How much larger than the side the box will reach in the next cycle the top platen may be
+#: before it is made anew at a cycle end (it is made half that larger): the strip it overlaps its
+#: periodic image by presses twice.
 REFIT_TOLERANCE = 0.005
+#: The box's largest side in a loading cycle over its mean side plus this many times the amplitude
+#: of the side's first harmonic (and its growth over a cycle or stage times the same): measured
+#: 0.98-1.04 times on the campaign's lab loadings (docs/periodic.md, "The platen's side").
+PLATEN_PEAK_FACTOR = 1.25
+#: Lateral over axial strain swing assumed for cycle 1, before a swing is measured (the lab
+#: loadings measured 0.2-0.35 against the probe's predicted axial swing).
+FIRST_CYCLE_POISSON = 0.5
+#: Lateral over axial strain of a monotonic stage: the box widens as fast as the specimen
+#: shortens when it dilates at a dilatancy ratio of one (dilatancy angle about 20 degrees).
+MONOTONIC_LATERAL_RATIO = 1.0
 
 
 @dataclass(frozen=True)
@@ -99,7 +113,10 @@ class PeriodicPlan:
     max_strain_rate_per_s: float
     history_every: int                   # a multiple of deform_every
     prep_friction_scales: tuple[float, ...]
-    refit_tolerance: float
+    refit_tolerance: float               # platen made anew above (1 + this) x the next cycle's side
+    platen_peak_factor: float
+    first_cycle_poisson: float
+    first_cycle_growth: float            # without a cyclic amplitude: the first stage's lateral strain
     fourier_every: int
     lead_max: float
     mean_min_bias: float
@@ -150,6 +167,19 @@ def affine_modulus_pa(inputs: DeckInputs) -> float:
     return 3.0 * inputs.coordination * phi * kn / (5.0 * math.pi * d_min)
 
 
+def first_stage_growth(inputs: DeckInputs) -> float:
+    """Relative widening of the box a loading without a cyclic amplitude may reach in its first stage.
+
+    A monotonic stage lasts one "cycle" of the deck's stage frequency, so its axial strain is the
+    strain rate over that frequency; times :data:`MONOTONIC_LATERAL_RATIO` and
+    :data:`PLATEN_PEAK_FACTOR`.  Zero for a hold at constant stress.
+    """
+    if not inputs.monotonic:
+        return 0.0
+    stage_strain = inputs.axial_strain_rate_per_s / inputs.frequency_hz
+    return PLATEN_PEAK_FACTOR * MONOTONIC_LATERAL_RATIO * stage_strain
+
+
 def plan(inputs: DeckInputs) -> PeriodicPlan:
     base = deckplan.plan(inputs)
     width = math.sqrt(math.pi) * 0.5 * inputs.diameter_m
@@ -178,7 +208,9 @@ def plan(inputs: DeckInputs) -> PeriodicPlan:
         affine_modulus_pa=m_aff, lateral_gain_per_pa_s=gain, max_strain_rate_per_s=MAX_STRAIN_RATE_PER_S,
         history_every=history_every, thermo_every=thermo, prep_print_every=prep_print,
         prep_friction_scales=tuple(inputs.prep_friction_scales),
-        refit_tolerance=REFIT_TOLERANCE, fourier_every=deckplan.FOURIER_EVERY,
+        refit_tolerance=REFIT_TOLERANCE, platen_peak_factor=PLATEN_PEAK_FACTOR,
+        first_cycle_poisson=FIRST_CYCLE_POISSON, first_cycle_growth=first_stage_growth(inputs),
+        fourier_every=deckplan.FOURIER_EVERY,
         lead_max=deckplan.LEAD_MAX, mean_min_bias=deckplan.MEAN_COMMAND_MIN_BIAS,
     )
 
@@ -190,7 +222,8 @@ def history_columns() -> list[tuple[str, str]]:
     the two lateral stresses; ``sig_lateral_pa`` is their mean.
     """
     cols = deck.history_columns(0)
-    return cols + [("lx_m", "lx_now"), ("ly_m", "ly_now"), ("sig_xx_pa", "sig_xx"), ("sig_yy_pa", "sig_yy")]
+    return cols + [("lx_m", "lx_now"), ("ly_m", "ly_now"), ("sig_xx_pa", "sig_xx"), ("sig_yy_pa", "sig_yy"),
+                   ("platen_side_m", "L_fit")]
 
 
 def platen_mesh(width_m: float, z_m: float, normal_up: bool, squares: int | None = None):

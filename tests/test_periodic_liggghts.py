@@ -3,6 +3,7 @@ folder post-processed and reported, and a resume from a cycle restart."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -48,6 +49,7 @@ def test_periodic_run_completes_with_sigma3_held(periodic_run):
     # the box stays square (one servo for x and y) and its area is the history's
     assert np.allclose(loading["lx_m"], loading["ly_m"], rtol=1e-9)
     assert np.allclose(loading["area_m2"], loading["lx_m"] * loading["ly_m"], rtol=1e-9)
+    assert_platen_covers_the_box(loading)
     # axial force balance: the bottom plane carries the top platen's force plus the weight
     weight = 9.81 * 2650 * json.loads((periodic_run / "manifest.json").read_text())["design"]["solid_volume_m3"]
     assert np.median(loading["F_bottom_n"] - loading["F_top_n"]) == pytest.approx(weight, rel=0.5)
@@ -57,6 +59,35 @@ def test_periodic_run_completes_with_sigma3_held(periodic_run):
         for kind in ("particles", "contacts", "wallcontacts"):
             assert (periodic_run / "dumps" / f"{kind}_c{k}.txt").is_file()
         assert (periodic_run / "restart" / f"cycle_{k}.restart").is_file()
+
+
+def assert_platen_covers_the_box(loading) -> None:
+    """The top platen is never narrower than the box (a gap at the seam lets grains out), and at most
+    the first cycle's 10 % cap wider."""
+    ratio = loading["platen_side_m"] / loading["lx_m"]
+    assert ratio.min() >= 1.0
+    assert ratio.max() <= 1.1 * (1 + periodic.REFIT_TOLERANCE)
+
+
+def test_lab_loading_keeps_every_grain_under_the_platen(tmp_path, periodic_run_from_deck):
+    """The study's laboratory loading (sigma3 200 kPa, sigma1 200..600 kPa, 10 Hz) at seed 1 of the
+    campaign: the box widens by 1.6-1.9 % in every cycle, and a platen made at the cycle end's side
+    lost a grain through the seam in cycle 2 (runs/paper, case paper-16)."""
+    def lab(data: dict) -> None:
+        data.update(cycles=3, seed=1)
+        data["loading"] = {"frequency_hz": 10, "confining_kpa": 200, "axial_amplitude_kpa": 200}
+
+    folder = periodic_run_from_deck(tmp_path, "paper_scaled.toml", "lab_seam", lab)
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["status"] == "complete", summary["failure"]
+    history = read_history(folder / "history.txt")
+    loading = history[history["cycle"] >= 1]
+    done = re.search(r"SRMGEN done cycles 3 atoms (\d+) of (\d+)", (folder / "screen.txt").read_text())
+    assert done and done[1] == done[2]
+    assert (loading["atoms"] == int(done[2])).all()
+    swing = loading.groupby("cycle")["lx_m"].agg(lambda side: side.max() / side.min() - 1)
+    assert (swing > 0.01).all()                          # the case the fix is for: a wide swing
+    assert_platen_covers_the_box(loading)
 
 
 def test_post_and_report_of_a_periodic_folder(periodic_run, tmp_path):

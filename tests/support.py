@@ -3,7 +3,7 @@ child interpreters the effect tests start (which cannot take a fixture). No test
 import copy
 from pathlib import Path
 
-from srmgen import resolve, spec
+from srmgen import periodic, resolve, spec
 
 DECKS = Path(__file__).resolve().parent.parent / "decks"
 
@@ -31,3 +31,11 @@ def matrix_line(text, name, phase="loading"):
     line = lines[-1] if phase == "loading" else lines[0]
     values = [float(v) for v in line.split("peratomtypepair")[1].split()[1:]]
     return values
+
+
+def assert_platen_covers_the_box(loading) -> None:
+    """A periodic run's top platen is never narrower than the box (a gap at the seam lets grains
+    out), and at most the first cycle's 10 % cap wider (``loading``: its history's loading rows)."""
+    ratio = loading["platen_side_m"] / loading["lx_m"]
+    assert ratio.min() >= 1.0
+    assert ratio.max() <= 1.1 * (1 + periodic.REFIT_TOLERANCE)

@@ -15,6 +15,7 @@ from post.strength import friction_angle_deg
 from srmgen import periodic
 from srmgen.assess import TOLERANCE
 from srmgen.runfolder import read_history
+from support import assert_platen_covers_the_box
 
 STRAIN_PERCENT = 3.0
 RATE_PER_S = 0.2
@@ -47,6 +48,7 @@ def test_monotonic_run_completes_at_constant_sigma3_and_speed(monotonic_run):
     assert list(history.columns) == [name for name, _ in periodic.history_columns()]
     loading = history[history["cycle"] >= 1]
     assert set(loading["cycle"]) == {1, 2, 3}
+    assert_platen_covers_the_box(loading)      # the box widens as the specimen dilates
     # strain control: the platen comes down at rate x nominal height (0.1 m) throughout
     speed = -np.polyfit(loading["time_s"], loading["height_m"], 1)[0]
     assert speed == pytest.approx(RATE_PER_S * 0.1, rel=0.01)

@@ -17,6 +17,7 @@ from srmgen import periodic, runfolder
 from srmgen.assess import TOLERANCE
 from srmgen.runfolder import read_history
 from srmgen.run import resume
+from support import assert_platen_covers_the_box
 
 CYCLES = 2
 
@@ -59,14 +60,6 @@ def test_periodic_run_completes_with_sigma3_held(periodic_run):
         for kind in ("particles", "contacts", "wallcontacts"):
             assert (periodic_run / "dumps" / f"{kind}_c{k}.txt").is_file()
         assert (periodic_run / "restart" / f"cycle_{k}.restart").is_file()
-
-
-def assert_platen_covers_the_box(loading) -> None:
-    """The top platen is never narrower than the box (a gap at the seam lets grains out), and at most
-    the first cycle's 10 % cap wider."""
-    ratio = loading["platen_side_m"] / loading["lx_m"]
-    assert ratio.min() >= 1.0
-    assert ratio.max() <= 1.1 * (1 + periodic.REFIT_TOLERANCE)
 
 
 def test_lab_loading_keeps_every_grain_under_the_platen(tmp_path, periodic_run_from_deck):

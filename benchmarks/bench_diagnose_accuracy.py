@@ -10,7 +10,8 @@ confident wrong verdicts, a reliability table (stated confidence against hit rat
 two-effect results and the cost; writes everything to ``<work>/accuracy.json``.
 
 Usage: ``.venv/bin/python benchmarks/bench_diagnose_accuracy.py [--case decks/diagnose_smoke.toml]
-[--cases 24] [--seed 2026] [--workers 2] [--work DIR] [--effects a b ...]``
+[--cases 24] [--seed 2026] [--workers 2] [--work DIR] [--effects a b ...] [--signature-seeds 2]``
+(``--case decks/diagnose_periodic.toml``: the periodic cell, ten cycles a run)
 """
 from __future__ import annotations
 
@@ -82,6 +83,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--work", default=str(ROOT / "scratch" / "diagnose_accuracy"))
     parser.add_argument("--effects", nargs="+", default=list(CANDIDATES))
+    parser.add_argument("--signature-seeds", type=int, default=diagnose.SIGNATURE_SEEDS,
+                        help="specimens each candidate's signature is measured on (diagnose --signature-seeds)")
     args = parser.parse_args()
     started = time.monotonic()
     case_path, work = Path(args.case), Path(args.work)
@@ -92,7 +95,7 @@ def main() -> None:
     null = {"case": -1, "truth": [], "parameters": {}, "lab_seed": int(rng.integers(1000, 2**30)), "noise": 0.025,
             "noise_seed": int(rng.integers(1, 2**30))}
     base = diagnose.baseline_variants(spec, diagnose.DEFAULT_REPLICATES)
-    seeds = [v.seed for v in base[:diagnose.SIGNATURE_SEEDS]]
+    seeds = [v.seed for v in base[:args.signature_seeds]]
     model = base + [v for e in args.effects for v in diagnose.candidate_variants(spec, e, seeds)]
     runs = ensemble.run_all(spec, model + [lab_variant(null)], work, np=1, workers=args.workers)
     model_minutes = (time.monotonic() - started) / 60
@@ -108,7 +111,7 @@ def main() -> None:
         return path
 
     first = diagnose.diagnose(measurements(null), case_path, effects=args.effects, work_dir=work,
-                              workers=args.workers)
+                              workers=args.workers, signature_seeds=args.signature_seeds)
     resolvable = {c.effect: c.resolvable_range for c in first.attribution.ranking if c.resolvable}
     nodes = {s.effect: s.nodes for s in first.signatures}
     print(f"model: {len(model)} runs ({sum(runs[v.label].ok for v in model)} complete) in {model_minutes:.1f} min; "
@@ -128,7 +131,8 @@ def main() -> None:
             print(f"case {case['case']}: laboratory run failed ({lab.reason}); left out", flush=True)
             continue
         result = first if case is null else diagnose.diagnose(measurements(case), case_path, effects=args.effects,
-                                                               work_dir=work, workers=args.workers)
+                                                               work_dir=work, workers=args.workers,
+                                                               signature_seeds=args.signature_seeds)
         found = sorted(result.attribution.missing_effects)
         row = {**case, "verdicts": found, "verdict": result.verdict, "confidence": result.attribution.confidence,
                "right": found == case["truth"], "phi": result.attribution.phi,

@@ -197,8 +197,9 @@ def _packing_restart(donor: Path, key: str | None) -> Path:
 def load_packing(folder: Path, donor: Path, restart: Path) -> None:
     """Make the fresh run folder ``folder`` start its loading from ``donor``'s prepared specimen.
 
-    The donor's cycle-0 restart, dumps, preparation record and screen (whose
-    stiffness probe gives the first axial command) are copied in, the history
+    The donor's cycle-0 restart with the files beside it (the periodic cell's
+    platen fit), dumps, preparation record and screen (whose stiffness probe
+    gives the first axial command) are copied in, the history
     keeps only its title line, the manifest records where the packing came
     from (with the restart's sha256), and the folder is left ``failed`` at
     cycle 0 for :func:`resume`. The two decks prepare the same specimen
@@ -208,7 +209,9 @@ def load_packing(folder: Path, donor: Path, restart: Path) -> None:
     tag = restart.name[len("cycle_"):-len(".restart")]
     (folder / runfolder.RESTART_DIR).mkdir(exist_ok=True)
     (folder / runfolder.DUMPS_DIR).mkdir(exist_ok=True)
-    shutil.copy2(restart, folder / runfolder.RESTART_DIR / restart.name)
+    for path in restart.parent.glob(f"cycle_{tag}.*"):
+        if path.suffix != ".partial":
+            shutil.copy2(path, folder / runfolder.RESTART_DIR / path.name)
     for path in (donor / runfolder.DUMPS_DIR).glob(f"*_c{tag}[._]*"):
         shutil.copy2(path, folder / runfolder.DUMPS_DIR / path.name)
     for name in (runfolder.PREP_FILE, runfolder.SCREEN_FILE):

@@ -16,7 +16,7 @@ from post.rundir import compute
 from srmgen import periodic, runfolder
 from srmgen.assess import TOLERANCE
 from srmgen.runfolder import read_history
-from srmgen.run import resume
+from srmgen.run import resume, run
 from support import assert_platen_covers_the_box
 
 CYCLES = 2
@@ -124,6 +124,20 @@ def test_resume_of_a_periodic_run_from_a_cycle_restart(periodic_run, tmp_path):
     assert f"SRMGEN cycle {CYCLES}/{CYCLES}" in screen and f"SRMGEN cycle {CYCLES - 1}/{CYCLES}" not in screen
     assert (folder / "restart" / f"cycle_{CYCLES}.restart").is_file()
     assert summary["sigma3_error_max"] < TOLERANCE
+
+
+def test_a_periodic_run_loads_the_prepared_specimen_of_another(periodic_run, tmp_path):
+    """The ensembles' shared packing in the periodic cell: the loader needs the donor's platen fit
+    beside its cycle-0 restart (without it every loader stopped: "Cannot open input script")."""
+    folder = run(periodic_run / runfolder.ORIGINAL_SPEC, np=1, out=tmp_path / "loader", show_progress=False,
+                 timeout_s=600, packing_from=periodic_run)
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["status"] == "complete", summary["failure"]
+    assert json.loads((folder / "manifest.json").read_text())["packing_from"]["run"] == str(periodic_run.resolve())
+    assert "SRMGEN prepared" not in (folder / "screen.resume1.txt").read_text()     # loaded, not prepared
+    # the same specimen under the same deck: the loading agrees to what chaos lets through
+    theirs, ours = (read_history(f / "history.txt").groupby("cycle").last() for f in (periodic_run, folder))
+    assert ours.loc[CYCLES, "porosity"] == pytest.approx(theirs.loc[CYCLES, "porosity"], abs=1e-4)
 
 
 def test_platen_made_anew_after_a_cycle_keeps_the_run_going(tmp_path, monkeypatch, periodic_run_from_deck):

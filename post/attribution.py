@@ -47,10 +47,14 @@ which every log-likelihood is divided. Posterior probabilities with prior
 models that hold it); the verdict is the effects whose probability reaches
 :data:`CLAIM_LEVEL` (otherwise none), with that probability as its confidence.
 
-A candidate is *resolvable* at a parameter value when the expected
-``2 log`` Bayes factor of its signature there (its squared whitened size over
-``phi``) reaches :data:`RESOLVABLE_2LOGBF`; the range where that holds comes
-from the model's runs alone, before any measurement is compared.
+An effect is weighed over the parameter values where the expected ``2 log``
+Bayes factor of its signature (its squared whitened size over ``phi``)
+reaches :data:`RESOLVABLE_2LOGBF`. It is *resolvable* at a value when a
+specimen showing its signature there would get it claimed by that same
+weighing, priors and Occam factor included (:func:`claimable_range`): a
+narrower range than the first, since a signature 20 times likelier than noise
+at one value is not yet a claim once its parameter's whole range is weighed.
+Both come from the model's runs alone, before any measurement is compared.
 """
 from __future__ import annotations
 
@@ -79,6 +83,8 @@ CORRELATION_LENGTHS = np.geomspace(0.05, 50.0, 31)
 SMOOTHING_LN_N = 0.5
 GRID_SINGLE = 41
 GRID_PAIR = 17
+#: Parameter values per effect at which :func:`claimable_range` weighs a specimen showing it.
+CLAIM_CHECK_POINTS = 11
 #: Degrees of freedom of a curve's scale per replicate beyond the first (None: Gaussian curves).
 CURVE_DOF: float | None = 1.0
 #: Replicate sets drawn from the fitted noise model to calibrate the tempering.
@@ -515,8 +521,8 @@ class Candidate:
     explained_fraction: float  # share of the residual's squared size (noise units) it removes
     delta_deviance: float      # 2 (log L at value - log L of none), untempered
     signal_to_noise: float     # largest whitened size of its signature over its runs
-    resolvable: bool           # its signature can be told from noise somewhere in its range
-    resolvable_range: tuple[float, float] | None   # parameter values at which it can
+    resolvable: bool           # a specimen showing it would get it claimed somewhere in its range
+    resolvable_range: tuple[float, float] | None   # parameter values at which it would (claimable_range)
     confidence: float          # posterior probability that the effect is present (alone or in a pair)
     significant: bool          # the evidence of the effect alone beats that of none
 
@@ -580,10 +586,84 @@ class Attribution:
         return self.claimed
 
 
-def resolvable_range(noise: NoiseModel, signature: Signature, phi: float) -> tuple[float, float] | None:
-    """Lowest and highest parameter value of :func:`resolvable_grid`; None if nowhere."""
-    ok = resolvable_grid(noise, signature, phi, GRID_SINGLE)
-    return (float(ok.min()), float(ok.max())) if len(ok) else None
+@dataclass(frozen=True)
+class _Domain:
+    """Where each model is weighed: the effects' evidence grids, which of them can be claimed at
+    all, and the pairs."""
+
+    single_grids: dict
+    pair_grids: dict
+    claimable: tuple[Signature, ...]
+    combos: tuple[tuple[Signature, Signature], ...]
+
+
+def _domain(noise: NoiseModel, signatures: tuple[Signature, ...], phi: float, pairs: bool) -> _Domain:
+    # each effect is weighed over the parameter values at which it can be told from noise
+    single_grids = {s.effect: resolvable_grid(noise, s, phi, GRID_SINGLE) for s in signatures}
+    pair_grids = {s.effect: resolvable_grid(noise, s, phi, GRID_PAIR) for s in signatures}
+    claimable = tuple(s for s in signatures if len(single_grids[s.effect]))
+    combos = tuple((a, b) for a, b in itertools.combinations(claimable, 2)
+                   if len(pair_grids[a.effect]) and len(pair_grids[b.effect])) if pairs else ()
+    return _Domain(single_grids, pair_grids, claimable, combos)
+
+
+def _weigh(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signature, ...], phi: float,
+           domain: _Domain, exact: bool = True) -> tuple[list[ModelFit], dict]:
+    """Every model's posterior on ``residual``, most probable first, and each effect's fit alone."""
+    null_ll = noise.log_likelihood(residual)
+    models = [ModelFit((), (), null_ll, null_ll / phi, PRIOR["none"])]
+    singles = {}
+    for s in signatures:
+        grid = domain.single_grids[s.effect] if len(domain.single_grids[s.effect]) else s.grid(GRID_SINGLE)
+        theta, ll, ev = _grid_fit(noise, residual, (s,), phi, [grid], exact=exact)
+        singles[s.effect] = ModelFit((s.effect,), theta, ll, ev, PRIOR["single"] / max(len(domain.claimable), 1))
+        if s in domain.claimable:
+            models.append(singles[s.effect])
+    for a, b in domain.combos:
+        theta, ll, ev = _grid_fit(noise, residual, (a, b), phi,
+                                  [domain.pair_grids[a.effect], domain.pair_grids[b.effect]], exact=False)
+        models.append(ModelFit((a.effect, b.effect), theta, ll, ev, PRIOR["pair"] / len(domain.combos)))
+    # the mass of a model class nobody can claim goes to none
+    unclaimed = (PRIOR["single"] if not domain.claimable else 0.0) + (PRIOR["pair"] if not domain.combos else 0.0)
+    models[0] = replace(models[0], prior=PRIOR["none"] + unclaimed)
+    weights = np.array([math.log(m.prior) + m.log_evidence for m in models])
+    post = np.exp(weights - special.logsumexp(weights))
+    models = sorted((ModelFit(m.effects, m.parameters, m.log_likelihood, m.log_evidence, m.prior, float(p))
+                     for m, p in zip(models, post)), key=lambda m: m.posterior, reverse=True)
+    return models, singles
+
+
+def _presence(models: list[ModelFit], effect: str) -> float:
+    """Posterior probability that ``effect`` is present, alone or in a pair."""
+    return sum(m.posterior for m in models if effect in m.effects)
+
+
+def claimable_range(noise: NoiseModel, signature: Signature, signatures: tuple[Signature, ...], phi: float,
+                    domain: _Domain, size: int = CLAIM_CHECK_POINTS) -> tuple[float, float] | None:
+    """The parameter values at which a specimen showing ``signature`` would get the effect claimed:
+    where it is resolvable, before any measurement is compared.
+
+    At each of ``size`` values over the effect's evidence grid the residual is its signature
+    there, shrunk by one standard deviation of the evidence it carries (``r = (1 - 1/|s|) s``,
+    ``|s|`` the whitened size over ``sqrt(phi)``: the tempered ``2 log`` likelihood ratio of the
+    signature over noise scatters by ``2 |s|`` about ``|s|^2``, so this is a specimen at the 16th
+    percentile of the evidence); the value is claimable when the same weighing as the diagnosis
+    (every model, its prior, the Occam factor of the effect's parameter range) gives the effect a
+    probability of at least :data:`CLAIM_LEVEL`: about five in six specimens at that value get
+    it named. None where no value does.
+    """
+    grid = domain.single_grids[signature.effect]
+    if not len(grid):
+        return None
+    thetas = np.unique(grid[np.round(np.linspace(0, len(grid) - 1, min(size, len(grid)))).astype(int)])
+    ok = []
+    for theta, s in zip(thetas, signature.table(thetas)[0]):
+        size_w = math.sqrt(noise.whitened_norm2(s) / phi)
+        shrink = max(0.0, 1.0 - 1.0 / size_w) if size_w > 0 else 0.0
+        models, _ = _weigh(noise, shrink * s, signatures, phi, domain, exact=False)
+        if _presence(models, signature.effect) >= CLAIM_LEVEL:
+            ok.append(float(theta))
+    return (min(ok), max(ok)) if ok else None
 
 
 def attribute(points: Points, measured: np.ndarray, replicates: np.ndarray,
@@ -608,45 +688,19 @@ def attribute(points: Points, measured: np.ndarray, replicates: np.ndarray,
     # with the covariance right, the whitened chi2 of noise alone is chi-square(n)
     n = len(points)
     p_value = float(special.gammaincc(n / 2.0, chi2 / (2.0 * phi))) if n else 1.0
-    models = [ModelFit((), (), null_ll, null_ll / phi, PRIOR["none"])]
-    # each effect is weighed over the parameter values at which it can be told from noise
-    single_grids = {s.effect: resolvable_grid(noise, s, phi, GRID_SINGLE) for s in signatures}
-    pair_grids = {s.effect: resolvable_grid(noise, s, phi, GRID_PAIR) for s in signatures}
-    claimable = [s for s in signatures if len(single_grids[s.effect])]
-    singles = {}
-    for s in signatures:
-        grid = single_grids[s.effect] if len(single_grids[s.effect]) else s.grid(GRID_SINGLE)
-        theta, ll, ev = _grid_fit(noise, residual, (s,), phi, [grid])
-        singles[s.effect] = ModelFit((s.effect,), theta, ll, ev, PRIOR["single"] / max(len(claimable), 1))
-        if s in claimable:
-            models.append(singles[s.effect])
-    combos = [(a, b) for a, b in itertools.combinations(claimable, 2)
-              if len(pair_grids[a.effect]) and len(pair_grids[b.effect])] if pairs else []
-    for a, b in combos:
-        theta, ll, ev = _grid_fit(noise, residual, (a, b), phi, [pair_grids[a.effect], pair_grids[b.effect]],
-                                  exact=False)
-        models.append(ModelFit((a.effect, b.effect), theta, ll, ev, PRIOR["pair"] / len(combos)))
-    # the mass of a model class nobody can claim goes to none
-    unclaimed = (PRIOR["single"] if not claimable else 0.0) + (PRIOR["pair"] if not combos else 0.0)
-    models[0] = replace(models[0], prior=PRIOR["none"] + unclaimed)
-    weights = np.array([math.log(m.prior) + m.log_evidence for m in models])
-    post = np.exp(weights - special.logsumexp(weights))
-    models = sorted((ModelFit(m.effects, m.parameters, m.log_likelihood, m.log_evidence, m.prior, float(p))
-                     for m, p in zip(models, post)), key=lambda m: m.posterior, reverse=True)
-    none = next(m for m in models if not m.effects)
+    domain = _domain(noise, signatures, phi, pairs)
+    models, singles = _weigh(noise, residual, signatures, phi, domain)
     ranking = []
     for s in signatures:
         fit = singles[s.effect]
         explained, _ = s.at(fit.parameters[0])
         remaining = noise.whitened_norm2(residual - explained)
-        presence = sum(m.posterior for m in models if s.effect in m.effects)
-        grid = single_grids[s.effect]
-        span = (float(grid.min()), float(grid.max())) if len(grid) else None
+        span = claimable_range(noise, s, signatures, phi, domain)
         snr = max(math.sqrt(noise.whitened_norm2(row)) for row in s.mean)
         ranking.append(Candidate(
             s.effect, s.parameter, fit.parameters[0], (chi2 - remaining) / chi2 if chi2 > 0 else 0.0,
-            2.0 * (fit.log_likelihood - null_ll), snr, span is not None, span, float(presence),
-            bool(fit.log_evidence > none.log_evidence)))
+            2.0 * (fit.log_likelihood - null_ll), snr, span is not None, span, float(_presence(models, s.effect)),
+            bool(fit.log_evidence > next(m for m in models if not m.effects).log_evidence)))
     ranking.sort(key=lambda c: (c.confidence, c.delta_deviance), reverse=True)
     return Attribution(tuple(ranking), tuple(models), chi2, n, temper, p_value)
 
@@ -667,5 +721,5 @@ def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray) -> dict:
 
 
 __all__ = ["Points", "measured_points", "simulated_at", "smoothed_variance", "specimen_noise", "NoiseModel",
-           "Signature", "ModelFit", "Candidate", "Attribution", "Tempering", "tempering", "resolvable_range", "attribute",
+           "Signature", "ModelFit", "Candidate", "Attribution", "Tempering", "tempering", "claimable_range", "attribute",
            "misfit", "QUANTITIES"]

@@ -690,6 +690,7 @@ def attribute(points: Points, measured: np.ndarray, replicates: np.ndarray,
     p_value = float(special.gammaincc(n / 2.0, chi2 / (2.0 * phi))) if n else 1.0
     domain = _domain(noise, signatures, phi, pairs)
     models, singles = _weigh(noise, residual, signatures, phi, domain)
+    none = next(m for m in models if not m.effects)
     ranking = []
     for s in signatures:
         fit = singles[s.effect]
@@ -700,7 +701,7 @@ def attribute(points: Points, measured: np.ndarray, replicates: np.ndarray,
         ranking.append(Candidate(
             s.effect, s.parameter, fit.parameters[0], (chi2 - remaining) / chi2 if chi2 > 0 else 0.0,
             2.0 * (fit.log_likelihood - null_ll), snr, span is not None, span, float(_presence(models, s.effect)),
-            bool(fit.log_evidence > next(m for m in models if not m.effects).log_evidence)))
+            bool(fit.log_evidence > none.log_evidence)))
     ranking.sort(key=lambda c: (c.confidence, c.delta_deviance), reverse=True)
     return Attribution(tuple(ranking), tuple(models), chi2, n, temper, p_value)
 

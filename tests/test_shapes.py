@@ -138,8 +138,12 @@ def test_stone_fill_meets_targets(stone_fill):
 def test_committed_library_is_the_fill_of_the_committed_stone(stone_fill):
     path = multisphere.CLUMPS_DIR / f"{shapes.template_name(1)}_n{multisphere.LIBRARY_SPHERES}.txt"
     centres, radii = multisphere.read_template(path)
-    np.testing.assert_allclose(centres, stone_fill.centres_m, atol=1e-8)
-    np.testing.assert_allclose(radii, stone_fill.radii_m, atol=1e-8)
+    # the fill is an optimisation whose last digits follow the NumPy/SciPy build (numpy 2.4 moved
+    # them by 1e-5); 1e-4 d_eq (1 um on a 10 mm stone) is still 100x finer than the fill's voxel
+    tol = 1e-4
+    assert tol < 0.01 / spherefill.FILL_RESOLUTION
+    np.testing.assert_allclose(centres, stone_fill.centres_m, atol=tol)
+    np.testing.assert_allclose(radii, stone_fill.radii_m, atol=tol)
     assert "volume error" in path.read_text()
 
 

@@ -24,7 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-RESULTS_FILE = "results.json"
+from srmgen.errors import InputError
+from srmgen.sweep import TABLE_JSON as RESULTS_FILE
+
 TABLE_JSON = "trends.json"
 TABLE_MD = "trends.md"
 RESOLVED = 2.0          # a difference counts when it exceeds this many standard errors
@@ -80,6 +82,15 @@ def point_label(mode: str | None, rock_content_percent: float, n0: float, freque
     """``strong R30 n0=0.35`` for a roller mode, ``lab 5 Hz R30 n0=0.35`` for a frequency-and-stress loading."""
     head = mode if mode else f"lab {frequency_hz:g} Hz"
     return f"{head} R{rock_content_percent:g} n0={n0:g}"
+
+
+def require_results(folder: str | Path, field: str) -> Path:
+    """``folder`` as a Path, refused (InputError on ``field``) unless it holds a campaign's results."""
+    folder = Path(folder)
+    if not (folder / RESULTS_FILE).is_file():
+        raise InputError(field, f"{folder} holds no campaign results ({RESULTS_FILE})",
+                         "a campaign folder or record made by srmgen sweep / srmgen reproduce")
+    return folder
 
 
 def read_runs(folder: str | Path) -> list[Run]:

@@ -850,14 +850,11 @@ def _reproduce_arguments(p) -> None:
 @command("reproduce", "run the study's campaign (resumable) and regenerate its trend table",
          "srmgen reproduce --table-only", _reproduce_arguments)
 def cmd_reproduce(args) -> int:
-    from post.trends import write_trends
+    from post.trends import require_results, write_trends
     from .reproduce import reproduce
 
     if args.table_only:
-        if not (Path(args.out) / "results.json").is_file():
-            raise InputError("--out", f"{args.out} holds no campaign record (results.json)",
-                             "a record made by srmgen reproduce")
-        table = write_trends(args.out)
+        table = write_trends(require_results(args.out, "--out"))
     else:
         table = reproduce(args.campaign, work=args.work, record=args.out, workers=args.workers, np=args.np,
                           executor=args.executor, scheduler=args.scheduler, show_progress=not args.json)
@@ -881,14 +878,11 @@ def _recommend_arguments(p) -> None:
          "srmgen recommend --rock-content 40 --n0 0.30 --target-porosity 0.33", _recommend_arguments)
 def cmd_recommend(args) -> int:
     from post.recommend import advise, verdict
-    from post.trends import read_runs
+    from post.trends import read_runs, require_results
 
     runs = []
     for folder in args.campaign or ["runs/paper"]:
-        if not (Path(folder) / "results.json").is_file():
-            raise InputError("--campaign", f"{folder} holds no campaign results (results.json)",
-                             "a campaign folder or record made by srmgen sweep / srmgen reproduce")
-        runs += read_runs(folder)
+        runs += read_runs(require_results(folder, "--campaign"))
     advice = advise(runs, args.rock_content, args.n0, args.target_porosity)
     sentence = verdict(advice, args.target_porosity)
     lines = [f"R {args.rock_content:g} %, n0 {args.n0:g}" +

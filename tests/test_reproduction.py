@@ -160,3 +160,14 @@ def test_recommend_refuses_outside_the_campaign(repo, regenerated):
     assert done.returncode == 2 and done.stdout == ""
     [line] = done.stderr.strip().splitlines()
     assert line.startswith("srmgen: error: --rock-content: 85 is outside") and "[30, 70]" in line
+
+
+@pytest.mark.parametrize("argv, field", [(("recommend", "--rock-content", "40", "--n0", "0.3", "--campaign"), "--campaign"),
+                                         (("reproduce", "--table-only", "--out"), "--out")])
+def test_a_folder_without_campaign_results_is_refused(repo, tmp_path, argv, field):
+    done = subprocess.run([sys.executable, "-m", "srmgen.cli", *argv, str(tmp_path)], capture_output=True, text=True,
+                          cwd=repo)
+    assert done.returncode == 2 and done.stdout == ""
+    [line] = done.stderr.strip().splitlines()
+    assert line.startswith(f"srmgen: error: {field}: ") and "results.json" in line
+    assert list(tmp_path.iterdir()) == []

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from post.macro import complete_cycles, cycle_index, cycle_strains
+from post.macro import at_times, complete_cycles, cycle_index, cycle_strains
 
 #: A cycle with fewer samples has no loop to speak of (its D is NaN).
 MIN_LOOP_SAMPLES = 4
@@ -99,8 +99,8 @@ def cycle_table(history: pd.DataFrame, frequency_hz: float, reference: dict | No
     Definitions, per cycle (its samples: ``(N-1)/f <= t < N/f``):
 
     * ``plastic_axial_strain``, ``resilient_axial_strain``: of
-      :func:`post.macro.cycle_strains` (strain at the axial-stress minimum;
-      max - min);
+      :func:`post.macro.cycle_strains` (the strain at the cycle's end, the
+      unloaded state after it; max - min);
     * ``resilient_modulus_mpa`` M_r = (q_max - q_min) / resilient strain;
     * ``damping_ratio`` D = W_d / (4 pi W_s), from the cycle's loop: the
       closed polygon through its samples in the q-eps_a plane, after the
@@ -178,25 +178,6 @@ def cycle_table(history: pd.DataFrame, frequency_hz: float, reference: dict | No
         "porosity": at_times(ends, t, history["porosity"].to_numpy(dtype=float)),
     })
     out.loc[out["samples"] < MIN_LOOP_SAMPLES, "damping_ratio"] = np.nan
-    return out
-
-
-def at_times(times, t, y) -> np.ndarray:
-    """``y(t)`` at ``times``: linear between samples; beyond the ends, the parabola through the three end samples.
-
-    (``np.interp`` would hold the end values, and a straight line through the
-    last two samples misses the curvature: at a cycle boundary the strain is
-    near its turning point, so either errs by a good part of a sampling
-    interval's change at the first cycle's start and the last one's end.)
-    """
-    times, t, y = (np.asarray(a, dtype=float) for a in (times, t, y))
-    out = np.interp(times, t, y)
-    if len(t) < 3:
-        return out
-    for outside, ends in ((times < t[0], slice(0, 3)), (times > t[-1], slice(-3, None))):
-        if outside.any():
-            origin = t[ends][0]       # centred, so the fit is well conditioned
-            out[outside] = np.polyval(np.polyfit(t[ends] - origin, y[ends], 2), times[outside] - origin)
     return out
 
 

@@ -279,15 +279,42 @@ def complete_cycles(t_end_s: float, frequency_hz: float, t0_s: float = 0.0) -> i
     return int(np.floor((t_end_s - t0_s) * frequency_hz + 1e-9))
 
 
+def at_times(times, t, y) -> np.ndarray:
+    """``y(t)`` at ``times``: linear between samples; beyond the ends, the parabola through the three end samples.
+
+    (``np.interp`` would hold the end values, and a straight line through the
+    last two samples misses the curvature: at a cycle boundary the strain is
+    near its turning point, so either errs by a good part of a sampling
+    interval's change at the first cycle's start and the last one's end.)
+    """
+    times, t, y = (np.asarray(a, dtype=float) for a in (times, t, y))
+    out = np.interp(times, t, y)
+    if len(t) < 3:
+        return out
+    for outside, ends in ((times < t[0], slice(0, 3)), (times > t[-1], slice(-3, None))):
+        if outside.any():
+            origin = t[ends][0]       # centred, so the fit is well conditioned
+            out[outside] = np.polyval(np.polyfit(t[ends] - origin, y[ends], 2), times[outside] - origin)
+    return out
+
+
+
 def cycle_strains(time_s, strain, stress, frequency_hz: float, t0_s: float = 0.0,
                   t_end_s: float | None = None) -> pd.DataFrame:
     """Cumulative plastic and resilient strain per load cycle.
 
-    Cycle k (1-based) spans ``t0 + (k-1)/f <= t < t0 + k/f``. Its plastic
-    (permanent) strain is the strain at the sample where the stress is
-    minimal in that cycle (the unloaded state); its resilient strain is
-    max - min of the strain within the cycle. Only complete cycles (the
-    record reaches the cycle's end) are returned.
+    Cycle k (1-based) spans ``t0 + (k-1)/f <= t < t0 + k/f``, and the decks
+    load every cycle from its minimum (sigma1 = mid - amp cos(w t)), so the
+    unloaded state *after* cycle k is its end ``t0 + k/f``. Its plastic
+    (permanent) strain is the strain there (:func:`at_times`); its resilient
+    strain is max - min of the strain within the cycle (the loop's full
+    range, which a lagging viscoelastic loop needs; it holds the cycle's
+    permanent increment too, small after the first cycles). (Not the
+    strain at the cycle's stress minimum: a cycle's start and end are both
+    minima, and servo noise picks either, so the first cycle's large
+    permanent strain would land in cycle 1 for one specimen and cycle 2 for
+    the next.) Only complete cycles (the record reaches the cycle's end)
+    are returned.
 
     Parameters
     ----------
@@ -308,17 +335,17 @@ def cycle_strains(time_s, strain, stress, frequency_hz: float, t0_s: float = 0.0
         ``N``, ``plastic_strain``, ``resilient_strain``, ``stress_min``, ``stress_max``.
     """
     t = np.asarray(time_s, dtype=float)
-    frame = pd.DataFrame({"cycle": cycle_index(t, frequency_hz, t0_s),
-                          "strain": np.asarray(strain, dtype=float),
+    eps = np.asarray(strain, dtype=float)
+    frame = pd.DataFrame({"cycle": cycle_index(t, frequency_hz, t0_s), "strain": eps,
                           "stress": np.asarray(stress, dtype=float)})
     frame = frame[frame["cycle"] >= 1]
     complete = complete_cycles(t[-1] if t_end_s is None else t_end_s, frequency_hz, t0_s)
-    frame = frame[frame["cycle"] <= complete]
-    groups = frame.groupby("cycle", sort=True)
-    at_min = frame.loc[groups["stress"].idxmin()]
+    groups = frame[frame["cycle"] <= complete].groupby("cycle", sort=True)
+    n = np.asarray(list(groups.groups), dtype=np.int64)
+    after = at_times(t0_s + n / frequency_hz, t, eps)
     return pd.DataFrame({
-        "N": at_min["cycle"].to_numpy(),
-        "plastic_strain": at_min["strain"].to_numpy(),
+        "N": n,
+        "plastic_strain": after,
         "resilient_strain": (groups["strain"].max() - groups["strain"].min()).to_numpy(),
         "stress_min": groups["stress"].min().to_numpy(),
         "stress_max": groups["stress"].max().to_numpy(),

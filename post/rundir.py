@@ -26,7 +26,7 @@ import pandas as pd
 from post import cyclic, strength
 from post.fabric import displacements, index_of
 from post.geometry import cap_volume, sphere_volume
-from post.macro import axial_strain, cycle_strains, love_weber_stress, overlap_lenses
+from post.macro import at_times, axial_strain, cycle_strains, love_weber_stress, overlap_lenses
 from post.metrics import contact_network
 from post.readers import contact_table, last_snapshot, read_mesh
 from srmgen import runfolder
@@ -249,7 +249,7 @@ def strain_series(history: pd.DataFrame, first: dict, last: dict) -> pd.DataFram
 
 
 def load_cycles(series: pd.DataFrame, frequency_hz: float, cycles: int) -> pd.DataFrame:
-    """Plastic (at the stress minimum) and resilient axial strain of the cycles 1..``cycles`` recorded."""
+    """Plastic (at the cycle's end) and resilient axial strain of the cycles 1..``cycles`` recorded."""
     if len(series) < 2:
         return pd.DataFrame(columns=["N", "plastic_strain", "resilient_strain", "stress_min", "stress_max"])
     table = cycle_strains(series["time_s"], series["axial_strain"], series["sig_axial_pa"], frequency_hz)
@@ -370,7 +370,7 @@ def _add_strains(rows: list[dict], series: pd.DataFrame | None, history: pd.Data
             row["volumetric_strain"] = (rows[0]["volume_m3"] - row["volume_m3"]) / rows[0]["volume_m3"]
         else:
             row["time_s"] = k / frequency_hz
-            row["axial_strain"] = float(cyclic.at_times([row["time_s"]], series["time_s"], series["axial_strain"])[0])
+            row["axial_strain"] = float(at_times([row["time_s"]], series["time_s"], series["axial_strain"])[0])
         row["plastic_axial_strain"] = 0.0 if k == 0 else _get(table, k, "plastic_strain")
         row["resilient_axial_strain"] = None if k == 0 else _get(table, k, "resilient_strain")
         row["axial_stress_min_pa"] = None if k == 0 else _get(table, k, "stress_min")

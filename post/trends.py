@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from srmgen.errors import InputError
-from srmgen.sweep import TABLE_JSON as RESULTS_FILE
+from srmgen.runfolder import CAMPAIGN_RESULTS_FILE as RESULTS_FILE
 
 TABLE_JSON = "trends.json"
 TABLE_MD = "trends.md"

@@ -50,6 +50,8 @@ MANIFEST_FILE = "manifest.json"
 SUMMARY_FILE = "summary.json"
 HISTORY_FILE = "history.txt"
 METRICS_FILE = "metrics.json"
+#: A campaign folder's table of its runs (written by srmgen.sweep, read by post.trends).
+CAMPAIGN_RESULTS_FILE = "results.json"
 SCREEN_FILE = "screen.txt"
 PREP_FILE = "prep.txt"                   # the deck's preparation record
 LOG_FILE = "log.liggghts"

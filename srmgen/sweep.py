@@ -53,7 +53,7 @@ from .spec import NAME_MAX, SEED_RANGE, check_int, check_name, parse_spec
 CAMPAIGNS_ROOT = Path("campaigns")
 CAMPAIGN_FILE = "campaign.toml"
 TABLE_CSV = "results.csv"
-TABLE_JSON = "results.json"
+TABLE_JSON = runfolder.CAMPAIGN_RESULTS_FILE
 PLOT_FILE = "plastic_strain.png"
 EXECUTORS = ("local", "dask")
 CAMPAIGN_KEYS = {"name", "base", "seeds", "grid", "points"}

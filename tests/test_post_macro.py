@@ -73,18 +73,29 @@ def test_strain_histories():
 def test_cycle_strains_recover_the_plastic_and_resilient_parts():
     f, per_cycle, cycles = 5.0, 200, 12
     t = np.arange(cycles * per_cycle + 1) / (per_cycle * f)
-    stress = 50 + 50 * np.cos(2 * np.pi * f * t)  # minimum mid-cycle
+    stress = 50 - 50 * np.cos(2 * np.pi * f * t)  # the decks' waveform: each cycle starts at the minimum
     plastic = 0.02 * (1 - np.exp(-t / 0.5))
     amplitude = 1e-3
-    strain = plastic + amplitude * (1 + np.cos(2 * np.pi * f * t)) / 2
+    strain = plastic + amplitude * (1 - np.cos(2 * np.pi * f * t)) / 2
     table = cycle_strains(t, strain, stress, f)
     assert table["N"].tolist() == list(range(1, cycles + 1))
-    mid = (table["N"].to_numpy() - 0.5) / f
-    np.testing.assert_allclose(table["plastic_strain"], 0.02 * (1 - np.exp(-mid / 0.5)), rtol=1e-12)
-    # Within a cycle the plastic drift adds at most its growth over one period.
+    end = table["N"].to_numpy() / f
+    np.testing.assert_allclose(table["plastic_strain"], 0.02 * (1 - np.exp(-end / 0.5)), rtol=1e-12)
+    # within a cycle the plastic drift adds at most its growth over one period
     drift = 0.02 * np.exp(-(table["N"].to_numpy() - 1) / f / 0.5) * (1 - np.exp(-1 / f / 0.5))
     assert np.all(np.abs(table["resilient_strain"] - amplitude) <= drift + 1e-15)
     np.testing.assert_allclose(table["stress_min"], 0, atol=1e-9)
     np.testing.assert_allclose(table["stress_max"], 100)
-    # An unfinished last cycle is dropped.
     assert len(cycle_strains(t[:-50], strain[:-50], stress[:-50], f)) == cycles - 1
+
+
+def test_the_plastic_strain_is_after_the_cycle_whichever_end_the_stress_minimum_falls_on():
+    """A cycle's start and end are both load minima; noise that makes the start the lower one must not
+    move the cycle's permanent strain into the next cycle."""
+    f, per_cycle = 10.0, 50
+    t = np.arange(3 * per_cycle + 1) / (per_cycle * f)
+    strain = np.where(t < 0.1, 0.002 * t / 0.1, 0.002)     # all the permanent strain in cycle 1
+    for tilt in (-1e-3, 1e-3):                                # start lower, end lower
+        stress = 100 - 50 * np.cos(2 * np.pi * f * t) + tilt * np.sin(np.pi * f * t / 3)
+        table = cycle_strains(t, strain, stress, f)
+        np.testing.assert_allclose(table["plastic_strain"], [0.002, 0.002, 0.002], rtol=1e-12)

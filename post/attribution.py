@@ -14,7 +14,10 @@ of effects acting together. With
 * the *signature* of ``e`` at a design value ``theta_j``: the mean over
   ``m >= 2`` seeds of (run with ``e`` - baseline replicate of the same seed),
   the same prepared specimen with and without the effect (common random
-  numbers), with the variance of that mean;
+  numbers), with the variance of another specimen's response about that
+  mean (the seeds' spread of the paired response, times ``1 + 1/m``: the
+  measured specimen responds as one more specimen would, not as the mean of
+  ``m``);
 
 the model ``e`` says ``r = s_e(theta) + noise``, with ``s_e`` interpolated
 piecewise linearly between the design values (and the *neutral* value, where
@@ -30,7 +33,12 @@ the maximum-likelihood value for the replicate deviations (a cumulative
 quantity such as plastic strain is a random walk in N: ``l = 2``; a per-cycle
 quantity of a stiffer specimen stays stiffer: ``l`` large). Points of one
 curve are thus not counted as independent evidence. The measurement
-uncertainty adds independently, the signature's own variance too.
+uncertainty adds independently; the signature's own variance adds with the
+curve's correlation (a specimen that responds more strongly to an effect does
+so along the whole curve: measured on the periodic-cell benchmark, a lab
+specimen's response to fouling lubrication differed from its 2-specimen
+signature by 5-30 times the noise per point, most of it one smooth offset
+of the plastic strain curve).
 
 **Evidence.** Each model's marginal likelihood integrates its parameter(s)
 over a prior that gives each segment between design values the same mass
@@ -230,6 +238,9 @@ class NoiseModel:
         Index arrays of the curves (:meth:`Points.blocks`).
     covariances : tuple of ndarray
         Each curve's covariance (specimen, mean of the replicates, measurement uncertainty).
+    correlations : tuple of ndarray
+        Each curve's correlation along ln N (its specimen part's), which a signature's own
+        uncertainty shares (:meth:`log_likelihood`).
     dof : float or None
         Degrees of freedom of each curve's scale (``k - 1`` replicates' worth: :data:`CURVE_DOF`);
         None for a Gaussian.
@@ -241,6 +252,7 @@ class NoiseModel:
     replicates: int
     blocks: tuple
     covariances: tuple
+    correlations: tuple
     dof: float | None = None
 
     @classmethod
@@ -256,26 +268,30 @@ class NoiseModel:
         sd = np.maximum(sd, np.maximum(1e-6 * np.abs(points.value), 1e-12))
         deviations = replicates - replicates.mean(axis=0)
         blocks = tuple(points.blocks())
-        lengths, covariances = {}, []
+        lengths, covariances, correlations = {}, [], []
         for idx in blocks:
             key = (str(points.series[idx[0]]), str(points.quantity[idx[0]]))
             x = np.log(np.maximum(points.cycle[idx], 1e-9))
             lengths[key] = _fit_length(x, sd[idx], deviations[:, idx], k - 1)
-            cov = (1.0 + 1.0 / averaged) * np.outer(sd[idx], sd[idx]) * _correlation(x, lengths[key])
+            correlations.append(_correlation(x, lengths[key]))
+            cov = (1.0 + 1.0 / averaged) * np.outer(sd[idx], sd[idx]) * correlations[-1]
             covariances.append(cov + np.diag(points.uncertainty[idx] ** 2 + 1e-12 * np.max(np.diag(cov))))
         dof = None if CURVE_DOF is None else CURVE_DOF * (k - 1)
-        return cls(points, sd, lengths, averaged, blocks, tuple(covariances), dof)
+        return cls(points, sd, lengths, averaged, blocks, tuple(covariances), tuple(correlations), dof)
 
     def log_likelihood(self, x: np.ndarray, extra_variance: np.ndarray | None = None) -> np.ndarray | float:
         """Log density of the deviation ``x`` (shape (n,), or (g, n) for g deviations at once), with
-        ``extra_variance`` (n,) (a signature's own uncertainty) added on the diagonal: per curve a
-        multivariate Student t with :attr:`dof` degrees of freedom (the curve's scale is estimated from
+        ``extra_variance`` (n,) (a signature's own uncertainty) added with the curve's correlation
+        (a specimen that responds more strongly to an effect does so along the whole curve, as its
+        baseline deviates along the whole curve; on the diagonal alone a curve-long deviation would
+        count as that many independent ones): per curve a multivariate Student t with :attr:`dof` degrees of freedom (the curve's scale is estimated from
         the replicates), Gaussian when ``dof`` is None."""
         x = np.atleast_2d(np.asarray(x, float))
         total = np.zeros(len(x))
-        for idx, cov in zip(self.blocks, self.covariances):
+        for idx, cov, corr in zip(self.blocks, self.covariances, self.correlations):
             if extra_variance is not None:
-                cov = cov + np.diag(extra_variance[idx])
+                sd = np.sqrt(extra_variance[idx])
+                cov = cov + np.outer(sd, sd) * corr
             chol = linalg.cho_factor(cov, lower=True)
             part = x[:, idx]
             quad = np.sum(part.T * linalg.cho_solve(chol, part.T), axis=0)
@@ -318,7 +334,8 @@ class Signature:
     mean : ndarray, shape (J, n)
         Mean over seeds of (effect run - baseline replicate of the same seed).
     variance : ndarray, shape (J, n)
-        Variance of that mean (0 at the neutral node).
+        Variance of another specimen's response about that mean (0 at the neutral node): the
+        spread of the paired responses over the seeds, times ``1 + 1/seeds``.
     seeds : int
         Specimens per design value.
     """
@@ -335,16 +352,19 @@ class Signature:
                   paired: dict[float, np.ndarray], neutral: float | None,
                   single_variance: np.ndarray) -> "Signature":
         """``values[theta]``: effect runs (m, n); ``paired[theta]``: the baseline replicates of the same seeds;
-        ``single_variance`` (n,): the variance given to a signature measured on one specimen only
-        (one specimen's variance: a paired difference is rarely noisier)."""
+        ``single_variance`` (n,): the spread given to the response of a signature measured on one
+        specimen only (one specimen's variance: a paired difference is rarely noisier)."""
         nodes, means, variances = [], [], []
         seeds = min(len(v) for v in values.values())
         for theta in sorted(values):
             differences = values[theta] - paired[theta]
             nodes.append(theta)
             means.append(differences.mean(axis=0))
-            variances.append(smoothed_variance(points, differences) / len(differences) if len(differences) > 1
-                             else np.asarray(single_variance, float))
+            # a new specimen's response scatters about the m specimens' mean by their spread, and
+            # the mean itself is uncertain by 1/m of it
+            m = len(differences)
+            spread = smoothed_variance(points, differences) if m > 1 else np.asarray(single_variance, float)
+            variances.append(spread * (1.0 + 1.0 / m))
         if neutral is not None and neutral not in values:
             nodes.append(neutral)
             means.append(np.zeros(len(points)))

@@ -1,9 +1,11 @@
 """post.attribution on vectors whose answer is known: Gaussian draws from a known covariance."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 import pytest
+from scipy import stats
 
 from post import attribution
 from post.attribution import NoiseModel, Points, Signature
@@ -60,13 +62,41 @@ def test_a_signature_is_linear_between_its_nodes_zero_at_neutral_and_never_extra
     np.testing.assert_allclose(grid, [0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4])
 
 
-def test_a_signature_measured_on_two_specimens_carries_the_variance_of_their_mean():
+@pytest.mark.parametrize("seeds", [2, 4])
+def test_a_signature_carries_the_variance_of_another_specimens_response(seeds):
     rng = np.random.default_rng(5)
     pts = points()
-    sig = signature("a", pts, np.ones(len(pts)), seeds=2, noise=0.5, rng=rng)
-    # the variance of the mean of two differences: about 0.25 / 2 after smoothing along the curve
-    assert 0.02 < float(np.median(sig.variance[1:])) < 0.4
+    sig = signature("a", pts, np.ones(len(pts)), seeds=seeds, noise=0.5, rng=rng)
+    # a new specimen scatters about the mean of m by 0.25 (1 + 1/m); the smoothing along the curve
+    # averages the per-point estimate over about three points
+    expected = 0.25 * (1 + 1 / seeds)
+    assert 0.4 * expected < float(np.median(sig.variance[1:])) < 2.0 * expected
     assert np.all(sig.variance[0] == 0)                                # the neutral node is exact
+    # independently: each node's variance is the smoothed variance of its runs times (1 + 1/m)
+    runs = {t: np.array([t * np.ones(len(pts)) + 0.5 * rng.normal(size=len(pts)) for _ in range(seeds)])
+            for t in (0.1, 0.2, 0.4)}
+    again = Signature.from_runs("a", "theta", pts, runs, {t: np.zeros((seeds, len(pts))) for t in runs}, 0.0,
+                                np.full(len(pts), 1e-12))
+    for j, t in enumerate((0.1, 0.2, 0.4), start=1):
+        np.testing.assert_allclose(again.variance[j],
+                                   attribution.smoothed_variance(pts, runs[t]) * (1 + 1 / seeds), rtol=1e-12)
+
+
+def test_a_signatures_variance_shares_the_curves_correlation():
+    """The extra variance enters each curve's covariance as sqrt(v_i v_j) R_ij: the Gaussian density
+    then equals scipy's with that covariance, and a whole-curve offset costs less than on the diagonal."""
+    rng = np.random.default_rng(11)
+    pts = points()
+    noise = replace(NoiseModel.from_replicates(pts, correlated(pts, np.full(len(pts), 1.0), 5.0, 6, rng)), dof=None)
+    extra = np.full(len(pts), 4.0)
+    x = np.full(len(pts), 3.0)                                        # one smooth offset of both curves
+    expected = 0.0
+    for idx, cov, corr in zip(noise.blocks, noise.covariances, noise.correlations):
+        expected += stats.multivariate_normal(np.zeros(len(idx)), cov + 4.0 * corr).logpdf(x[idx])
+    assert noise.log_likelihood(x, extra) == pytest.approx(expected, rel=1e-9)
+    diagonal = sum(stats.multivariate_normal(np.zeros(len(idx)), cov + 4.0 * np.eye(len(idx))).logpdf(x[idx])
+                   for idx, cov in zip(noise.blocks, noise.covariances))
+    assert noise.log_likelihood(x, extra) > diagonal
 
 
 # two effects of different shapes: one grows along both curves, one shifts the second curve only

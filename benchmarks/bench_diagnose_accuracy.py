@@ -10,7 +10,8 @@ confident wrong verdicts, a reliability table (stated confidence against hit rat
 two-effect results and the cost; writes everything to ``<work>/accuracy.json``.
 
 Usage: ``.venv/bin/python benchmarks/bench_diagnose_accuracy.py [--case decks/diagnose_smoke.toml]
-[--cases 24] [--seed 2026] [--workers 2] [--work DIR] [--effects a b ...] [--signature-seeds 2]``
+[--cases 24] [--seed 2026] [--workers 2] [--work DIR] [--effects a b ...] [--signature-seeds 2]
+[--cases-from ACCURACY_JSON]``
 (``--case decks/diagnose_periodic.toml``: the periodic cell, ten cycles a run)
 """
 from __future__ import annotations
@@ -85,6 +86,9 @@ def main() -> None:
     parser.add_argument("--effects", nargs="+", default=list(CANDIDATES))
     parser.add_argument("--signature-seeds", type=int, default=diagnose.SIGNATURE_SEEDS,
                         help="specimens each candidate's signature is measured on (diagnose --signature-seeds)")
+    parser.add_argument("--cases-from", default=None, metavar="ACCURACY_JSON",
+                        help="diagnose the cases of an earlier run (its accuracy.json) instead of drawing new ones: "
+                             "two versions of the diagnosis side by side on the same specimens")
     args = parser.parse_args()
     started = time.monotonic()
     case_path, work = Path(args.case), Path(args.work)
@@ -94,6 +98,11 @@ def main() -> None:
     # 1. the model's runs (shared by every case) and, from them and one null specimen, the resolvable ranges
     null = {"case": -1, "truth": [], "parameters": {}, "lab_seed": int(rng.integers(1000, 2**30)), "noise": 0.025,
             "noise_seed": int(rng.integers(1, 2**30))}
+    keys = ("case", "truth", "parameters", "lab_seed", "noise", "noise_seed")
+    earlier = ([{k: row[k] for k in keys} for row in json.loads(Path(args.cases_from).read_text())["rows"]]
+               if args.cases_from else None)
+    if earlier:
+        null = next(c for c in earlier if c["case"] == -1)
     base = diagnose.baseline_variants(spec, diagnose.DEFAULT_REPLICATES)
     seeds = [v.seed for v in base[:args.signature_seeds]]
     model = base + [v for e in args.effects for v in diagnose.candidate_variants(spec, e, seeds)]
@@ -121,7 +130,8 @@ def main() -> None:
         print(f"  {c.effect:22s} {c.parameter} resolvable {span}  (S/N {c.signal_to_noise:.1f})")
 
     # 2. the cases, their laboratory runs, their diagnoses
-    cases = [null] + draw_cases(rng, args.cases - 1, resolvable, nodes)
+    cases = [null] + ([c for c in earlier if c["case"] != -1] if earlier else
+                      draw_cases(rng, args.cases - 1, resolvable, nodes))
     labs = ensemble.run_all(spec, [lab_variant(c) for c in cases[1:]], work, np=1, workers=args.workers)
     runs.update(labs)
     rows = []

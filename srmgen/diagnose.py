@@ -229,8 +229,12 @@ class Diagnosis:
             lead = "" if top is None or top.confidence < 0.5 else (
                 f" The most probably present, {top.effect}, has {100 * top.confidence:.0f} %, below the "
                 f"{100 * attribution.CLAIM_LEVEL:.0f} % a claim needs.")
+            undecided = "" if none.posterior >= 0.5 else (
+                " Undecided: the baseline is not probable either, its probability is spread over "
+                + ", ".join(f"{c.effect} {100 * c.confidence:.0f} %" for c in a.ranking[:3])
+                + "; more measured cycles, quantities or specimens would decide.")
             return head + f" No effect is established as missing (the baseline: {100 * none.posterior:.0f} %)." \
-                + lead + tail
+                + lead + undecided + tail
         rows = [next(c for c in a.ranking if c.effect == e) for e in a.missing_effects]
         values = ", ".join(f"{c.effect} {self._value_text(c.effect, c.value)} ({100 * c.confidence:.0f} % present)"
                            for c in rows)

@@ -288,10 +288,7 @@ class NoiseModel:
         the replicates), Gaussian when ``dof`` is None."""
         x = np.atleast_2d(np.asarray(x, float))
         total = np.zeros(len(x))
-        for idx, cov, corr in zip(self.blocks, self.covariances, self.correlations):
-            if extra_variance is not None:
-                sd = np.sqrt(extra_variance[idx])
-                cov = cov + np.outer(sd, sd) * corr
+        for idx, cov in zip(self.blocks, self._covariances(extra_variance)):
             chol = linalg.cho_factor(cov, lower=True)
             part = x[:, idx]
             quad = np.sum(part.T * linalg.cho_solve(chol, part.T), axis=0)
@@ -305,12 +302,19 @@ class NoiseModel:
                           - 0.5 * p * math.log(nu * math.pi) - 0.5 * logdet - 0.5 * (nu + p) * np.log1p(quad / nu))
         return total if len(total) > 1 else float(total[0])
 
-    def whitened_norm2(self, x: np.ndarray) -> np.ndarray | float:
+    def _covariances(self, extra_variance: np.ndarray | None) -> tuple:
+        """Each curve's covariance with ``extra_variance`` (n,) added with the curve's correlation."""
+        if extra_variance is None:
+            return self.covariances
+        return tuple(cov + np.sqrt(np.outer(extra_variance[idx], extra_variance[idx])) * corr
+                     for idx, cov, corr in zip(self.blocks, self.covariances, self.correlations))
+
+    def whitened_norm2(self, x: np.ndarray, extra_variance: np.ndarray | None = None) -> np.ndarray | float:
         """``x^T C^-1 x``: the squared size of ``x`` (shape (n,), or (n, m) for m vectors at once) in
-        noise units, correlations included."""
+        noise units, correlations included (``extra_variance`` added as in :meth:`log_likelihood`)."""
         x = np.asarray(x, float)
         total = 0.0
-        for idx, cov in zip(self.blocks, self.covariances):
+        for idx, cov in zip(self.blocks, self._covariances(extra_variance)):
             part = x[idx]
             total = total + np.sum(part * linalg.cho_solve(linalg.cho_factor(cov, lower=True), part), axis=0)
         return total if x.ndim > 1 else float(total)
@@ -665,7 +669,8 @@ def claimable_range(noise: NoiseModel, signature: Signature, signatures: tuple[S
 
     At each of ``size`` values over the effect's evidence grid the residual is its signature
     there, shrunk by one standard deviation of the evidence it carries (``r = (1 - 1/|s|) s``,
-    ``|s|`` the whitened size over ``sqrt(phi)``: the tempered ``2 log`` likelihood ratio of the
+    ``|s|`` the whitened size over ``sqrt(phi)``, whitened by the noise and the signature's own
+    variance, which a specimen's response carries too: the tempered ``2 log`` likelihood ratio of the
     signature over noise scatters by ``2 |s|`` about ``|s|^2``, so this is a specimen at the 16th
     percentile of the evidence); the value is claimable when the same weighing as the diagnosis
     (every model, its prior, the Occam factor of the effect's parameter range) gives the effect a
@@ -677,8 +682,8 @@ def claimable_range(noise: NoiseModel, signature: Signature, signatures: tuple[S
         return None
     thetas = np.unique(grid[np.round(np.linspace(0, len(grid) - 1, min(size, len(grid)))).astype(int)])
     ok = []
-    for theta, s in zip(thetas, signature.table(thetas)[0]):
-        size_w = math.sqrt(noise.whitened_norm2(s) / phi)
+    for theta, s, v in zip(thetas, *signature.table(thetas)):
+        size_w = math.sqrt(noise.whitened_norm2(s, v) / phi)
         shrink = max(0.0, 1.0 - 1.0 / size_w) if size_w > 0 else 0.0
         models, _ = _weigh(noise, shrink * s, signatures, phi, domain, exact=False)
         if _presence(models, signature.effect) >= CLAIM_LEVEL:

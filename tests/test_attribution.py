@@ -197,3 +197,22 @@ def test_simulated_values_interpolate_in_n_and_stop_at_the_runs_range():
     values = attribution.simulated_at(pts, cycles)
     np.testing.assert_allclose(values[:2], [0.39, 0.375])
     assert np.isnan(values[2])
+
+
+def test_a_signature_that_varies_between_specimens_is_claimable_over_less_of_its_range():
+    """claimable_range weighs a specimen at the 16th percentile of its evidence, with the signature's
+    own variance in that evidence: the same mean response, scattering more between specimens, is
+    claimable over less of the range, and not at all when specimens respond +-200 % (the specimen at
+    the 16th percentile then shows nothing; noise-only evidence still claimed it at 0.4)."""
+    rng = np.random.default_rng(21)
+    pts = points()
+    noise = NoiseModel.from_replicates(pts, correlated(pts, np.full(len(pts), 1.0), 2.0, 4, rng))
+    exact = signature("a", pts, SHAPES["a"])                            # no scatter between specimens
+    spans = []
+    for scatter in (0.0, 0.5, 2.0):
+        sig = replace(exact, variance=(scatter * exact.mean) ** 2)
+        spans.append(attribution.claimable_range(noise, sig, (sig,), 1.0,
+                                                 attribution._domain(noise, (sig,), 1.0, pairs=False)))
+    assert spans[0] is not None and spans[1] is not None
+    assert spans[1][0] > spans[0][0] and spans[1][1] <= spans[0][1]
+    assert spans[2] is None

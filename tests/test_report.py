@@ -75,7 +75,7 @@ def test_metrics_json_is_strict_and_covers_every_dumped_cycle(smoke_run, posted)
 
 
 @pytest.mark.liggghts
-def test_plastic_strain_is_the_platen_displacement_at_each_cycles_stress_minimum(smoke_run, posted):
+def test_plastic_strain_is_the_platen_displacement_at_each_cycles_end(smoke_run, posted):
     rows = posted["metrics"]["cycles"]
     assert rows[0]["plastic_axial_strain"] == 0.0 and rows[0]["axial_strain"] == 0.0
     screen = (smoke_run / "screen.txt").read_text()
@@ -86,8 +86,14 @@ def test_plastic_strain_is_the_platen_displacement_at_each_cycles_stress_minimum
     assert len(rows) > 1
     for row in rows[1:]:
         cycle = history[history["cycle"] == row["cycle"]]
-        at_min = cycle.loc[cycle["sig_axial_pa"].idxmin()]
-        assert row["plastic_axial_strain"] == pytest.approx((h0 - at_min["height_m"]) / h0, abs=1e-5)
+        after = history[history["cycle"] == row["cycle"] + 1]
+        # the platen at the cycle's end is the cycle-end dump's (row height_m, 1 um digits); the history
+        # reaches that instant between two samples (the last cycle: past its last one), within the
+        # strain change over that sampling interval
+        samples = [*cycle["height_m"].iloc[-1 if len(after) else -2:], *after["height_m"].iloc[:1]]
+        interval = abs(samples[1] - samples[0]) / h0
+        at_end = (h0 - row["height_m"]) / h0
+        assert row["plastic_axial_strain"] == pytest.approx(at_end, abs=1e-5 + interval)
         strain = (h0 - cycle["height_m"]) / h0
         assert row["resilient_axial_strain"] == pytest.approx(strain.max() - strain.min(), rel=0.02)
 

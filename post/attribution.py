@@ -284,8 +284,9 @@ class NoiseModel:
         ``extra_variance`` (n,) (a signature's own uncertainty) added with the curve's correlation
         (a specimen that responds more strongly to an effect does so along the whole curve, as its
         baseline deviates along the whole curve; on the diagonal alone a curve-long deviation would
-        count as that many independent ones): per curve a multivariate Student t with :attr:`dof` degrees of freedom (the curve's scale is estimated from
-        the replicates), Gaussian when ``dof`` is None."""
+        count as that many independent ones): per curve a multivariate Student t with :attr:`dof`
+        degrees of freedom (the curve's scale is estimated from the replicates), Gaussian when
+        ``dof`` is None."""
         x = np.atleast_2d(np.asarray(x, float))
         total = np.zeros(len(x))
         for idx, cov in zip(self.blocks, self._covariances(extra_variance)):

@@ -298,7 +298,6 @@ def at_times(times, t, y) -> np.ndarray:
     return out
 
 
-
 def cycle_strains(time_s, strain, stress, frequency_hz: float, t0_s: float = 0.0,
                   t_end_s: float | None = None) -> pd.DataFrame:
     """Cumulative plastic and resilient strain per load cycle.

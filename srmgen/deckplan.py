@@ -132,12 +132,19 @@ class Plan:
     lateral_servo: ServoGains
     monotonic_servo: ServoGains | None = None     # monotonic: the platen's gains (vel_max: its constant speed)
     monotonic_force_n: float | None = None        # monotonic: the platen's unreachable force target
+    monotonic_lateral_servo: ServoGains | None = None  # monotonic, cylinder: the panels' PI gains
 
 
 #: The monotonic platen's force target, in sigma3 times the nominal area: the specimen never pushes
 #: back half of it, so the servo (kp = MONOTONIC_KP: kp e / F_target > 1) runs at its speed limit throughout.
 MONOTONIC_FORCE_FACTOR = 1000.0
 MONOTONIC_KP = 2.0
+#: The panels' integral time in a monotonic compression, as axial strain: a P servo lags a
+#: dilating specimen by (wall speed needed)/g, and the dense ballast clumps, dilating 20 %
+#: over 10 % axial strain, ran sigma3 7 % high at their peak and 17 % after it; the integral
+#: term takes that offset out over this much strain.  Any integral time keeps the loop
+#: stable (an integrating plant under PI control); a long one only settles slower.
+MONOTONIC_LATERAL_INTEGRAL_STRAIN = 0.005
 
 #: Samples of each cycle's first harmonic of the axial stress (the servo's cycle-by-cycle
 #: correction) every this many steps: one sample per step cost 9 % of the cylinder's loading.
@@ -261,4 +268,12 @@ def plan(inputs: DeckInputs) -> Plan:
                          if inputs.monotonic else None),
         monotonic_force_n=(MONOTONIC_FORCE_FACTOR * inputs.sigma3_pa * math.pi * R ** 2 if inputs.monotonic
                            else None),
+        monotonic_lateral_servo=monotonic_lateral_servo(inputs, lateral) if inputs.monotonic else None,
     )
+
+
+def monotonic_lateral_servo(inputs: DeckInputs, lateral: ServoGains) -> ServoGains:
+    """The panels' gains during a monotonic compression: the loading's P gains plus an integral
+    term of integral time ``kp/ki`` = :data:`MONOTONIC_LATERAL_INTEGRAL_STRAIN` / strain rate (s)."""
+    integral_time_s = MONOTONIC_LATERAL_INTEGRAL_STRAIN / inputs.axial_strain_rate_per_s
+    return replace(lateral, ki=lateral.kp / integral_time_s)

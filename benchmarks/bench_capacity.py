@@ -3,17 +3,19 @@
 For every particle model (spheres; spheres with the ``rolling_resistance``
 effect at each ``--mu-r``; stones as ``real_shape`` clumps of each ``--clumps``
 spheres), every ``--sigma3-kpa`` and every ``--seeds`` the
-smoke specimen (decks/smoke.toml: about 400 particles, 50 x 100 mm, n0 0.40)
+specimen of ``--case`` (default the smoke specimen, decks/smoke.toml: about 400 particles,
+50 x 100 mm, n0 0.40; its own contact rows, if any, name the model: docs/capacity.md)
 is compressed with ``[loading] kind = "monotonic"`` to ``--strain-percent``
 axial strain in the ``--cell`` cell, one run at a time on ``--np`` ranks.  The
 strain rate is the one that puts the compression at the inertial number
 ``--inertial-number`` (half the quasi-static limit by default), capped at
 ``--max-rate``.  Each run is post-processed (post.strength) and the capacity
 table is rewritten after every run, so an interrupted campaign keeps what it
-measured:
+measured.  The models of the existing table that this campaign does not measure are kept, with
+their own provenance (so a campaign on the ballast case adds its rows beside the smoke case's):
 
-    {"provenance": {...commit, date, cell, specimen, seeds, strain...},
-     "models": {"spheres": {"cost_us_per_particle_step": ..., "sigma3_kpa": {"50": {
+    {"provenance": {...commit, date, cell, case, seeds, strain...},
+     "models": {"spheres": {"provenance": {...}, "cost_us_per_particle_step": ..., "sigma3_kpa": {"50": {
          "peak_stress_ratio": {"mean", "sd", "n", "by_seed"}, "residual_stress_ratio": {...},
          "peak_friction_angle_deg": {...}, "residual_friction_angle_deg": {...},
          "axial_strain_at_peak": {...}, "dilatancy_angle_at_peak_deg": {...}}}}, ...},
@@ -59,18 +61,21 @@ FIGURES = ("peak_stress_ratio", "residual_stress_ratio", "peak_friction_angle_de
 
 
 def case_file(root: Path, mu_r: float, sigma3_kpa: float, seed: int, args, clumps: int | None = None) -> Path:
-    """The smoke case as a monotonic compression of one model (spheres with rolling resistance
+    """``args.case`` as a monotonic compression of one model (spheres with rolling resistance
     ``mu_r``, or stones as clumps of ``clumps`` spheres), sigma3 and seed, at the chosen rate."""
-    data = tomllib.loads((ROOT / "decks" / "smoke.toml").read_text())
-    del data["cycles"]
+    data = tomllib.loads(args.case.read_text())
+    data.pop("cycles", None)
+    data.pop("output", None)
     # case names are plain (no space, no '=')
     model = f"clumps{clumps}" if clumps else "spheres" if mu_r == 0 else f"rr{mu_r:g}"
     name = f"{model}_s3_{sigma3_kpa:g}_seed{seed}"
     data.update(name=name, seed=seed)
-    data["material"]["gradation"] = str(ROOT / "decks" / data["material"]["gradation"])
+    data["material"]["gradation"] = str(args.case.parent / data["material"]["gradation"])
     data["specimen"]["cell"] = args.cell
     data["loading"] = {"kind": "monotonic", "confining_kpa": sigma3_kpa,
                        "axial_strain_percent": args.strain_percent, "strain_rate_per_s": PROBE_RATE_PER_S}
+    # the model's effects replace the case's own (the ballast case's clumps, say)
+    data["effects"], data["effect_parameters"] = [], {}
     if clumps:
         data["effects"] = ["real_shape"]
         data["effect_parameters"] = {"real_shape": {"spheres_per_stone": clumps}}
@@ -110,14 +115,15 @@ def spread(values: list[float]) -> dict:
             "n": len(values)}
 
 
-def table(rows: list[dict], provenance: dict) -> dict:
-    """The capacity table of the complete runs (see the module docstring)."""
+def table(rows: list[dict], provenance: dict, earlier: dict | None = None) -> dict:
+    """The capacity table of the complete runs (see the module docstring), with the models of the
+    ``earlier`` table that these rows do not measure."""
     models: dict = {}
     for row in rows:
         if row["status"] != "complete":
             continue
         entry = models.setdefault(row["model"], {"mu_r": row["mu_r"], "spheres_per_stone": row.get("clumps"),
-                                                 "sigma3_kpa": {}, "_cost": []})
+                                                 "provenance": provenance, "sigma3_kpa": {}, "_cost": []})
         entry["_cost"].append(1e6 / row["particle_steps_per_s"])
         cell = entry["sigma3_kpa"].setdefault(f"{row['sigma3_kpa']:g}", {
             **{key: {} for key in FIGURES}, "runs_with_a_peak": 0, "runs_at_critical_state": 0})
@@ -133,7 +139,11 @@ def table(rows: list[dict], provenance: dict) -> dict:
             for key in FIGURES:
                 by_seed = cell[key]
                 cell[key] = {**spread(list(by_seed.values())), "by_seed": by_seed}
-    return {"provenance": provenance, "models": models, "runs": rows}
+    earlier = earlier or {}
+    kept = {name: {**entry, "provenance": capacity.provenance(earlier, name)}
+            for name, entry in earlier.get("models", {}).items() if name not in {row["model"] for row in rows}}
+    kept_runs = [row for row in earlier.get("runs", []) if row["model"] in kept]
+    return {"provenance": provenance, "models": {**kept, **models}, "runs": kept_runs + rows}
 
 
 def markdown(capacity_table: dict) -> str:
@@ -160,8 +170,16 @@ def markdown(capacity_table: dict) -> str:
     return "\n".join(lines)
 
 
+def _shown(path: Path) -> str:
+    """A path as the provenance records it: relative to the repository when inside it."""
+    path = path.resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", type=Path, default=ROOT / "decks" / "smoke.toml",
+                        help="the case whose specimen is compressed (its loading and effects are replaced)")
     parser.add_argument("--sigma3-kpa", type=float, nargs="+", default=[10.0, 50.0, 200.0])
     parser.add_argument("--mu-r", type=float, nargs="*", default=[0.0, 0.05, 0.1, 0.2, 0.4],
                         help="the sphere models (0: plain spheres); none with --clumps alone")
@@ -180,12 +198,13 @@ def main(argv=None) -> int:
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
     provenance = {"commit": commit, "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-                  "benchmark": "benchmarks/bench_capacity.py", "case": "decks/smoke.toml", "cell": args.cell,
+                  "benchmark": "benchmarks/bench_capacity.py", "case": _shown(args.case), "cell": args.cell,
                   "axial_strain_percent": args.strain_percent, "inertial_number": args.inertial_number,
                   "seeds": args.seeds, "np": args.np,
                   "note": "ratios from the history's platen and lateral stresses (post.strength); cost = "
                           "1/(particle-steps per second) of the whole run, preparation included, 1 rank "
                           "on a shared 2-core machine"}
+    earlier = capacity.read_table(args.table)
     rows = []
     # seeds outermost: a cut-short campaign has every model and sigma3 at least once
     for seed in args.seeds:
@@ -193,15 +212,16 @@ def main(argv=None) -> int:
             for mu_r, clumps in [(m, None) for m in args.mu_r] + [(0.0, k) for k in args.clumps]:
                 case = case_file(args.out, mu_r, sigma3, seed, args, clumps)
                 row = measure(case, args.out / case.stem, args.np)
-                row.update(model=capacity.model_name(mu_r, clumps), mu_r=mu_r, clumps=clumps, sigma3_kpa=sigma3)
+                row.update(model=capacity.model_name(mu_r, clumps, load_spec(case).contact), mu_r=mu_r, clumps=clumps,
+                           sigma3_kpa=sigma3)
                 rows.append(row)
                 print(f"{row['model']:>24} sigma3 {sigma3:6g} kPa seed {seed}: {row['status']}, peak "
                       f"{row.get('peak_stress_ratio', float('nan')):.3f}, residual "
                       f"{row.get('residual_stress_ratio', float('nan')):.3f}, {row['wall_time_s']:.0f} s",
                       flush=True)
                 args.table.parent.mkdir(parents=True, exist_ok=True)
-                args.table.write_text(json.dumps(table(rows, provenance), indent=1, sort_keys=True) + "\n")
-    print(markdown(table(rows, provenance)))
+                args.table.write_text(json.dumps(table(rows, provenance, earlier), indent=1, sort_keys=True) + "\n")
+    print(markdown(table(rows, provenance, earlier)))
     return 0
 
 

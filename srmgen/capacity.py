@@ -26,12 +26,16 @@ from .resolve import ResolvedCase
 TABLE_PATH = Path(__file__).resolve().parent / "data" / "capacity.json"
 
 
-def model_name(mu_r: float, spheres_per_stone: int | None = None) -> str:
+def model_name(mu_r: float, spheres_per_stone: int | None = None, contact: dict | None = None) -> str:
     """The table's name of a particle model: spheres with rolling resistance ``mu_r`` (0: plain
-    spheres), or with ``spheres_per_stone`` the stones as real-shape clumps of that many spheres."""
-    if spheres_per_stone is not None:
-        return f"real_shape clumps n={spheres_per_stone}"
-    return "spheres" if mu_r == 0 else f"rolling_resistance mu_r={mu_r:g}"
+    spheres), or with ``spheres_per_stone`` the stones as real-shape clumps of that many spheres;
+    a case's own contact rows (``CaseSpec.contact``) follow after a semicolon, e.g.
+    ``"real_shape clumps n=5; stone_stone friction=0.8"`` (Table 8's rows have no suffix)."""
+    name = (f"real_shape clumps n={spheres_per_stone}" if spheres_per_stone is not None else
+            "spheres" if mu_r == 0 else f"rolling_resistance mu_r={mu_r:g}")
+    rows = [f"{row} {key}={value:g}" for row, values in sorted((contact or {}).items())
+            for key, value in sorted(values.items())]
+    return "; ".join([name, *rows])
 
 
 @dataclass(frozen=True)
@@ -59,20 +63,19 @@ def read_table(path: Path = TABLE_PATH) -> dict:
 
 def case_model(case: ResolvedCase) -> str | None:
     """The table's model name of a case, or None when the table cannot describe it: any effect but
-    rolling resistance or real-shape clumps of all ten templates (cohesion, ...), and contact properties
-    of the case's own (the table was measured on Table 8's), make a model the table has not measured."""
+    rolling resistance or real-shape clumps of all ten templates (cohesion, ...) makes a model the
+    table has not measured.  A case's own contact rows are part of the name (:func:`model_name`)."""
     effects = set(case.spec.effects)
-    if case.spec.contact:
-        return None
+    contact = case.spec.contact
     if not effects:
-        return model_name(0.0)
+        return model_name(0.0, contact=contact)
     if effects == {"rolling_resistance"}:
         params = case.spec.effect_parameters.get("rolling_resistance", {})
-        return model_name(float(params.get("coefficient", 0.1)))
+        return model_name(float(params.get("coefficient", 0.1)), contact=contact)
     if effects == {"real_shape"}:
         params = case.spec.effect_parameters.get("real_shape", {})
         if int(params.get("templates", 10)) == 10:
-            return model_name(0.0, real_shape.fill_size(float(params.get("spheres_per_stone", 20))))
+            return model_name(0.0, real_shape.fill_size(float(params.get("spheres_per_stone", 20))), contact)
     return None
 
 
@@ -105,8 +108,15 @@ def capacity(case: ResolvedCase, table: dict) -> Capacity | None:
         peak_stress_ratio_sd=_interpolated(sd, load.sigma3_kpa) if sd else None,
         asked_stress_ratio=load.sigma1_max_kpa / load.sigma3_kpa,
         cost_us_per_particle_step=entry["cost_us_per_particle_step"]["mean"],
-        measured_sigma3_kpa=tuple(sorted(by_sigma3)), cell=table.get("provenance", {}).get("cell", "?"),
+        measured_sigma3_kpa=tuple(sorted(by_sigma3)), cell=provenance(table, model).get("cell", "?"),
     )
+
+
+def provenance(table: dict, model: str) -> dict:
+    """Where a model's rows were measured: its own ``provenance`` (a campaign on another case, e.g.
+    the full-size ballast), else the table's."""
+    entry = table.get("models", {}).get(model, {})
+    return entry.get("provenance") or table.get("provenance", {})
 
 
 def estimated_steps(case: ResolvedCase) -> int:
@@ -161,9 +171,8 @@ def describe(case: ResolvedCase, table: dict) -> list[str]:
         lines.append("capacity: not measured on this checkout (benchmarks/bench_capacity.py writes "
                      "srmgen/data/capacity.json)")
     elif found is None:
-        own = [f"effects: {', '.join(case.spec.effects)}"] if case.spec.effects else []
-        own += [f"own contact rows: {', '.join(case.spec.contact)}"] if case.spec.contact else []
-        lines.append(f"capacity: not measured for this particle model ({'; '.join(own)}; docs/capacity.md)")
+        model = case_model(case) or f"effects: {', '.join(case.spec.effects)}"
+        lines.append(f"capacity: not measured for this particle model ({model}; docs/capacity.md)")
     else:
         lines.append(f"capacity: {found.model} carried sigma1/sigma3 {found.peak_stress_ratio:.2f} at sigma3 "
                      f"{found.sigma3_kpa:g} kPa (measured at {', '.join(f'{s:g}' for s in found.measured_sigma3_kpa)}"

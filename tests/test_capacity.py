@@ -93,3 +93,19 @@ def test_rolling_resistance_is_judged_by_its_own_row_and_other_effects_not_at_al
 def test_clump_models_are_named_by_the_fill_they_use(tmp_path, parameters, model):
     case = resolve(load_spec(smoke_case(tmp_path, 1.6, {"real_shape": parameters})))
     assert capacity.case_model(case) == model
+
+
+def test_a_campaign_keeps_the_models_it_does_not_measure_with_their_provenance():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("bench_capacity", REPO / "benchmarks" / "bench_capacity.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    ballast_row = {**TABLE["runs"][0], "model": "real_shape clumps n=5; stone_stone friction=0.8", "mu_r": 0.0,
+                   "clumps": 5, "sigma3_kpa": 10.0, "status": "complete"}
+    merged = bench.table([ballast_row], {"case": "decks/ballast_clean.toml", "cell": "cylinder"}, TABLE)
+    assert set(merged["models"]) == set(TABLE["models"]) | {ballast_row["model"]}
+    for name, entry in TABLE["models"].items():
+        assert merged["models"][name]["sigma3_kpa"] == entry["sigma3_kpa"]
+        assert capacity.provenance(merged, name) == capacity.provenance(TABLE, name)
+    assert capacity.provenance(merged, ballast_row["model"])["cell"] == "cylinder"
+    assert len(merged["runs"]) == len(TABLE["runs"]) + 1

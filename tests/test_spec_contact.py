@@ -70,11 +70,11 @@ def test_bad_rows_name_the_field_and_the_range(rows, field):
     assert info.value.field == field and info.value.allowed
 
 
-def test_the_capacity_table_does_not_judge_a_case_with_own_contacts():
+def test_own_contact_rows_make_a_model_of_their_own_in_the_capacity_table():
     case = resolve.resolve(case_with({"stone_stone": {"friction": 0.8}}))
-    assert capacity.case_model(case) is None
-    line = capacity.describe(case, capacity.read_table())[0]
-    assert "not measured" in line and "stone_stone" in line
+    assert capacity.case_model(case) == "spheres; stone_stone friction=0.8"
+    line = capacity.describe(case, {"models": {"spheres": {}}})[0]      # Table 8's spheres do not stand in
+    assert "not measured" in line and "stone_stone friction=0.8" in line
 
 
 def test_a_stones_only_curve_keeps_its_shape_at_its_own_rock_content():

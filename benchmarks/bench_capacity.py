@@ -2,7 +2,7 @@
 
 For every particle model (spheres; spheres with the ``rolling_resistance``
 effect at each ``--mu-r``; stones as ``real_shape`` clumps of each ``--clumps``
-spheres), every ``--sigma3-kpa`` and every ``--seeds`` the
+spheres, with the rolling resistance of each ``--clump-mu-r`` between them), every ``--sigma3-kpa`` and every ``--seeds`` the
 specimen of ``--case`` (default the smoke specimen, decks/smoke.toml: about 400 particles,
 50 x 100 mm, n0 0.40; its own contact rows, if any, name the model: docs/capacity.md)
 is compressed with ``[loading] kind = "monotonic"`` to ``--strain-percent``
@@ -62,26 +62,28 @@ FIGURES = ("peak_stress_ratio", "residual_stress_ratio", "peak_friction_angle_de
 
 def case_file(root: Path, mu_r: float, sigma3_kpa: float, seed: int, args, clumps: int | None = None) -> Path:
     """``args.case`` as a monotonic compression of one model (spheres with rolling resistance
-    ``mu_r``, or stones as clumps of ``clumps`` spheres), sigma3 and seed, at the chosen rate."""
+    ``mu_r``, or stones as clumps of ``clumps`` spheres with rolling resistance ``mu_r`` between them),
+    sigma3 and seed, at the chosen rate."""
     data = tomllib.loads(args.case.read_text())
     data.pop("cycles", None)
     data.pop("output", None)
     # case names are plain (no space, no '=')
-    model = f"clumps{clumps}" if clumps else "spheres" if mu_r == 0 else f"rr{mu_r:g}"
+    rolling = f"rr{mu_r:g}" if mu_r else ""
+    model = f"clumps{clumps}{rolling}" if clumps else rolling or "spheres"
     name = f"{model}_s3_{sigma3_kpa:g}_seed{seed}"
     data.update(name=name, seed=seed)
-    data["material"]["gradation"] = str(args.case.parent / data["material"]["gradation"])
+    data["material"]["gradation"] = str(args.case.resolve().parent / data["material"]["gradation"])
     data["specimen"]["cell"] = args.cell
     data["loading"] = {"kind": "monotonic", "confining_kpa": sigma3_kpa,
                        "axial_strain_percent": args.strain_percent, "strain_rate_per_s": PROBE_RATE_PER_S}
     # the model's effects replace the case's own (the ballast case's clumps, say)
     data["effects"], data["effect_parameters"] = [], {}
     if clumps:
-        data["effects"] = ["real_shape"]
-        data["effect_parameters"] = {"real_shape": {"spheres_per_stone": clumps}}
-    elif mu_r > 0:
-        data["effects"] = ["rolling_resistance"]
-        data["effect_parameters"] = {"rolling_resistance": {"coefficient": mu_r}}
+        data["effects"].append("real_shape")
+        data["effect_parameters"]["real_shape"] = {"spheres_per_stone": clumps}
+    if mu_r > 0:
+        data["effects"].append("rolling_resistance")
+        data["effect_parameters"]["rolling_resistance"] = {"coefficient": mu_r}
     path = root / f"{name}.toml"
     path.write_text(tomli_w.dumps(data))
     # the rate that gives the target inertial number (proportional to the rate) for these particles
@@ -183,6 +185,8 @@ def main(argv=None) -> int:
     parser.add_argument("--sigma3-kpa", type=float, nargs="+", default=[10.0, 50.0, 200.0])
     parser.add_argument("--mu-r", type=float, nargs="*", default=[0.0, 0.05, 0.1, 0.2, 0.4],
                         help="the sphere models (0: plain spheres); none with --clumps alone")
+    parser.add_argument("--clump-mu-r", type=float, nargs="+", default=[0.0],
+                        help="the rolling resistance between the clumps of --clumps (0: none)")
     parser.add_argument("--clumps", type=int, nargs="*", default=[], choices=[5, 10, 20],
                         help="also the real-shape clump models with this many spheres per stone")
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
@@ -209,7 +213,8 @@ def main(argv=None) -> int:
     # seeds outermost: a cut-short campaign has every model and sigma3 at least once
     for seed in args.seeds:
         for sigma3 in args.sigma3_kpa:
-            for mu_r, clumps in [(m, None) for m in args.mu_r] + [(0.0, k) for k in args.clumps]:
+            for mu_r, clumps in ([(m, None) for m in args.mu_r]
+                                 + [(m, k) for k in args.clumps for m in args.clump_mu_r]):
                 case = case_file(args.out, mu_r, sigma3, seed, args, clumps)
                 row = measure(case, args.out / case.stem, args.np)
                 row.update(model=capacity.model_name(mu_r, clumps, load_spec(case).contact), mu_r=mu_r, clumps=clumps,

@@ -28,11 +28,13 @@ TABLE_PATH = Path(__file__).resolve().parent / "data" / "capacity.json"
 
 def model_name(mu_r: float, spheres_per_stone: int | None = None, contact: dict | None = None) -> str:
     """The table's name of a particle model: spheres with rolling resistance ``mu_r`` (0: plain
-    spheres), or with ``spheres_per_stone`` the stones as real-shape clumps of that many spheres;
+    spheres), or with ``spheres_per_stone`` the stones as real-shape clumps of that many spheres
+    (with rolling resistance ``mu_r`` between them when it is not 0);
     a case's own contact rows (``CaseSpec.contact``) follow after a semicolon, e.g.
     ``"real_shape clumps n=5; stone_stone friction=0.8"`` (Table 8's rows have no suffix)."""
-    name = (f"real_shape clumps n={spheres_per_stone}" if spheres_per_stone is not None else
-            "spheres" if mu_r == 0 else f"rolling_resistance mu_r={mu_r:g}")
+    rolling = f"rolling_resistance mu_r={mu_r:g}"
+    name = ((f"real_shape clumps n={spheres_per_stone}" + (f" + {rolling}" if mu_r else ""))
+            if spheres_per_stone is not None else "spheres" if mu_r == 0 else rolling)
     rows = [f"{row} {key}={value:g}" for row, values in sorted((contact or {}).items())
             for key, value in sorted(values.items())]
     return "; ".join([name, *rows])
@@ -63,20 +65,20 @@ def read_table(path: Path = TABLE_PATH) -> dict:
 
 def case_model(case: ResolvedCase) -> str | None:
     """The table's model name of a case, or None when the table cannot describe it: any effect but
-    rolling resistance or real-shape clumps of all ten templates (cohesion, ...) makes a model the
+    rolling resistance and real-shape clumps of all ten templates (cohesion, ...) makes a model the
     table has not measured.  A case's own contact rows are part of the name (:func:`model_name`)."""
     effects = set(case.spec.effects)
     contact = case.spec.contact
-    if not effects:
-        return model_name(0.0, contact=contact)
-    if effects == {"rolling_resistance"}:
-        params = case.spec.effect_parameters.get("rolling_resistance", {})
-        return model_name(float(params.get("coefficient", 0.1)), contact=contact)
-    if effects == {"real_shape"}:
-        params = case.spec.effect_parameters.get("real_shape", {})
-        if int(params.get("templates", 10)) == 10:
-            return model_name(0.0, real_shape.fill_size(float(params.get("spheres_per_stone", 20))), contact)
-    return None
+    if not effects <= {"rolling_resistance", "real_shape"}:
+        return None
+    mu_r = (float(case.spec.effect_parameters.get("rolling_resistance", {}).get("coefficient", 0.1))
+            if "rolling_resistance" in effects else 0.0)
+    if "real_shape" not in effects:
+        return model_name(mu_r, contact=contact)
+    params = case.spec.effect_parameters.get("real_shape", {})
+    if int(params.get("templates", 10)) != 10:
+        return None
+    return model_name(mu_r, real_shape.fill_size(float(params.get("spheres_per_stone", 20))), contact)
 
 
 def _interpolated(points: dict[float, float], sigma3_kpa: float) -> float:

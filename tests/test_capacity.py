@@ -95,6 +95,15 @@ def test_clump_models_are_named_by_the_fill_they_use(tmp_path, parameters, model
     assert capacity.case_model(case) == model
 
 
+def test_clumps_with_rolling_resistance_are_a_model_of_their_own(tmp_path):
+    both = {"real_shape": {"spheres_per_stone": 5}, "rolling_resistance": {"coefficient": 0.4}}
+    case = resolve(load_spec(smoke_case(tmp_path, 1.6, both)))
+    assert capacity.case_model(case) == "real_shape clumps n=5 + rolling_resistance mu_r=0.4"
+    assert capacity.capacity(case, TABLE) is None         # neither the clumps' nor the spheres' row stands in
+    cohesive = resolve(load_spec(smoke_case(tmp_path, 1.6, {**both, "cohesion": {}})))
+    assert capacity.case_model(cohesive) is None
+
+
 def test_a_campaign_keeps_the_models_it_does_not_measure_with_their_provenance():
     import importlib.util
     spec = importlib.util.spec_from_file_location("bench_capacity", REPO / "benchmarks" / "bench_capacity.py")

@@ -141,6 +141,15 @@ def trust_block(concerns: list) -> str:
             f"<ul>{items}</ul></div>")
 
 
+def _modelled_as(atom_type: dict) -> str:
+    """What the deck makes of a class (the manifest's atom type): spheres, or rigid clumps and how many
+    spheres a clump has on average (older manifests do not say)."""
+    if atom_type.get("kind") != "multisphere":
+        return "spheres"
+    n = atom_type.get("spheres_per_particle")
+    return "clumps" + ("" if n is None else f" of {n:.3g} spheres")
+
+
 def _table(rows) -> str:
     """Two-column key/value table from ``(label, value)`` pairs; values are escaped."""
     body = "".join(f'<tr><th class="text">{label}</th><td class="text">{html.escape(str(value))}</td></tr>'
@@ -165,10 +174,13 @@ def case_section(run: RunFolder) -> str:
     design = run.manifest.get("design", {})
     classes = design.get("classes", [])
     if classes:
-        head = "".join(f"<th>{h}</th>" for h in ("atom type", "kind", "phase", "diameter (mm)", "count",
-                                                 "mass (%)"))
+        head = "".join(f"<th>{h}</th>" for h in ("atom type", "kind", "modelled as", "phase", "diameter (mm)",
+                                                 "count", "mass (%)"))
+        modelled = [_modelled_as(t) for t in run.manifest.get("atom_types", [])]
+        modelled += ["?"] * (len(classes) - len(modelled))
         body = "".join(
             f"<tr><td>{k}</td><td class=\"text\">{html.escape(str(c.get('kind')))}</td>"
+            f"<td class=\"text\">{modelled[k - 1]}</td>"
             f"<td class=\"text\">{html.escape(str(c.get('phase')))}</td><td>{_number(c.get('diameter_mm'), '{:.3g}')}"
             f"</td><td>{c.get('count')}</td><td>{_number(c.get('mass_percent'), '{:.1f}')}</td></tr>"
             for k, c in enumerate(classes, start=1))

@@ -26,14 +26,17 @@ from .resolve import ResolvedCase
 TABLE_PATH = Path(__file__).resolve().parent / "data" / "capacity.json"
 
 
-def model_name(mu_r: float, spheres_per_stone: int | None = None, contact: dict | None = None) -> str:
+def model_name(mu_r: float, spheres_per_stone: int | None = None, contact: dict | None = None,
+               lumpy_soil: bool = False) -> str:
     """The table's name of a particle model: spheres with rolling resistance ``mu_r`` (0: plain
     spheres), or with ``spheres_per_stone`` the stones as real-shape clumps of that many spheres
-    (with rolling resistance ``mu_r`` between them when it is not 0);
+    (with rolling resistance ``mu_r`` between them when it is not 0; ``lumpy_soil``: the lumpy soil
+    as clumps too);
     a case's own contact rows (``CaseSpec.contact``) follow after a semicolon, e.g.
     ``"real_shape clumps n=5; stone_stone friction=0.8"`` (Table 8's rows have no suffix)."""
     rolling = f"rolling_resistance mu_r={mu_r:g}"
-    name = ((f"real_shape clumps n={spheres_per_stone}" + (f" + {rolling}" if mu_r else ""))
+    name = ((f"real_shape clumps n={spheres_per_stone}" + (" + lumpy soil clumps" if lumpy_soil else "")
+             + (f" + {rolling}" if mu_r else ""))
             if spheres_per_stone is not None else "spheres" if mu_r == 0 else rolling)
     rows = [f"{row} {key}={value:g}" for row, values in sorted((contact or {}).items())
             for key, value in sorted(values.items())]
@@ -78,7 +81,8 @@ def case_model(case: ResolvedCase) -> str | None:
     params = case.spec.effect_parameters.get("real_shape", {})
     if int(params.get("templates", 10)) != 10:
         return None
-    return model_name(mu_r, real_shape.fill_size(float(params.get("spheres_per_stone", 20))), contact)
+    return model_name(mu_r, real_shape.fill_size(float(params.get("spheres_per_stone", 20))), contact,
+                      float(params.get("lumpy_soil", 0)) >= 0.5)
 
 
 def _interpolated(points: dict[float, float], sigma3_kpa: float) -> float:

@@ -37,6 +37,9 @@ class ParticleClass:
     mass_fractions: tuple[float, ...] | None = None
     params: Mapping[str, object] = field(default_factory=dict)
     extra_atom_types: tuple[int, ...] = ()   # further types of this class (e.g. per clump template)
+    # the study's shape of the class: "stone" (> 5 mm), "lumpy" (2.5-5 mm soil) or "sphere"; a label
+    # (not in the repr: preparation keys of the decks made before it stay as they were)
+    shape: str = field(default="sphere", repr=False)
 
     @property
     def atom_types(self) -> tuple[int, ...]:
@@ -47,6 +50,8 @@ class ParticleClass:
             raise ValueError(f"particle class name {self.name!r} must be an identifier")
         if self.phase not in ("stone", "soil"):
             raise ValueError(f"phase must be 'stone' or 'soil', got {self.phase!r}")
+        if self.shape not in ("stone", "lumpy", "sphere"):
+            raise ValueError(f"shape must be 'stone', 'lumpy' or 'sphere', got {self.shape!r}")
         if self.count < 1:
             raise ValueError(f"class {self.name}: count must be >= 1")
         if not self.radii_m or min(self.radii_m) <= 0:

@@ -17,6 +17,7 @@ import tomli_w
 
 from . import __version__, deck, liggghts, runfolder, specimen
 from .inputfiles import read_text
+from .particlekinds import PARTICLE_KINDS
 from .resolve import ResolvedCase, resolve
 from .spec import CaseSpec, load_spec, to_input_dict
 
@@ -58,7 +59,8 @@ def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Pa
         **({"inertia": asdict(case.inertia)} if case.inertia else {}),
         # solid volume per sphere volume of each atom type (clump spheres overlap)
         "atom_types": [{"atom_type": pc.atom_type, "phase": pc.phase, "kind": pc.kind,
-                        "volume_factor": float(pc.params.get("overlap_factor", 1.0))}
+                        "volume_factor": float(pc.params.get("overlap_factor", 1.0)),
+                        "spheres_per_particle": float(PARTICLE_KINDS[pc.kind].spheres_per_particle(pc))}
                        for pc in case.inputs.particle_classes],
         "design": {"classes": [asdict(c) for c in case.design.classes],
                    "rock_content_percent": case.design.rock_content_percent,

@@ -263,6 +263,10 @@ def stone_overlap_factors(n: int, pattern: str = STONE_GLOB, overlapping: bool =
     return tuple(overlap_factor(c) for c in stone_clumps(n, pattern, overlapping)[1])
 
 
+#: The committed lumpy-soil clumps (2, 3 and 4 spheres, :func:`srmgen.lumpysoil.lumpy_soil_clumps`).
+LUMP_GLOB = "lump_*.txt"
+
+
 def with_stone_clumps(inputs, n: int, pattern: str = STONE_GLOB, overlapping: bool = True,
                       size_factors=None, extra_params=None, integrator_on_last: bool = False):
     """Every stone class as multisphere clumps of the first ``n`` templates matching ``pattern``.
@@ -273,16 +277,34 @@ def with_stone_clumps(inputs, n: int, pattern: str = STONE_GLOB, overlapping: bo
     or with the last when ``integrator_on_last`` (after every class's own
     fixes).
     """
+    return _with_clumps(inputs, lambda pc: pc.phase == "stone", n, pattern, overlapping, size_factors,
+                        extra_params, integrator_on_last)
+
+
+def with_lumpy_clumps(inputs):
+    """Every lumpy-soil class (the study's 2.5-5 mm soil, ``ParticleClass.shape == "lumpy"``) as
+    clumps of the three committed lumps of 2, 3 and 4 spheres in equal numbers, after any clump
+    classes already there (one fix multisphere for all)."""
+    return _with_clumps(inputs, lambda pc: pc.shape == "lumpy" and pc.kind == "sphere", 3, LUMP_GLOB)
+
+
+def _with_clumps(inputs, selected, n: int, pattern: str, overlapping: bool = True, size_factors=None,
+                 extra_params=None, integrator_on_last: bool = False):
+    """The classes ``selected(pc)`` picks as clumps of the first ``n`` templates matching ``pattern``,
+    their multisphere types after those of the clump classes already there; the fix multisphere
+    goes with the first (``integrator_on_last``: the last) of them unless a class declares it."""
     names, clumps = stone_clumps(n, pattern, overlapping)
     files = [f"templates/{name}" for name in names]
     factors = list(size_factors or [1.0] * len(clumps))
-    stones = [k for k, pc in enumerate(inputs.particle_classes) if pc.phase == "stone"]
-    if not stones:
+    chosen = [k for k, pc in enumerate(inputs.particle_classes) if selected(pc)]
+    if not chosen:
         return inputs
-    owner = stones[-1] if integrator_on_last else stones[0]
-    classes, ms_type = [], 1
+    earlier = [pc for pc in inputs.particle_classes if pc.kind == "multisphere"]
+    owner = None if any(pc.params["define_integrator"] for pc in earlier) else \
+        chosen[-1] if integrator_on_last else chosen[0]
+    classes, ms_type = [], 1 + sum(len(pc.params["templates"]) for pc in earlier)
     for k, pc in enumerate(inputs.particle_classes):
-        if pc.phase != "stone":
+        if k not in chosen:
             classes.append(pc)
             continue
         diameter_m = 2.0 * max(pc.radii_m)

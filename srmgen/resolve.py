@@ -38,7 +38,7 @@ def particle_classes(design: specimen.SpecimenDesign, density_kg_m3: float) -> t
     return tuple(
         ParticleClass(name=f"{c.phase}{i + 1}", kind="sphere", atom_type=i + 1,
                            radii_m=(c.diameter_mm / 2e3,), density_kg_m3=density_kg_m3, phase=c.phase,
-                           count=c.count, number_fractions=(1.0,))
+                           count=c.count, number_fractions=(1.0,), shape=c.kind)
         for i, c in enumerate(design.classes)
     )
 

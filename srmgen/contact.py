@@ -31,6 +31,9 @@ class PairProperties:
     e_mpa: float
     k_ratio: float
     friction: float
+    # the fraction of critical damping of the row's dashpots; None: the case's (srmgen.resolve.DAMPING_RATIO).
+    # A wall row's damping bounds the stress servos' speed (srmgen.deckplan.auto_servo_gains)
+    damping_ratio: float | None = None
 
 
 TABLE8: dict[tuple[str, str], PairProperties] = {
@@ -49,7 +52,8 @@ def with_rows(rows: dict, table: dict[tuple[str, str], PairProperties] = TABLE8
     Parameters
     ----------
     rows : dict
-        ``{"<phase>_<phase>": {"e_mpa" | "k_ratio" | "friction": value}}``, checked by the spec;
+        ``{"<phase>_<phase>": {"e_mpa" | "k_ratio" | "friction" | "damping_ratio": value}}``, checked by
+        the spec;
         the keys a row leaves out keep ``table``'s values.
     table : dict, optional
         The table to start from (Table 8).
@@ -151,6 +155,8 @@ def contact_law(kind_1: AtomType, kind_2: AtomType, damping_ratio: float = 0.3,
     require_range("damping_ratio", damping_ratio, 0, 1)
     key = pair_key(kind_1.phase, kind_2.phase)
     props = table[key]
+    if props.damping_ratio is not None:
+        damping_ratio = props.damping_ratio
     balls = [k for k in (kind_1, kind_2) if k.phase != "wall"]
     for ball in balls:
         # a mass from a density <= 0 makes the damping sqrt(kn / m) undefined

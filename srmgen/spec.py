@@ -164,7 +164,8 @@ TOP_KEYS = {"name", "seed", "cycles", "effects", "material", "loading", "specime
 #: (:func:`srmgen.contact.with_rows` puts them into the table).
 CONTACT_ROWS = ("soil_soil", "soil_stone", "stone_stone", "soil_wall", "stone_wall")
 #: Each row's keys and their allowed ranges: (low, high, low end open).
-CONTACT_FIELDS = {"e_mpa": (0.0, 1e6, True), "k_ratio": (0.0, 100.0, True), "friction": (0.0, 10.0, False)}
+CONTACT_FIELDS = {"e_mpa": (0.0, 1e6, True), "k_ratio": (0.0, 100.0, True), "friction": (0.0, 10.0, False),
+                  "damping_ratio": (0.0, 1.0, True)}
 MATERIAL_KEYS = {"gradation", "rock_content_percent", "n0", "density_kg_m3", "max_size_mm"}
 LOADING_KEYS = {"mode", "frequency_hz", "sigma1_kpa", "sigma3_kpa", "confining_kpa", "axial_amplitude_kpa",
                 "sigma1_min_kpa", "kind", "axial_strain_percent", "strain_rate_per_s"}

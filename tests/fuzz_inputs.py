@@ -119,6 +119,7 @@ CASE_NUMBERS = (
     ("contact.stone_stone.friction", 0, 10, False, False, False),
     ("contact.soil_wall.e_mpa", 0, 1e6, True, False, False),
     ("contact.soil_stone.k_ratio", 0, 100, True, False, False),
+    ("contact.stone_wall.damping_ratio", 0, 1, True, False, False),
 )
 
 

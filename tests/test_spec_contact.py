@@ -43,6 +43,22 @@ def test_a_row_of_the_case_replaces_only_the_keys_it_sets():
     assert pair_of(own, "stone", "wall")[0] == pair_of(plain, "stone", "wall")[0]
 
 
+def test_a_wall_row_damping_ratio_scales_the_wall_dashpots_and_so_the_servo_speed():
+    from srmgen import deckplan
+    plain = resolve.resolve(spec.parse_spec(copy.deepcopy(BASE), DECKS))
+    light = resolve.resolve(case_with({"stone_wall": {"damping_ratio": 0.05}, "soil_wall": {"damping_ratio": 0.05}}))
+    wall, _ = pair_of(light, "stone", "wall")
+    before, _ = pair_of(plain, "stone", "wall")
+    # gamma = 2 zeta sqrt(kn / m): the same spring, a sixth of the default zeta (0.3)
+    assert wall.kn_n_per_m == before.kn_n_per_m
+    assert math.isclose(wall.gamman, before.gamman * 0.05 / resolve.DAMPING_RATIO, rel_tol=1e-12)
+    assert pair_of(light, "stone", "stone")[0] == pair_of(plain, "stone", "stone")[0]
+    # the servo's speed limit is sigma / (damping per area): six times the speed
+    fast, slow = (deckplan.auto_servo_gains(c.inputs, c.inputs.wall_atom_type, c.inputs.sigma3_pa)
+                  for c in (light, plain))
+    assert math.isclose(fast.vel_max_m_s, slow.vel_max_m_s * resolve.DAMPING_RATIO / 0.05, rel_tol=1e-9)
+
+
 def test_own_rows_round_trip_and_a_table8_case_writes_none():
     case = case_with({"stone_wall": {"friction": 0.5}, "soil_soil": {"k_ratio": 2.0}})
     data = spec.to_input_dict(case)

@@ -203,6 +203,11 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
         history = runfolder.read_history(folder / runfolder.HISTORY_FILE)
         summary.update(loading_errors(history, load.sigma3_kpa * 1e3, load.sigma1_min_kpa * 1e3,
                                       load.sigma1_max_kpa * 1e3, load.frequency_hz, monotonic=load.monotonic))
+        vel_max = manifest.get("axial_servo", {}).get("vel_max_m_s")
+        first_bad = summary.get("first_cycle_not_carried")
+        if vel_max and first_bad is not None:
+            summary.update(axial_servo_vel_max_m_s=vel_max, platen_at_speed_limit=platen_at_speed_limit(
+                history, range(first_bad, int(history["cycle"].max()) + 1), vel_max))
         if not np.isfinite(history.select_dtypes("number").to_numpy()).all():
             nan_lines = nan_lines + ["history.txt holds NaN or inf"]
     summary["failure"] = _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted,
@@ -210,6 +215,30 @@ def assess_run(folder: Path, cycles: int, returncode: int | None, errors: list[s
     if not summary["failure"]:
         summary["status"] = "complete"
     return summary
+
+
+#: Cycles not carried whose platen ran at its speed limit this share of the time, back and forth (net
+#: travel under half the total), were limited by the servo, not by a failing specimen.
+SPEED_LIMITED_FRACTION = 0.2
+
+
+def platen_at_speed_limit(history, cycles, vel_max_m_s: float) -> float:
+    """Mean over ``cycles`` of the share of a cycle's history intervals in which the top platen moved
+    at its servo's speed limit (within 2 %), counted only in cycles where it moved back and forth (net
+    travel under half the total): a platen chasing a collapsing specimen runs at the limit too, but
+    one way."""
+    shares = []
+    for cycle in cycles:
+        rows = history[history["cycle"] == cycle]
+        z, t = rows["z_top_m"].to_numpy(), rows["time_s"].to_numpy()
+        dz = np.diff(z)
+        travel = float(np.abs(dz).sum())
+        if len(z) < 3 or travel == 0.0 or abs(z[-1] - z[0]) >= 0.5 * travel:
+            shares.append(0.0)
+            continue
+        speed = np.abs(dz) / np.maximum(np.diff(t), 1e-300)
+        shares.append(float(np.mean(speed >= 0.98 * vel_max_m_s)))
+    return float(np.mean(shares)) if shares else 0.0
 
 
 def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted, monotonic=False) -> str:
@@ -228,6 +257,13 @@ def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted,
     if facts["cycles_done"] < cycles:
         return f"stopped after cycle {facts['cycles_done']} of {cycles}"
     first_bad = summary.get("first_cycle_not_carried")
+    limited = summary.get("platen_at_speed_limit")
+    if first_bad is not None and limited is not None and limited >= SPEED_LIMITED_FRACTION:
+        return (f"the platen could not follow its target from cycle {first_bad}: it ran at its servo's speed "
+                f"limit ({summary['axial_servo_vel_max_m_s']:.3g} m/s) in {100 * limited:.0f} % of the time from "
+                f"there, back and forth; peak sigma1/sigma3 reached {summary['peak_stress_ratio']:.2f} of "
+                f"{summary['target_stress_ratio']:.2f} (the servo, not the specimen: a wall row's damping_ratio "
+                f"bounds its speed, docs/deck.md)")
     if first_bad is not None:
         return (f"specimen failed: the axial stress could not follow its target from cycle {first_bad}; peak "
                 f"sigma1/sigma3 reached {summary['peak_stress_ratio']:.2f} of {summary['target_stress_ratio']:.2f}")

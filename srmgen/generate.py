@@ -15,7 +15,7 @@ from pathlib import Path
 
 import tomli_w
 
-from . import __version__, deck, liggghts, runfolder, specimen
+from . import __version__, deck, deckplan, liggghts, runfolder, specimen
 from .inputfiles import read_text
 from .particlekinds import PARTICLE_KINDS
 from .resolve import ResolvedCase, resolve
@@ -55,6 +55,8 @@ def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Pa
         "particles": case.design.particles,
         "coarse_graining": case.design.coarse_graining,
         "timestep": asdict(case.timestep),
+        # the platen's speed limit (the cylinder's; the periodic cell's platen is its own plan's)
+        **({"axial_servo": asdict(deckplan.plan(case.inputs).axial_servo)} if case.spec.cell == "cylinder" else {}),
         "preparation_key": deck.preparation_key(case.inputs),
         **({"inertia": asdict(case.inertia)} if case.inertia else {}),
         # solid volume per sphere volume of each atom type (clump spheres overlap)

@@ -1,13 +1,10 @@
 """Lumpy soil as the study builds it (the real_shape effect's ``lumpy_soil = 1``): the 2.5-5 mm soil
 classes as rigid clumps of 2, 3 and 4 overlapping spheres (srmgen.lumpysoil), beside the stone
-clumps, one fix multisphere for all; the report says which classes are clumps."""
+clumps, one fix multisphere for all. The real run (rigid, on target, the report saying what each
+class is modelled as) is tests/test_shape_cell.py."""
 from __future__ import annotations
 
-import json
 import tomllib
-
-import pytest
-import tomli_w
 
 from srmgen import capacity, deck, multisphere, resolve, spec
 from support import DECKS
@@ -51,27 +48,3 @@ def test_lumpy_classes_become_clumps_after_the_stones():
 def test_without_lumpy_soil_the_deck_is_unchanged():
     assert deck.deck_text(resolved(0).inputs) == deck.deck_text(resolved(None).inputs)
     assert all(pc.kind == "sphere" for pc in resolved(0).inputs.particle_classes if pc.phase == "soil")
-
-
-@pytest.mark.liggghts
-def test_lumpy_soil_runs_and_the_report_says_which_classes_are_clumps(tmp_path):
-    from post.report import write_report
-    from post.rundir import write_metrics
-    from srmgen.run import run
-    data = smoke_with_shapes(1)
-    data.update(name="smoke_lumpy", cycles=1)
-    path = tmp_path / "case.toml"
-    path.write_text(tomli_w.dumps(data))
-    folder = run(path, np=1, out=tmp_path / "run", show_progress=False, timeout_s=900)
-    summary = json.loads((folder / "summary.json").read_text())
-    assert summary["status"] == "complete", summary["failure"]
-    assert abs(summary["achieved_porosity"] - data["material"]["n0"]) <= 0.02
-    case = resolved(1)
-    counts = [(c.count, c.kind) for c in case.design.classes]
-    per_stone = 5
-    fewest = sum(n * (per_stone if k == "stone" else 2 if k == "lumpy" else 1) for n, k in counts)
-    most = sum(n * (per_stone if k == "stone" else 4 if k == "lumpy" else 1) for n, k in counts)
-    assert fewest <= summary["particles"] <= most           # the spheres LIGGGHTS made (atoms)
-    write_metrics(folder)
-    page = write_report(folder).read_text()
-    assert "clumps of 3 spheres" in page and "clumps of 5 spheres" in page and "<td class=\"text\">spheres</td>" in page

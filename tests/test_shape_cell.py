@@ -1,4 +1,5 @@
-"""Stones as multisphere clumps in the triaxial cell, on two ranks (the real_shape effect)."""
+"""Stones as multisphere clumps in the triaxial cell, on two ranks (the real_shape effect), with the
+lumpy soil as clumps of 2-4 spheres too (``lumpy_soil = 1``; tests/test_lumpy_soil.py)."""
 import json
 import tomllib
 
@@ -7,6 +8,8 @@ import pytest
 import tomli_w
 
 from post.readers import last_snapshot
+from post.report import write_report
+from post.rundir import write_metrics
 from srmgen.run import run
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
@@ -14,7 +17,8 @@ pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binar
 
 def test_stone_bearing_smoke_case_runs_rigid_and_on_target(repo, tmp_path):
     case = tomllib.loads((repo / "decks" / "smoke.toml").read_text())
-    case.update(name="smoke_shape", cycles=1, effects=["real_shape"])
+    case.update(name="smoke_shape", cycles=1, effects=["real_shape"],
+                effect_parameters={"real_shape": {"lumpy_soil": 1}})
     case["material"]["gradation"] = str(repo / "decks" / "gradation_jinan.toml")
     path = tmp_path / "smoke_shape.toml"
     path.write_text(tomli_w.dumps(case))
@@ -24,8 +28,10 @@ def test_stone_bearing_smoke_case_runs_rigid_and_on_target(repo, tmp_path):
     assert abs(summary["achieved_porosity"] - case["material"]["n0"]) <= 0.02
     assert abs(summary["achieved_rock_content"] - case["material"]["rock_content_percent"]) <= 2.0
     manifest = json.loads((folder / "manifest.json").read_text())
-    stone_types = [t["atom_type"] for t in manifest["atom_types"] if t["kind"] == "multisphere"]
+    stone_types = [t["atom_type"] for t in manifest["atom_types"] if t["kind"] == "multisphere" and t["phase"] == "stone"]
     assert stone_types, "no clump class in the deck"
+    lumpy = [k for k, c in enumerate(manifest["design"]["classes"]) if c["kind"] == "lumpy"]
+    assert lumpy and all(manifest["atom_types"][k]["kind"] == "multisphere" for k in lumpy)
     # every clump rigid: its 20 spheres (inserted with consecutive ids) keep their distances
     before, after = (last_snapshot(folder / "dumps" / f"particles_c{k}.txt").data for k in (0, 1))
     spheres = before[before["type"].isin(stone_types)].sort_values("id")
@@ -44,3 +50,11 @@ def test_stone_bearing_smoke_case_runs_rigid_and_on_target(repo, tmp_path):
     assert resolution_m < 0.01 * spheres["radius"].min()
     # and the bodies did move: the check is not on a frozen packing
     assert np.abs(xyz1 - xyz0).max() > 1e-6
+    # each lumpy-soil clump is 2, 3 or 4 spheres: its class's atoms lie between those bounds
+    for k in lumpy:
+        atoms = int((before["type"] == manifest["atom_types"][k]["atom_type"]).sum())
+        count = manifest["design"]["classes"][k]["count"]
+        assert 2 * count <= atoms <= 4 * count
+    write_metrics(folder)
+    page = write_report(folder).read_text()
+    assert "clumps of 20 spheres" in page and "clumps of 3 spheres" in page     # what each class is modelled as

@@ -11,7 +11,9 @@ strain rate is the one that puts the compression at the inertial number
 ``--inertial-number`` (half the quasi-static limit by default), capped at
 ``--max-rate``.  Each run is post-processed (post.strength) and the capacity
 table is rewritten after every run, so an interrupted campaign keeps what it
-measured.  The models of the existing table that this campaign does not measure are kept, with
+measured.  A run enters the table when it is complete, or when it failed only because sigma3
+drifted past 5 % after its peak (``peak_valid``; counted per cell as
+``runs_sigma3_lost_after_peak``: its peak is sound, its residual carries that error).  The models of the existing table that this campaign does not measure are kept, with
 their own provenance (so a campaign on the ballast case adds its rows beside the smoke case's):
 
     {"provenance": {...commit, date, cell, case, seeds, strain...},
@@ -50,6 +52,7 @@ sys.path.insert(0, str(ROOT))
 from post import strength  # noqa: E402
 from post.rundir import write_metrics  # noqa: E402
 from srmgen import capacity, runfolder  # noqa: E402
+from srmgen.assess import TOLERANCE  # noqa: E402
 from srmgen.resolve import inertial_number, resolve  # noqa: E402
 from srmgen.run import run  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
@@ -101,7 +104,8 @@ def measure(case: Path, folder: Path, np: int) -> dict:
         write_metrics(folder)
     summary = runfolder.read_json(folder / runfolder.SUMMARY_FILE)
     # from the history, not the folder's metrics.json: a reused folder gets today's post.strength
-    figures = strength.from_history(runfolder.read_history(folder / runfolder.HISTORY_FILE)).to_dict()
+    history = runfolder.read_history(folder / runfolder.HISTORY_FILE)
+    figures = strength.from_history(history).to_dict()
     spec = runfolder.read_spec(folder)
     created = runfolder.read_json(folder / runfolder.MANIFEST_FILE)["created"]
     return {"folder": folder.name, "created": created, "status": summary["status"],
@@ -109,7 +113,26 @@ def measure(case: Path, folder: Path, np: int) -> dict:
             "seed": spec.seed, "strain_rate_per_s": spec.loading.strain_rate_per_s,
             "particles": summary["particles"], "wall_time_s": summary["wall_time_s"],
             "loop_time_s": summary["loop_time_s"], "particle_steps_per_s": summary["particle_steps_per_s"],
-            "sigma3_error_max": summary["sigma3_error_max"], **figures}
+            "sigma3_error_max": summary["sigma3_error_max"],
+            "sigma3_error_to_peak": sigma3_error_to_peak(history, figures["axial_strain_at_peak"]), **figures}
+
+
+def sigma3_error_to_peak(history, strain_at_peak: float) -> float:
+    """Largest |sigma_lateral / sigma3 - 1| of the compression up to its peak (axial strain as
+    post.strength takes it, from the history's first height)."""
+    loading = history[history["cycle"] >= 1]
+    strain = (history["height_m"].iloc[0] - loading["height_m"]) / history["height_m"].iloc[0]
+    upto = loading[strain <= strain_at_peak]
+    return float((upto["sig_lateral_pa"] / upto["sig3_target_pa"] - 1.0).abs().max())
+
+
+def peak_valid(row: dict) -> bool:
+    """A run whose peak the table takes: complete, or failed only because sigma3 drifted past the
+    tolerance after the peak (the dense ballast clumps dilate 25 % after it: the PI panels held 1 % to
+    the peak, 5.7 % at worst beyond it); its residual figures then carry that error."""
+    held_to_peak = (row["failure"].startswith("servo did not hold its target: sigma3_error_max")
+                    and row.get("sigma3_error_to_peak", 1.0) <= TOLERANCE)
+    return row["status"] == "complete" or held_to_peak
 
 
 def spread(values: list[float]) -> dict:
@@ -122,7 +145,7 @@ def table(rows: list[dict], provenance: dict, earlier: dict | None = None) -> di
     ``earlier`` table that these rows do not measure."""
     models: dict = {}
     for row in rows:
-        if row["status"] != "complete":
+        if not peak_valid(row):
             continue
         entry = models.setdefault(row["model"], {"mu_r": row["mu_r"], "spheres_per_stone": row.get("clumps"),
                                                  "provenance": provenance, "sigma3_kpa": {}, "_cost": []})
@@ -134,6 +157,7 @@ def table(rows: list[dict], provenance: dict, earlier: dict | None = None) -> di
         # a peak at the test's end is a lower bound; a residual off constant volume is no critical state
         cell["runs_with_a_peak"] += row["peak_reached"]
         cell["runs_at_critical_state"] += row["critical_state_reached"]
+        cell["runs_sigma3_lost_after_peak"] = cell.get("runs_sigma3_lost_after_peak", 0) + (row["status"] != "complete")
     for entry in models.values():
         costs = entry.pop("_cost")
         entry["cost_us_per_particle_step"] = spread(costs)

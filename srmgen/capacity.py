@@ -180,9 +180,11 @@ def describe(case: ResolvedCase, table: dict) -> list[str]:
         model = case_model(case) or f"effects: {', '.join(case.spec.effects)}"
         lines.append(f"capacity: not measured for this particle model ({model}; docs/capacity.md)")
     else:
-        lines.append(f"capacity: {found.model} carried sigma1/sigma3 {found.peak_stress_ratio:.2f} at sigma3 "
+        spread = (" (one seed: its spread not measured)" if found.peak_stress_ratio_sd is None else
+                  f" +- {found.peak_stress_ratio_sd:.2f} (sd over seeds)")
+        lines.append(f"capacity: {found.model} carried sigma1/sigma3 {found.peak_stress_ratio:.2f}{spread} at sigma3 "
                      f"{found.sigma3_kpa:g} kPa (measured at {', '.join(f'{s:g}' for s in found.measured_sigma3_kpa)}"
-                     f" kPa, {found.cell} cell); this case asks {found.asked_stress_ratio:.2f}")
+                     f" kPa, {found.cell} cell); this case asks {found.asked_stress_ratio:.2f}" + _margin(found))
     steps = estimated_steps(case)
     cost = found.cost_us_per_particle_step if found else _any_cost(table)
     hours = "" if cost is None else (f" at {cost:.3g} us per particle-step (measured) = "
@@ -196,6 +198,14 @@ def describe(case: ResolvedCase, table: dict) -> list[str]:
     if case.inertia is not None:
         lines.append(densityscale.describe(case.inertia))
     return lines
+
+
+def _margin(found: Capacity) -> str:
+    """A warning when a carried case asks within the seed spread (or 10 %) of what its model carried."""
+    gap = found.peak_stress_ratio - found.asked_stress_ratio
+    close = gap < (found.peak_stress_ratio_sd or 0.1 * found.peak_stress_ratio)
+    return (f"; {100 * gap / found.peak_stress_ratio:.1f} % below the measured peak, within its spread: another "
+            f"specimen may not carry it") if found.carried and close else ""
 
 
 def _duration(hours: float) -> str:

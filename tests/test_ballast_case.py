@@ -51,3 +51,33 @@ def test_the_specimen_is_about_a_thousand_stones_at_full_size():
     d50 = log_interpolated([19.0, 26.5, 37.5, 53.0], [0.0, 10.0, 55.0, 100.0], 50) / 1e3
     assert 0.8 * solid / (math.pi * d50**3 / 6) <= design.particles <= 2.0 * solid / (math.pi * d50**3 / 6)
     assert resolved.inputs.contact_pair(1, 1).friction == 0.8
+
+
+def test_generate_judges_the_ballast_case_by_its_model_measured_on_this_specimen(tmp_path):
+    """The clean-ballast case asks 240/10 = 24; its model (real-shape clumps of 5 spheres, the basalt
+    friction, rolling resistance 0.4 between the clumps) was measured on this specimen in the cylinder
+    (srmgen/data/capacity.json, docs/ballast.md): generate refuses it with both numbers or says it
+    carries, as the table says."""
+    import subprocess
+    import sys
+
+    from srmgen import capacity
+    case = resolve.resolve(spec.load_spec(CASE))
+    found = capacity.capacity(case, capacity.read_table())
+    assert found.model == "real_shape clumps n=5 + rolling_resistance mu_r=0.4; stone_stone friction=0.8"
+    assert found.cell == "cylinder" and found.asked_stress_ratio == pytest.approx(24.0)
+    entry = capacity.read_table()["models"][found.model]
+    assert capacity.provenance(capacity.read_table(), found.model)["case"] == "decks/ballast_clean.toml"
+    assert entry["sigma3_kpa"]["10"]["peak_stress_ratio"]["mean"] == pytest.approx(found.peak_stress_ratio)
+    result = subprocess.run([sys.executable, "-m", "srmgen.cli", "generate", str(CASE), "--out", str(tmp_path / "out")],
+                            capture_output=True, text=True, cwd=tmp_path)
+    if found.carried:
+        assert result.returncode == 0 and (tmp_path / "out" / "in.triaxial").is_file()
+        assert f"carried sigma1/sigma3 {found.peak_stress_ratio:.2f}" in result.stderr and "asks 24.00" in result.stderr
+        spread = found.peak_stress_ratio_sd or 0.1 * found.peak_stress_ratio
+        close = found.peak_stress_ratio - 24.0 < spread
+        assert ("another specimen may not carry it" in result.stderr) == close
+    else:
+        assert result.returncode == 2 and result.stdout == "" and not (tmp_path / "out").exists()
+        line, = result.stderr.strip().splitlines()
+        assert "24.00" in line and f"{found.peak_stress_ratio:.2f}" in line and found.model in line

@@ -262,8 +262,8 @@ def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted,
         return (f"the platen could not follow its target from cycle {first_bad}: it ran at its servo's speed "
                 f"limit ({summary['axial_servo_vel_max_m_s']:.3g} m/s) in {100 * limited:.0f} % of the time from "
                 f"there, back and forth; peak sigma1/sigma3 reached {summary['peak_stress_ratio']:.2f} of "
-                f"{summary['target_stress_ratio']:.2f} (the servo, not the specimen: a wall row's damping_ratio "
-                f"bounds its speed, docs/deck.md)")
+                f"{summary['target_stress_ratio']:.2f} (the servo, not the specimen: its speed is bounded by the "
+                f"damping limit at its smallest target, docs/ballast.md)")
     if first_bad is not None:
         return (f"specimen failed: the axial stress could not follow its target from cycle {first_bad}; peak "
                 f"sigma1/sigma3 reached {summary['peak_stress_ratio']:.2f} of {summary['target_stress_ratio']:.2f}")

@@ -119,9 +119,8 @@ def measure(case: Path, folder: Path, np: int) -> dict:
 
 def sigma3_error_to_peak(history, strain_at_peak: float) -> float:
     """Largest |sigma_lateral / sigma3 - 1| of the compression up to its peak (axial strain as
-    post.strength takes it, from the history's first height)."""
-    loading = history[history["cycle"] >= 1]
-    strain = (history["height_m"].iloc[0] - loading["height_m"]) / history["height_m"].iloc[0]
+    post.strength takes it)."""
+    loading, strain = strength.compression(history)
     upto = loading[strain <= strain_at_peak]
     return float((upto["sig_lateral_pa"] / upto["sig3_target_pa"] - 1.0).abs().max())
 
@@ -151,13 +150,14 @@ def table(rows: list[dict], provenance: dict, earlier: dict | None = None) -> di
                                                  "provenance": provenance, "sigma3_kpa": {}, "_cost": []})
         entry["_cost"].append(1e6 / row["particle_steps_per_s"])
         cell = entry["sigma3_kpa"].setdefault(f"{row['sigma3_kpa']:g}", {
-            **{key: {} for key in FIGURES}, "runs_with_a_peak": 0, "runs_at_critical_state": 0})
+            **{key: {} for key in FIGURES}, "runs_with_a_peak": 0, "runs_at_critical_state": 0,
+            "runs_sigma3_lost_after_peak": 0})
         for key in FIGURES:
             cell[key][str(row["seed"])] = row[key]
         # a peak at the test's end is a lower bound; a residual off constant volume is no critical state
         cell["runs_with_a_peak"] += row["peak_reached"]
         cell["runs_at_critical_state"] += row["critical_state_reached"]
-        cell["runs_sigma3_lost_after_peak"] = cell.get("runs_sigma3_lost_after_peak", 0) + (row["status"] != "complete")
+        cell["runs_sigma3_lost_after_peak"] += row["status"] != "complete"
     for entry in models.values():
         costs = entry.pop("_cost")
         entry["cost_us_per_particle_step"] = spread(costs)

@@ -129,11 +129,19 @@ def strength(axial_strain, volumetric_strain, sigma1, sigma3) -> Strength:
     )
 
 
+def compression(history: pd.DataFrame) -> tuple[pd.DataFrame, pd.Series]:
+    """The compression's samples of a monotonic run's ``history.txt`` (cycle >= 1) and their axial
+    strain from the history's first height (positive in compression)."""
+    loading = history[history["cycle"] >= 1]
+    h0 = history["height_m"].iloc[0]
+    return loading, (h0 - loading["height_m"]) / h0
+
+
 def from_history(history: pd.DataFrame) -> Strength:
     """:func:`strength` of a monotonic run's ``history.txt`` (its compression: cycle >= 1)."""
-    loading = history[history["cycle"] >= 1]
+    loading, axial_strain = compression(history)
     if len(loading) < 3:
         raise ValueError("the history holds fewer than 3 samples of the compression")
-    h0, v0 = history["height_m"].iloc[0], history["volume_m3"].iloc[0]
-    return strength((h0 - loading["height_m"]) / h0, (v0 - loading["volume_m3"]) / v0,
+    v0 = history["volume_m3"].iloc[0]
+    return strength(axial_strain, (v0 - loading["volume_m3"]) / v0,
                     loading["sig_axial_pa"], loading["sig_lateral_pa"])

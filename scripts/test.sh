@@ -5,8 +5,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/setup.sh --browser
 if [ "${1:-}" = "--fast" ]; then
-    # the developer's loop: everything that does not run LIGGGHTS (a few minutes)
+    # the developer's loop: everything that does not run LIGGGHTS and is not marked slow
+    # (within three minutes)
     shift
-    exec ./.venv/bin/python -m pytest -q -m "not liggghts" "$@"
+    exec ./.venv/bin/python -m pytest -q -m "not liggghts and not slow" "$@"
 fi
 exec ./.venv/bin/python -m pytest -q "$@"

@@ -133,6 +133,28 @@ class Plan:
     monotonic_servo: ServoGains | None = None     # monotonic: the platen's gains (vel_max: its constant speed)
     monotonic_force_n: float | None = None        # monotonic: the platen's unreachable force target
     monotonic_lateral_servo: ServoGains | None = None  # monotonic, cylinder: the panels' PI gains
+    axial_schedule: AxialSchedule | None = None   # cyclic, cylinder, wide load range: the platen's gain schedule
+    lateral_correction: bool = False              # the same loadings: the panels' command learns sigma3's harmonic
+
+
+@dataclass(frozen=True)
+class AxialSchedule:
+    """The platen's gain during a cyclic loading whose stress range is wide.
+
+    The LIGGGHTS servo divides the force error by the moving target, so a constant ``kp`` gives
+    the platen a speed per newton of error that falls as the load rises; the damping limit at
+    the smallest target then bounds it over the whole cycle (the full-size ballast at 10-240 kPa:
+    the platen ran at its 0.073 m/s limit 89 % of the time and reached 96 of 240 kPa). Setting
+    ``kp`` anew every ``segment_steps`` to ``kp_per_pa`` times the smallest commanded stress
+    over the coming segment keeps the speed per newton of error at the limit's, ``g / (sigma_ref
+    A)`` (``g`` the constant-gain servo's ``kp vel_max``), throughout: the loop gain never exceeds
+    the constant servo's at its smallest target, and the servo no longer biases the cycle's mean.
+    """
+
+    segment_steps: int
+    kp_per_pa: float        # kp = kp_per_pa * smallest |commanded sigma1| (Pa) over the segment
+    vel_max_m_s: float      # the platen's speed cap during the loading
+    reference_pa: float     # sigma_ref: the stress at which the schedule's gain is the constant one
 
 
 #: The monotonic platen's force target, in sigma3 times the nominal area: the specimen never pushes
@@ -145,6 +167,12 @@ MONOTONIC_KP = 2.0
 #: term takes that offset out over this much strain.  Any integral time keeps the loop
 #: stable (an integrating plant under PI control); a long one only settles slower.
 MONOTONIC_LATERAL_INTEGRAL_STRAIN = 0.005
+
+#: A cyclic loading whose largest axial stress is at least this many times its smallest gets the
+#: platen's gain schedule (:class:`AxialSchedule`). Below it the constant gain loses at most
+#: (1 + ratio)/2 = 2.5x at mid-cycle, which the lead and the per-cycle correction absorb (the
+#: study's loadings, ratio 1.3-3); the ballast test's 24 lost the platen 5.6x its speed limit.
+AXIAL_SCHEDULE_MIN_RATIO = 4.0
 
 #: Samples of each cycle's first harmonic of the axial stress (the servo's cycle-by-cycle
 #: correction) every this many steps: one sample per step cost 9 % of the cylinder's loading.
@@ -187,12 +215,15 @@ def _servos(inputs: DeckInputs) -> tuple[ServoGains, ServoGains]:
 
 
 def _wall_speeds(inputs: DeckInputs, axial: ServoGains, lateral: ServoGains) -> list[tuple[str, float]]:
-    """The top speeds of the walls: the platen's approach, both servos' ``vel_max`` and a
-    monotonic platen's constant speed, m/s."""
+    """The top speeds of the walls: the platen's approach, both servos' ``vel_max``, a
+    monotonic platen's constant speed and a scheduled platen's cap, m/s."""
     speeds = [("prep_approach_speed_m_s", inputs.prep_approach_speed_m_s),
               ("axial servo vel_max", axial.vel_max_m_s), ("lateral servo vel_max", lateral.vel_max_m_s)]
     if inputs.monotonic:
         speeds.append(("monotonic platen speed", inputs.axial_strain_rate_per_s * inputs.height_m))
+    schedule = axial_schedule(inputs, axial, 1)
+    if schedule is not None:
+        speeds.append(("scheduled axial servo vel_max", schedule.vel_max_m_s))
     return speeds
 
 
@@ -245,6 +276,7 @@ def plan(inputs: DeckInputs) -> Plan:
     half = 1.2 * geom.platen_radius + 2 * r_max
     box = (-half, half, -half, half, -8 * r_max, panel_top + 8 * r_max)
     axial, lateral = _servos(inputs)
+    schedule = axial_schedule(inputs, axial, every)
     speeds = _wall_speeds(inputs, axial, lateral)
     skin = _skin_m(inputs)
     ramp = spc // 2 if abs(inputs.sigma1_min_pa - inputs.sigma3_pa) > 1e-9 * inputs.sigma3_pa else 0
@@ -269,7 +301,28 @@ def plan(inputs: DeckInputs) -> Plan:
         monotonic_force_n=(MONOTONIC_FORCE_FACTOR * inputs.sigma3_pa * math.pi * R ** 2 if inputs.monotonic
                            else None),
         monotonic_lateral_servo=monotonic_lateral_servo(inputs, lateral) if inputs.monotonic else None,
+        axial_schedule=schedule,
+        lateral_correction=schedule is not None,
     )
+
+
+def axial_schedule(inputs: DeckInputs, axial: ServoGains, segment_steps: int) -> AxialSchedule | None:
+    """The platen's gain schedule of a cyclic loading in the cylinder (the periodic cell keeps
+    the constant gain: not measured there) whose ``sigma1_max /
+    sigma1_min`` is at least :data:`AXIAL_SCHEDULE_MIN_RATIO`, else None.
+
+    The reference stress is ``sigma1_min``, where the constant gains are at their damping limit
+    (:func:`auto_servo_gains`); the speed cap is the constant servo's speed at relative error 1
+    scaled to ``sigma1_max`` (``kp`` about 1 at the peak), so only a platen far from its target
+    (out of contact) reaches it.
+    """
+    if (inputs.monotonic or inputs.cell != "cylinder"
+            or inputs.sigma1_max_pa < AXIAL_SCHEDULE_MIN_RATIO * inputs.sigma1_min_pa):
+        return None
+    g = axial.kp * axial.vel_max_m_s
+    vel_max = g * inputs.sigma1_max_pa / inputs.sigma1_min_pa
+    return AxialSchedule(segment_steps=segment_steps, kp_per_pa=g / (vel_max * inputs.sigma1_min_pa),
+                         vel_max_m_s=vel_max, reference_pa=inputs.sigma1_min_pa)
 
 
 def monotonic_lateral_servo(inputs: DeckInputs, lateral: ServoGains) -> ServoGains:

@@ -24,6 +24,15 @@ from .spec import CaseSpec, load_spec, to_input_dict
 RUNS_ROOT = Path("runs")
 
 
+def _loading_axial_servo(plan: deckplan.Plan) -> dict:
+    """The platen's gains during the loading, as the manifest records them: the plan's, with a
+    gain schedule's speed cap and the schedule itself where it has one."""
+    gains = asdict(plan.axial_servo)
+    if plan.axial_schedule is not None:
+        gains.update(vel_max_m_s=plan.axial_schedule.vel_max_m_s, schedule=asdict(plan.axial_schedule))
+    return gains
+
+
 def srmgen_version() -> str:
     # the package's own version, not the installed distribution's: a checkout on PYTHONPATH may differ from it
     return __version__
@@ -56,7 +65,7 @@ def manifest(case: ResolvedCase, source: Path, folder: Path, deck_files: list[Pa
         "coarse_graining": case.design.coarse_graining,
         "timestep": asdict(case.timestep),
         # the platen's speed limit (the cylinder's; the periodic cell's platen is its own plan's)
-        **({"axial_servo": asdict(deckplan.plan(case.inputs).axial_servo)} if case.spec.cell == "cylinder" else {}),
+        **({"axial_servo": _loading_axial_servo(deckplan.plan(case.inputs))} if case.spec.cell == "cylinder" else {}),
         "preparation_key": deck.preparation_key(case.inputs),
         **({"inertia": asdict(case.inertia)} if case.inertia else {}),
         # solid volume per sphere volume of each atom type (clump spheres overlap)

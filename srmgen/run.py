@@ -275,10 +275,13 @@ def continue_in_child(run_dir: str | Path, np: int) -> str:
 
 # The axial command the deck had learned at a cycle boundary: after cycle k
 # from its cycle line, after preparation (tag 0) from the stiffness probe.
-# (cmd_m, the command's mean, is absent from the lines of decks made before it)
-COMMAND_RE = re.compile(r"^SRMGEN cycle (\d+)/\d+ .* cmd_p (\S+) cmd_q (\S+)(?: cmd_m (\S+))?", re.MULTILINE)
-PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)(?: cmd_m (\S+))?", re.MULTILINE)
-COMMAND_NAMES = ("cmd_p", "cmd_q", "cmd_m")
+# (cmd_m, the command's mean, is absent from the lines of decks made before it; cmd_lp, cmd_lq, the
+# panels' learned harmonic, from those of decks without the lateral correction)
+COMMAND_RE = re.compile(r"^SRMGEN cycle (\d+)/\d+ .* cmd_p (\S+) cmd_q (\S+)(?: cmd_m (\S+))?"
+                        r"(?: cmd_lp (\S+) cmd_lq (\S+))?", re.MULTILINE)
+PROBE_RE = re.compile(r"^SRMGEN probe .* cmd_p (\S+) cmd_q (\S+)(?: cmd_m (\S+))?"
+                      r"(?: cmd_lp (\S+) cmd_lq (\S+))?", re.MULTILINE)
+COMMAND_NAMES = ("cmd_p", "cmd_q", "cmd_m", "cmd_lp", "cmd_lq")
 
 
 def probe_command(text: str) -> dict[str, str]:

@@ -129,6 +129,7 @@ def test_a_hidden_effect_inside_its_range_is_named_with_its_parameter():
         assert np.mean([r.confidence for r in right]) > 0.7
 
 
+@pytest.mark.slow  # 22 s idle: the fast tier's largest single test
 def test_noise_alone_is_rarely_taken_for_an_effect():
     """Forty null cases drawn from the noise model itself: the baseline wins nearly always,
     and never with a confident wrong claim."""

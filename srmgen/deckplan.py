@@ -134,7 +134,8 @@ class Plan:
     monotonic_force_n: float | None = None        # monotonic: the platen's unreachable force target
     monotonic_lateral_servo: ServoGains | None = None  # monotonic, cylinder: the panels' PI gains
     axial_schedule: AxialSchedule | None = None   # cyclic, cylinder, wide load range: the platen's gain schedule
-    lateral_correction: bool = False              # the same loadings: the panels' command learns sigma3's harmonic
+    cyclic_lateral_servo: ServoGains | None = None  # the same loadings: the panels' PI gains (their command
+                                                    # also learns sigma3's first harmonic)
 
 
 @dataclass(frozen=True)
@@ -155,6 +156,7 @@ class AxialSchedule:
     kp_per_pa: float        # kp = kp_per_pa * smallest |commanded sigma1| (Pa) over the segment
     vel_max_m_s: float      # the platen's speed cap during the loading
     reference_pa: float     # sigma_ref: the stress at which the schedule's gain is the constant one
+    command_floor_pa: float  # the command's lead and corrections keep it above this
 
 
 #: The monotonic platen's force target, in sigma3 times the nominal area: the specimen never pushes
@@ -173,6 +175,18 @@ MONOTONIC_LATERAL_INTEGRAL_STRAIN = 0.005
 #: (1 + ratio)/2 = 2.5x at mid-cycle, which the lead and the per-cycle correction absorb (the
 #: study's loadings, ratio 1.3-3); the ballast test's 24 lost the platen 5.6x its speed limit.
 AXIAL_SCHEDULE_MIN_RATIO = 4.0
+
+#: A scheduled command's lead and per-cycle corrections keep it above this fraction of sigma1_min:
+#: a command below zero pulls the platen off the specimen (the full-size ballast's cycle 1 with an
+#: uncapped lead: -110 kPa, contact lost, the specimen dilated from porosity 0.404 to 0.444 in 7 cycles).
+AXIAL_COMMAND_FLOOR = 0.2
+
+#: The panels' speed cap in a scheduled cyclic loading, in units of their P speed ``g``, and their
+#: integral time in radians of the loading (0.5: the error at the loading frequency falls 2.2x,
+#: and the loop keeps 45 degrees of phase margin while the panels' own lag is below it; the
+#: smoke specimen's at 10 kPa: 0.4 ms against 4 ms at 20 Hz).
+CYCLIC_LATERAL_CAP_FACTOR = 10.0
+CYCLIC_LATERAL_INTEGRAL_RADIANS = 0.5
 
 #: Samples of each cycle's first harmonic of the axial stress (the servo's cycle-by-cycle
 #: correction) every this many steps: one sample per step cost 9 % of the cylinder's loading.
@@ -302,7 +316,7 @@ def plan(inputs: DeckInputs) -> Plan:
                            else None),
         monotonic_lateral_servo=monotonic_lateral_servo(inputs, lateral) if inputs.monotonic else None,
         axial_schedule=schedule,
-        lateral_correction=schedule is not None,
+        cyclic_lateral_servo=cyclic_lateral_servo(inputs, lateral) if schedule is not None else None,
     )
 
 
@@ -316,13 +330,31 @@ def axial_schedule(inputs: DeckInputs, axial: ServoGains, segment_steps: int) ->
     scaled to ``sigma1_max`` (``kp`` about 1 at the peak), so only a platen far from its target
     (out of contact) reaches it.
     """
-    if (inputs.monotonic or inputs.cell != "cylinder"
+    if (not inputs.gain_schedule or inputs.monotonic or inputs.cell != "cylinder"
             or inputs.sigma1_max_pa < AXIAL_SCHEDULE_MIN_RATIO * inputs.sigma1_min_pa):
         return None
     g = axial.kp * axial.vel_max_m_s
     vel_max = g * inputs.sigma1_max_pa / inputs.sigma1_min_pa
     return AxialSchedule(segment_steps=segment_steps, kp_per_pa=g / (vel_max * inputs.sigma1_min_pa),
-                         vel_max_m_s=vel_max, reference_pa=inputs.sigma1_min_pa)
+                         vel_max_m_s=vel_max, reference_pa=inputs.sigma1_min_pa,
+                         command_floor_pa=AXIAL_COMMAND_FLOOR * inputs.sigma1_min_pa)
+
+
+def cyclic_lateral_servo(inputs: DeckInputs, lateral: ServoGains) -> ServoGains:
+    """The panels' gains during a scheduled cyclic loading (:class:`AxialSchedule`): the same speed
+    per relative error ``g = kp vel_max`` as the P servo, a speed cap
+    :data:`CYCLIC_LATERAL_CAP_FACTOR` times higher, and an integral term of time
+    :data:`CYCLIC_LATERAL_INTEGRAL_RADIANS` / (2 pi f).
+
+    At its damping limit a P panel moves at most ``g`` (``vel_max = g``): the full-size ballast
+    bulged 1.7 mm in the 25 ms of its first loading, about ``g``, and sigma3 rose to three times
+    its target. The integral term lets the panel go faster than ``g`` where the error persists
+    (a bulge at a steady speed) without raising the step-to-step gain that sets the limit.
+    """
+    kp = lateral.kp / CYCLIC_LATERAL_CAP_FACTOR
+    integral_time_s = CYCLIC_LATERAL_INTEGRAL_RADIANS / (2.0 * math.pi * inputs.frequency_hz)
+    return ServoGains(kp=kp, ki=kp / integral_time_s, kd=0.0,
+                      vel_max_m_s=lateral.vel_max_m_s * CYCLIC_LATERAL_CAP_FACTOR)
 
 
 def monotonic_lateral_servo(inputs: DeckInputs, lateral: ServoGains) -> ServoGains:

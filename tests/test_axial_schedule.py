@@ -9,6 +9,7 @@ harmonic 7.9 % -> 0.1 % by cycle 10 (docs/ballast.md)."""
 from __future__ import annotations
 
 import json
+import math
 import tomllib
 
 import numpy as np
@@ -43,7 +44,7 @@ def test_only_a_wide_cyclic_range_in_the_cylinder_is_scheduled():
     assert planned(smoke())[1].axial_schedule is None
     assert planned(wide_range(smoke(), SIGMA3_KPA * ratio * 0.99))[1].axial_schedule is None
     text, plan = planned(wide_range(smoke(), SIGMA3_KPA * ratio))
-    assert plan.axial_schedule is not None and plan.lateral_correction
+    assert plan.axial_schedule is not None and plan.cyclic_lateral_servo is not None
     periodic = wide_range(smoke())
     periodic["specimen"]["cell"] = "periodic"
     assert resolve.resolve(spec.parse_spec(periodic, DECKS)).inputs.cell == "periodic"
@@ -67,6 +68,26 @@ def test_the_scheduled_speed_per_newton_is_the_constant_servos_at_the_trough():
     assert run_lines and all(f"pre no post no every {s.segment_steps} " in line for line in run_lines)
     # the cap is checked against LIGGGHTS' skin rule like every other wall speed
     assert s.vel_max_m_s < plan.skin_m / (2 * plan.dt_s)
+
+
+def test_the_command_keeps_above_its_floor_and_the_panels_get_a_pi_loop_of_the_same_p_speed():
+    text, plan = planned(wide_range(smoke()))
+    mid, amp = 0.5 * (SIGMA3_KPA + SIGMA1_KPA) * 1e3, 0.5 * (SIGMA1_KPA - SIGMA3_KPA) * 1e3
+    room = mid - plan.axial_schedule.command_floor_pa
+    assert plan.axial_schedule.command_floor_pa == pytest.approx(deckplan.AXIAL_COMMAND_FLOOR * SIGMA3_KPA * 1e3)
+    # the first cycle's lead: amplitude sqrt(amp^2 + q^2) <= room, so q <= sqrt(room^2 - amp^2)
+    lead = next(line for line in text.splitlines() if line.startswith("variable cmdq_v equal"))
+    assert f"{math.sqrt(room ** 2 - amp ** 2):.10g}" in lead
+    assert any(line.startswith(f"variable c_room equal {room:.10g}/") for line in text.splitlines())
+    lateral, cyclic = plan.lateral_servo, plan.cyclic_lateral_servo
+    assert cyclic.kp * cyclic.vel_max_m_s == pytest.approx(lateral.kp * lateral.vel_max_m_s, rel=1e-12)
+    assert cyclic.vel_max_m_s == pytest.approx(deckplan.CYCLIC_LATERAL_CAP_FACTOR * lateral.vel_max_m_s)
+    integral_time_s = cyclic.kp / cyclic.ki
+    assert 2 * math.pi * FREQUENCY_HZ * integral_time_s == pytest.approx(deckplan.CYCLIC_LATERAL_INTEGRAL_RADIANS)
+    lines = [line for line in text.splitlines() if line.startswith("fix_modify p") and "ctrlParam" in line]
+    assert len(lines) == plan.geometry.n_panels
+    assert all([float(v) for v in line.split()[-3:]] == pytest.approx([cyclic.kp, cyclic.ki, 0.0], rel=1e-9)
+               for line in lines)
 
 
 def test_a_resume_reads_the_panels_learned_command_and_older_lines_without_it():

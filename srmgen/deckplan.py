@@ -156,7 +156,8 @@ class AxialSchedule:
     kp_per_pa: float        # kp = kp_per_pa * smallest |commanded sigma1| (Pa) over the segment
     vel_max_m_s: float      # the platen's speed cap during the loading
     reference_pa: float     # sigma_ref: the stress at which the schedule's gain is the constant one
-    command_floor_pa: float  # the command's lead and corrections keep it above this
+    command_floor_pa: float  # the command is clipped at this stress
+    command_amplitude_max_pa: float  # its first harmonic's corrections stay within this amplitude
 
 
 #: The monotonic platen's force target, in sigma3 times the nominal area: the specimen never pushes
@@ -176,9 +177,10 @@ MONOTONIC_LATERAL_INTEGRAL_STRAIN = 0.005
 #: study's loadings, ratio 1.3-3); the ballast test's 24 lost the platen 5.6x its speed limit.
 AXIAL_SCHEDULE_MIN_RATIO = 4.0
 
-#: A scheduled command's lead and per-cycle corrections keep it above this fraction of sigma1_min:
-#: a command below zero pulls the platen off the specimen (the full-size ballast's cycle 1 with an
-#: uncapped lead: -110 kPa, contact lost, the specimen dilated from porosity 0.404 to 0.444 in 7 cycles).
+#: A scheduled command is clipped at this fraction of sigma1_min (its per-cycle corrections may
+#: then grow its amplitude to what a lagging platen needs, within cycle 1's lead cap): a command
+#: below zero pulls the platen off the specimen (the full-size ballast's cycle 1 with an unclipped
+#: lead: -110 kPa, contact lost, the specimen dilated from porosity 0.404 to 0.444 in 7 cycles).
 AXIAL_COMMAND_FLOOR = 0.2
 
 #: The panels' speed cap in a scheduled cyclic loading, in units of their P speed ``g``, and their
@@ -335,9 +337,11 @@ def axial_schedule(inputs: DeckInputs, axial: ServoGains, segment_steps: int) ->
         return None
     g = axial.kp * axial.vel_max_m_s
     vel_max = g * inputs.sigma1_max_pa / inputs.sigma1_min_pa
+    amplitude = 0.5 * (inputs.sigma1_max_pa - inputs.sigma1_min_pa)
     return AxialSchedule(segment_steps=segment_steps, kp_per_pa=g / (vel_max * inputs.sigma1_min_pa),
                          vel_max_m_s=vel_max, reference_pa=inputs.sigma1_min_pa,
-                         command_floor_pa=AXIAL_COMMAND_FLOOR * inputs.sigma1_min_pa)
+                         command_floor_pa=AXIAL_COMMAND_FLOOR * inputs.sigma1_min_pa,
+                         command_amplitude_max_pa=math.hypot(1.0, LEAD_MAX) * amplitude)
 
 
 def cyclic_lateral_servo(inputs: DeckInputs, lateral: ServoGains) -> ServoGains:

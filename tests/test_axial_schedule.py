@@ -70,15 +70,17 @@ def test_the_scheduled_speed_per_newton_is_the_constant_servos_at_the_trough():
     assert s.vel_max_m_s < plan.skin_m / (2 * plan.dt_s)
 
 
-def test_the_command_keeps_above_its_floor_and_the_panels_get_a_pi_loop_of_the_same_p_speed():
+def test_the_command_is_clipped_above_zero_and_the_panels_get_a_pi_loop_of_the_same_p_speed():
     text, plan = planned(wide_range(smoke()))
-    mid, amp = 0.5 * (SIGMA3_KPA + SIGMA1_KPA) * 1e3, 0.5 * (SIGMA1_KPA - SIGMA3_KPA) * 1e3
-    room = mid - plan.axial_schedule.command_floor_pa
-    assert plan.axial_schedule.command_floor_pa == pytest.approx(deckplan.AXIAL_COMMAND_FLOOR * SIGMA3_KPA * 1e3)
-    # the first cycle's lead: amplitude sqrt(amp^2 + q^2) <= room, so q <= sqrt(room^2 - amp^2)
-    lead = next(line for line in text.splitlines() if line.startswith("variable cmdq_v equal"))
-    assert f"{math.sqrt(room ** 2 - amp ** 2):.10g}" in lead
-    assert any(line.startswith(f"variable c_room equal {room:.10g}/") for line in text.splitlines())
+    amp = 0.5 * (SIGMA1_KPA - SIGMA3_KPA) * 1e3
+    s = plan.axial_schedule
+    assert s.command_floor_pa == pytest.approx(deckplan.AXIAL_COMMAND_FLOOR * SIGMA3_KPA * 1e3)
+    # corrections stay within cycle 1's largest lead: amplitude sqrt(1 + LEAD_MAX^2) amp
+    assert s.command_amplitude_max_pa == pytest.approx(math.hypot(1.0, deckplan.LEAD_MAX) * amp)
+    lines = text.splitlines()
+    assert any(line.startswith(f"variable c_room equal {s.command_amplitude_max_pa:.10g}/") for line in lines)
+    target = [line for line in lines if line.startswith("variable F_top equal")][-1]     # the loading's
+    assert f"<{s.command_floor_pa:.10g}))*" in target
     lateral, cyclic = plan.lateral_servo, plan.cyclic_lateral_servo
     assert cyclic.kp * cyclic.vel_max_m_s == pytest.approx(lateral.kp * lateral.vel_max_m_s, rel=1e-12)
     assert cyclic.vel_max_m_s == pytest.approx(deckplan.CYCLIC_LATERAL_CAP_FACTOR * lateral.vel_max_m_s)

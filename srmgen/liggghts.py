@@ -240,20 +240,31 @@ def version() -> str:
     return match.group(1).strip() if match else "unknown"
 
 
+#: The line the restart probe prints after its read_restart.
+RESTART_READ_MARK = "SRMGEN restart read"
+
+
 def restart_readable(path: str | Path, timeout_s: float = 120) -> bool:
     """Whether LIGGGHTS reads the restart file ``path`` without an error.
 
     A restart written while the disk filled, or cut short by a kill, is empty
     or truncated; LIGGGHTS then stops with an ERROR ("Invalid flag in header
     section", "Did not assign all atoms"). The probe reads the file on one
-    rank, with its deck on stdin and no log, so it writes nothing.
+    rank, with its deck on stdin and no log, so it writes nothing. The read counts once a line
+    printed after it appears with no ERROR before it: a clump run's restart holds multisphere
+    data that only its deck's ``fix multisphere`` takes up, and without it LIGGGHTS reports an
+    ERROR at exit and crashes (segfault), after a good read. Unbuffered, so that line is not
+    lost in the crash.
     """
     path = Path(path)
     if not path.is_file() or path.stat().st_size == 0:
         return False
+    unbuffered = [shutil.which("stdbuf"), "-o0"] if shutil.which("stdbuf") else []
     proc = subprocess.run(
-        [str(find_binary()), "-log", "none", "-echo", "none"], input=f"read_restart {path.name}\n",
+        [*unbuffered, str(find_binary()), "-log", "none", "-echo", "none"],
+        input=f'read_restart {path.name}\nprint "{RESTART_READ_MARK}"\n',
         cwd=path.parent, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, errors="replace",
         timeout=timeout_s, env=mpi_env(),
     )
-    return proc.returncode == 0 and not ERROR_RE.search(proc.stdout)
+    before, read, _ = proc.stdout.partition(RESTART_READ_MARK)
+    return bool(read) and not ERROR_RE.search(before)

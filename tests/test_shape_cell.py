@@ -10,6 +10,7 @@ import tomli_w
 from post.readers import last_snapshot
 from post.report import write_report
 from post.rundir import write_metrics
+from srmgen import liggghts
 from srmgen.run import run
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
@@ -55,6 +56,9 @@ def test_stone_bearing_smoke_case_runs_rigid_and_on_target(repo, tmp_path):
         atoms = int((before["type"] == manifest["atom_types"][k]["atom_type"]).sum())
         count = manifest["design"]["classes"][k]["count"]
         assert 2 * count <= atoms <= 4 * count
+    # its restarts are readable, so a killed clump run resumes (the read probe once took the
+    # multisphere data's complaint at exit, and the crash after it, for a bad file)
+    assert all(liggghts.restart_readable(path) for path in (folder / "restart").glob("cycle_*.restart"))
     write_metrics(folder)
     page = write_report(folder).read_text()
     assert "clumps of 20 spheres" in page and "clumps of 3 spheres" in page     # what each class is modelled as

@@ -230,16 +230,17 @@ def _servos(inputs: DeckInputs) -> tuple[ServoGains, ServoGains]:
     return axial, lateral
 
 
-def _wall_speeds(inputs: DeckInputs, axial: ServoGains, lateral: ServoGains) -> list[tuple[str, float]]:
+def _wall_speeds(inputs: DeckInputs, axial: ServoGains, lateral: ServoGains,
+                 schedule: AxialSchedule | None) -> list[tuple[str, float]]:
     """The top speeds of the walls: the platen's approach, both servos' ``vel_max``, a
-    monotonic platen's constant speed and a scheduled platen's cap, m/s."""
+    monotonic platen's constant speed and a scheduled loading's caps, m/s."""
     speeds = [("prep_approach_speed_m_s", inputs.prep_approach_speed_m_s),
               ("axial servo vel_max", axial.vel_max_m_s), ("lateral servo vel_max", lateral.vel_max_m_s)]
     if inputs.monotonic:
         speeds.append(("monotonic platen speed", inputs.axial_strain_rate_per_s * inputs.height_m))
-    schedule = axial_schedule(inputs, axial, 1)
     if schedule is not None:
-        speeds.append(("scheduled axial servo vel_max", schedule.vel_max_m_s))
+        speeds += [("scheduled axial servo vel_max", schedule.vel_max_m_s),
+                   ("cyclic lateral servo vel_max", cyclic_lateral_servo(inputs, lateral).vel_max_m_s)]
     return speeds
 
 
@@ -256,7 +257,8 @@ def timestep_range_s(inputs: DeckInputs) -> tuple[float, float, str]:
     crit = timestep_choice(inputs).dt_crit_s
     skin = _skin_m(inputs)
     servos = _servos(inputs)
-    name, speed = max(_wall_speeds(inputs, *servos), key=lambda item: item[1])
+    schedule = axial_schedule(inputs, servos[0], 1)
+    name, speed = max(_wall_speeds(inputs, *servos, schedule), key=lambda item: item[1])
     by_speed = skin / (2 * speed)
     longest_run_s = max(1.0 / inputs.frequency_hz, prep_stage_time_s(inputs, *servos),
                         1e-3 / inputs.prep_approach_speed_m_s)
@@ -293,7 +295,7 @@ def plan(inputs: DeckInputs) -> Plan:
     box = (-half, half, -half, half, -8 * r_max, panel_top + 8 * r_max)
     axial, lateral = _servos(inputs)
     schedule = axial_schedule(inputs, axial, every)
-    speeds = _wall_speeds(inputs, axial, lateral)
+    speeds = _wall_speeds(inputs, axial, lateral, schedule)
     skin = _skin_m(inputs)
     ramp = spc // 2 if abs(inputs.sigma1_min_pa - inputs.sigma3_pa) > 1e-9 * inputs.sigma3_pa else 0
     chunk = max(1, round(prep_stage_time_s(inputs, axial, lateral) / dt / 4))

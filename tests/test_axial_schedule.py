@@ -67,7 +67,10 @@ def test_the_scheduled_speed_per_newton_is_the_constant_servos_at_the_trough():
     run_lines = [line for line in text.splitlines() if line.startswith("run ${upto} upto")]
     assert run_lines and all(f"pre no post no every {s.segment_steps} " in line for line in run_lines)
     # the cap is checked against LIGGGHTS' skin rule like every other wall speed
-    assert s.vel_max_m_s < plan.skin_m / (2 * plan.dt_s)
+    assert max(s.vel_max_m_s, plan.cyclic_lateral_servo.vel_max_m_s) < plan.skin_m / (2 * plan.dt_s)
+    inputs = resolve.resolve(spec.parse_spec(wide_range(smoke()), DECKS)).inputs
+    names = [name for name, _ in deckplan._wall_speeds(inputs, plan.axial_servo, plan.lateral_servo, s)]
+    assert "scheduled axial servo vel_max" in names and "cyclic lateral servo vel_max" in names
 
 
 def test_the_command_is_clipped_above_zero_and_the_panels_get_a_pi_loop_of_the_same_p_speed():

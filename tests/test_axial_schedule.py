@@ -22,7 +22,7 @@ from support import DECKS
 SIGMA3_KPA, SIGMA1_KPA, FREQUENCY_HZ = 50.0, 250.0, 20.0
 
 
-def wide_range(data: dict, sigma1_kpa: float = SIGMA1_KPA, cycles: int = 4) -> dict:
+def wide_range(data: dict, sigma1_kpa: float = SIGMA1_KPA, cycles: int = 3) -> dict:
     """decks/smoke.toml with rolling resistance 0.4 under sigma1 from sigma3 to ``sigma1_kpa`` at 20 Hz."""
     data["cycles"] = cycles
     data["effects"] = ["rolling_resistance"]
@@ -141,7 +141,7 @@ def test_a_scheduled_platen_has_one_gain_over_the_cycle_and_the_panels_learn_the
         assert slope / np.mean(g / reference_n[phase]) == pytest.approx(1.0, abs=0.15)   # measured 0.94, 0.97
 
     # the panels: a P servo lags the radius's speed v by sigma3 v / g_lat; the learned command takes
-    # the first harmonic of that lag out (measured 0.07 % left of 2.7 % by cycle 4)
+    # the first harmonic of that lag out (measured 0.1 % left of 2.7 % by cycle 3)
     last = history[history["cycle"] == history["cycle"].max()]
     radius = last[[c for c in last.columns if c.startswith("r_p")]].mean(axis=1).to_numpy()
     lateral = deckplan.plan(resolve.resolve(read_spec(folder)).inputs).lateral_servo

@@ -148,8 +148,6 @@ class DeckInputs:
     n_panels: int = 8
     axial_servo: ServoGains | None = None    # None: auto_servo_gains()
     lateral_servo: ServoGains | None = None
-    gain_schedule: bool = True               # False: a wide-range load keeps the constant platen gain
-                                             # and unlearned panels (deckplan.AxialSchedule; comparisons)
     panel_friction: float | None = 0.0       # lateral panels (the membrane) get their own
                                              # atom type with this friction; None: wall type
     effects: tuple[Fragment, ...] = ()

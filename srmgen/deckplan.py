@@ -334,7 +334,7 @@ def axial_schedule(inputs: DeckInputs, axial: ServoGains, segment_steps: int) ->
     scaled to ``sigma1_max`` (``kp`` about 1 at the peak), so only a platen far from its target
     (out of contact) reaches it.
     """
-    if (not inputs.gain_schedule or inputs.monotonic or inputs.cell != "cylinder"
+    if (inputs.monotonic or inputs.cell != "cylinder"
             or inputs.sigma1_max_pa < AXIAL_SCHEDULE_MIN_RATIO * inputs.sigma1_min_pa):
         return None
     g = axial.kp * axial.vel_max_m_s

@@ -8,10 +8,9 @@ timed on 1 and 2 ranks, and so is a bare deck of the same particles
 (templates/triaxial/bare.j2: the particles of the restart with the deck's
 contact model, no walls, no servos, held in place), and with ``--before REV`` on 1 rank the same loading with
 the deck srmgen at git revision REV generates (``generate_at``): a lever
-measured side by side against the code before it.  Each cell runs at its
-own time step (the cylinder at today's margin, the periodic cell at the
-margin its convergence check justified, docs/periodic.md); the bare deck's
-time per step is given at both.  Every configuration is timed ``--repeats``
+measured side by side against the code before it.  Each cell runs at the case's
+time step (margin 1 in both cells since their convergence check, docs/periodic.md);
+the bare deck's time per step is given at both.  Every configuration is timed ``--repeats``
 times, interleaved, and the fastest is reported (other load on a shared
 machine only ever adds time); the CPU time of the process is printed too.
 
@@ -83,8 +82,9 @@ def case_data(cell: str, seed: int, cycles: int, timestep_s: float | None = None
     data = tomllib.loads(CASE.read_text())
     data.update(seed=seed, cycles=cycles)
     data["specimen"] = dict(data["specimen"], cell=cell)
-    if timestep_s is not None:
-        data["resolution"] = dict(data["resolution"], timestep_s=timestep_s)
+    if timestep_s is not None:     # in place of the case's margin (a spec takes one of the two)
+        resolution = {k: v for k, v in data["resolution"].items() if k != "timestep_margin"}
+        data["resolution"] = dict(resolution, timestep_s=timestep_s)
     return data
 
 

@@ -163,6 +163,7 @@ class DeckInputs:
     insertion_packing_fraction: float = 0.30
     timestep_safety: float = 0.5
     coordination: float = 6.0
+    rolling_lever: float = 0.0              # l of a rolling spring kt (l r)^2 per contact (srmgen.timestep)
     cell: str = "cylinder"                  # "periodic": srmgen.periodic (no lateral walls)
     axial_strain_rate_per_s: float | None = None   # monotonic: the platen moves at this rate x height_m
                                                    # for ``cycles`` stages of 1/frequency_hz; None: cyclic

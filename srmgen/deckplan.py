@@ -46,7 +46,8 @@ def timestep_choice(inputs: DeckInputs) -> TimestepChoice:
     cn = scale * max(p.gamman for p in pairs)
     ct = scale * max(p.gammat for p in pairs)
     return choose_timestep(m_min, kn, kt, cn_max=cn, ct_max=ct, safety=inputs.timestep_safety,
-                           coordination=inputs.coordination, override_s=inputs.timestep_s)
+                           coordination=inputs.coordination, rolling_lever=inputs.rolling_lever,
+                           override_s=inputs.timestep_s)
 
 
 #: Fraction of a flat wall's area covered by the cross-sections of the

@@ -8,7 +8,7 @@ the stiffest contact and the lightest particle.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from . import contact, deckplan, densityscale, effects, periodic, specimen, timestep
 from .deckinputs import ContactPair, DeckInputs, ParticleClass
@@ -80,6 +80,8 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     inputs = effects.apply_all(inputs, spec.effects, spec.effect_parameters)
     if spec.cell == "periodic":      # after the effects: they may turn stones into clumps
         inputs = periodic.configure(inputs)
+    if spec.resolution.timestep_margin is not None:     # the case's margin over the cell's default
+        inputs = replace(inputs, timestep_safety=1.0 / spec.resolution.timestep_margin)
     check_deck_limits(spec, inputs)
     inertia = None
     if not load.monotonic:    # a monotonic deck's inertia is held by its inertial-number check
@@ -95,7 +97,8 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
 def check_deck_limits(spec: CaseSpec, inputs: DeckInputs) -> None:
     """Refuse a case whose values lie in their documented ranges but give no deck LIGGGHTS can run.
 
-    The time step must lie in :func:`srmgen.deckplan.timestep_range_s` (stable,
+    The time step (given, or the criterion's over ``resolution.timestep_margin``) must lie in
+    :func:`srmgen.deckplan.timestep_range_s` (stable,
     walls slower than the neighbour skin allows, every ``run`` within
     LIGGGHTS' step limit); a frequency so low that one cycle needs more
     steps than a ``run`` takes (``frequency_hz = 1e-300`` asked for
@@ -104,8 +107,8 @@ def check_deck_limits(spec: CaseSpec, inputs: DeckInputs) -> None:
     Raises
     ------
     InputError
-        ``resolution.timestep_s`` or ``loading.frequency_hz``, with the
-        range this case allows.
+        ``resolution.timestep_s``, ``resolution.timestep_margin`` or
+        ``loading.frequency_hz``, with the range this case allows.
     """
     shortest, longest, why = deckplan.timestep_range_s(inputs)
     given = spec.resolution.timestep_s
@@ -116,7 +119,14 @@ def check_deck_limits(spec: CaseSpec, inputs: DeckInputs) -> None:
     if given is not None and given < shortest:
         raise InputError("resolution.timestep_s", f"{plain(given)} s is too short: a run would need more than "
                          f"{deckplan.MAX_RUN_STEPS} steps, LIGGGHTS' limit", allowed)
-    dt = deckplan.timestep_choice(inputs).dt_s
+    choice = deckplan.timestep_choice(inputs)
+    dt = choice.dt_s
+    margin = spec.resolution.timestep_margin
+    # margin 1 is the criterion's own limit (what the periodic cell runs at); only the skin can be shorter
+    if margin is not None and longest < choice.dt_crit_s and dt >= longest:
+        raise InputError("resolution.timestep_margin", f"{plain(margin)} gives {_rounded(dt, math.floor)} s, "
+                         f"too long: {why} is {_rounded(longest, math.floor)} s",
+                         f"[{_rounded(choice.dt_crit_s / longest, math.ceil)}, 100] for this case")
     lowest_hz = 1.0 / (dt * (deckplan.MAX_RUN_STEPS - 4))
     if inputs.frequency_hz < lowest_hz:
         raise InputError("loading.frequency_hz", f"{plain(spec.loading.frequency_hz)} Hz needs more than "

@@ -47,6 +47,12 @@ own rows, each key optional (the others keep Table 8's)::
     e_mpa = 20                         #    effective modulus E*, MPa, (0, 1e6]
     k_ratio = 3.5                      #    kn / ks, (0, 100]
 
+The time step is the stability criterion's limit over a margin, 2 in the
+cylinder and 1 in the periodic cell unless ``[resolution] timestep_margin``
+(in [1, 100]) says otherwise; ``timestep_s`` fixes it instead (not both). A
+margin below the cell's default belongs to a case whose response was checked
+at half that step (``benchmarks/bench_cycles.py --dt-check``).
+
 A few limits depend on the whole case and are checked when it is resolved,
 still before anything is written: ``resolution.timestep_s`` and a low
 ``loading.frequency_hz`` against what the deck can run
@@ -103,6 +109,7 @@ class Resolution:
     coarse_graining: float | None = None
     min_particle_mm: float | None = None
     timestep_s: float | None = None
+    timestep_margin: float | None = None   # None: the cell's (srmgen.resolve.timestep_safety)
     density_scale: float | None = None     # None: 1 (srmgen.densityscale)
 
 
@@ -185,7 +192,7 @@ STRAIN_RATE_DEFAULT = 0.1
 MONOTONIC_STAGE_PERCENT = 1.0
 SPECIMEN_KEYS = {"diameter_mm", "height_mm", "cell"}
 CELLS = ("cylinder", "periodic")
-RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s",
+RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s", "timestep_margin",
                    "density_scale"}
 OUTPUT_KEYS = {"dump_cycles", "snapshot_cycles"}
 SNAPSHOT_STYLES = ("auto", "all", "log")
@@ -445,6 +452,9 @@ def _resolution(table) -> Resolution:
     if target is not None and cg is not None:
         raise InputError("resolution.coarse_graining", "cannot be combined with target_particles",
                          "one of target_particles, coarse_graining")
+    if "timestep_s" in table and "timestep_margin" in table:
+        raise InputError("resolution.timestep_margin", "cannot be combined with timestep_s",
+                         "one of timestep_s, timestep_margin")
     return Resolution(
         preset=preset,
         target_particles=None if target is None else check_int("resolution.target_particles", target, 10, 10_000_000),
@@ -453,6 +463,8 @@ def _resolution(table) -> Resolution:
                                                          lo_open=True),
         timestep_s=None if "timestep_s" not in table else _num("resolution.timestep_s", table["timestep_s"], 0,
                                                                1e-2, lo_open=True),
+        timestep_margin=None if "timestep_margin" not in table else _num(
+            "resolution.timestep_margin", table["timestep_margin"], 1, 100),
         density_scale=None if "density_scale" not in table else _num("resolution.density_scale",
                                                                      table["density_scale"], 1, 1000),
     )

@@ -14,7 +14,12 @@ direction gets a third of ``sum n n``):
 
 * translation: ``omega_t^2 <= 2 Z (kn + 2 kt) / (3 m)``;
 * rotation (tangential springs at lever arm ``r``, ``I = 2/5 m r^2``):
-  ``omega_r^2 <= 10 Z kt / (3 m)``.
+  ``omega_r^2 <= 10 Z kt / (3 m)``; a rolling spring ``kr = kt (l r)^2`` at
+  every contact (EPSD2 in LIGGGHTS: ``kr = kt reff^2``, ``reff = r/2``
+  between equal spheres, so ``l = 1/2``) adds ``l^2`` to both the diagonal
+  and the partner's entry: ``omega_r^2 <= 10 Z kt (1 + l^2) / (3 m)``. (On a
+  wall, ``reff = r`` but nothing moves against the grain: ``2 kt r^2``, the
+  same row as the tangential spring's alone.)
 
 The dashpots (``cn``, ``ct`` in N s/m) enter the same rows, so the damping
 rate of each mode is bounded alike (``2 Z (cn + 2 ct)/(3 m)`` and
@@ -62,19 +67,21 @@ def _limit(omega2: float, rate: float) -> tuple[float, float]:
 
 def critical_timestep(mass_min_kg: float, kn_max: float, kt_max: float,
                       cn_max: float = 0.0, ct_max: float = 0.0,
-                      coordination: float = 6.0) -> tuple[float, float, float, str]:
+                      coordination: float = 6.0, rolling_lever: float = 0.0) -> tuple[float, float, float, str]:
     """Return ``(dt_crit, omega_max, zeta, limiting_mode)``.
 
     ``cn_max``/``ct_max``: largest normal/tangential dashpot in N s/m (for
-    LIGGGHTS' relative damping, ``gamma * m_eff``).
+    LIGGGHTS' relative damping, ``gamma * m_eff``); ``rolling_lever``: ``l`` of
+    a rolling spring ``kt (l r)^2`` at every contact (0: none).
     """
-    if mass_min_kg <= 0 or kn_max <= 0 or kt_max < 0 or coordination <= 0 or cn_max < 0 or ct_max < 0:
-        raise ValueError("masses, stiffnesses, dashpots and coordination must be positive")
+    if mass_min_kg <= 0 or kn_max <= 0 or kt_max < 0 or coordination <= 0 or cn_max < 0 or ct_max < 0 \
+            or rolling_lever < 0:
+        raise ValueError("masses, stiffnesses, dashpots, coordination and lever must be positive")
     z, m = coordination, mass_min_kg
     w_t2 = 2.0 * z * (kn_max + 2.0 * kt_max) / (3.0 * m)
     dt_t, zeta_t = _limit(w_t2, 2.0 * z * (cn_max + 2.0 * ct_max) / (3.0 * m))
     if kt_max > 0:
-        w_r2 = 10.0 * z * kt_max / (3.0 * m)
+        w_r2 = 10.0 * z * kt_max * (1.0 + rolling_lever ** 2) / (3.0 * m)
         dt_r, zeta_r = _limit(w_r2, 10.0 * z * ct_max / (3.0 * m))
     else:
         dt_r, zeta_r, w_r2 = math.inf, 0.0, 0.0
@@ -85,13 +92,13 @@ def critical_timestep(mass_min_kg: float, kn_max: float, kt_max: float,
 
 def choose_timestep(mass_min_kg: float, kn_max: float, kt_max: float, *,
                     cn_max: float = 0.0, ct_max: float = 0.0,
-                    safety: float = 0.5, coordination: float = 6.0,
+                    safety: float = 0.5, coordination: float = 6.0, rolling_lever: float = 0.0,
                     override_s: float | None = None) -> TimestepChoice:
     """Time step ``safety * dt_crit`` (or ``override_s``) with its margin."""
     if not 0 < safety <= 1:
         raise ValueError("safety must be in (0, 1]")
     dt_crit, omega, zeta, mode = critical_timestep(mass_min_kg, kn_max, kt_max, cn_max, ct_max,
-                                                   coordination)
+                                                   coordination, rolling_lever)
     dt = override_s if override_s is not None else safety * dt_crit
     if dt <= 0:
         raise ValueError("time step must be positive")

@@ -116,6 +116,7 @@ CASE_NUMBERS = (
     ("resolution.target_particles", 10, 10_000_000, False, False, True),
     ("resolution.min_particle_mm", 0.05, 50, True, True, False),
     ("resolution.timestep_s", 0, 1e-2, True, False, False),
+    ("resolution.timestep_margin", 1, 100, False, False, False),
     ("contact.stone_stone.friction", 0, 10, False, False, False),
     ("contact.soil_wall.e_mpa", 0, 1e6, True, False, False),
     ("contact.soil_stone.k_ratio", 0, 100, True, False, False),

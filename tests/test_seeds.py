@@ -21,11 +21,11 @@ CLI = [sys.executable, "-m", "srmgen.cli"]
 
 @pytest.fixture(scope="module")
 def seed_set_run(tmp_path_factory, repo):
-    """Two real runs of the diagnosis-scale case (3 cycles, 1 rank, one at a time) through the CLI:
+    """Two real runs of the diagnosis-scale case (3 cycles, 1 rank, side by side) through the CLI:
     the parent folder and what the command wrote on stderr."""
     parent = tmp_path_factory.mktemp("seeds") / "set"
     done = subprocess.run(CLI + ["run", str(repo / "decks" / "diagnose_smoke.toml"), "--seeds", "2", "--out",
-                                 str(parent), "--workers", "1", "--json"], capture_output=True, text=True,
+                                 str(parent), "--workers", "2", "--json"], capture_output=True, text=True,
                           timeout=3600)
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["seed_set"] == str(parent)
@@ -41,11 +41,11 @@ def seed_set(seed_set_run):
 def test_the_set_reports_each_run_as_it_ends(seed_set_run):
     parent, stderr = seed_set_run
     lines = [line for line in stderr.splitlines() if line.startswith("run --seeds: run ")]
-    # one line per replicate, in finishing order (one worker: the seeds' order), with its status and an ETA
+    # one line per replicate as it ends (two workers: in either order), with its status and an ETA
     assert [line.split(" done")[0] for line in lines] == ["run --seeds: run 1/2", "run --seeds: run 2/2"]
     assert all(line.endswith(": complete)") and "ETA" in line for line in lines)
     labels = [line.split("(")[1].split(":")[0] for line in lines]
-    assert labels == [f"seed{r.seed}" for r in SeedSet.open(parent).replicates]
+    assert sorted(labels) == sorted(f"seed{r.seed}" for r in SeedSet.open(parent).replicates)
 
 
 @pytest.mark.liggghts

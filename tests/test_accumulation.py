@@ -131,6 +131,7 @@ def coverage(law, replicates, reps, seed):
     return np.mean(hits)
 
 
+@pytest.mark.slow  # 7-13 s of Monte Carlo: the full suite runs it, the fast tier need not
 def test_the_band_holds_a_new_seed_nine_times_in_ten():
     # 200 draws x 3 cycles: binomial sd of the coverage about 1.2-2 % (the three cycles of a draw correlate);
     # the band is exact (Student t) only in the seed term, so 0.85 .. 0.95 is near 90 % (0.915 here)

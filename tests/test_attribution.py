@@ -114,6 +114,7 @@ def _case(rng, pts, hidden, theta, k=4, sd=1.0, length=2.0):
     return attribution.attribute(pts, truth, replicates, sigs)
 
 
+@pytest.mark.slow  # 8-16 s: with the null-case check, the fast tier's largest
 def test_a_hidden_effect_inside_its_range_is_named_with_its_parameter():
     """Eight draws (replicates, measured specimen) per hidden effect: nearly always named, its
     parameter near the truth, with a confidence that is not a guess."""

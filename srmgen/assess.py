@@ -244,12 +244,15 @@ def platen_at_speed_limit(history, cycles, vel_max_m_s: float) -> float:
 def _failure(summary, facts, cycles, returncode, errors, nan_lines, interrupted, monotonic=False) -> str:
     """The first reason the run is not complete, in words; '' if it is (a ``monotonic`` run has
     no axial target to hold)."""
+    # a run stopped before its specimen was prepared has no cycle 0 to speak of
+    where = (f"after cycle {facts['cycles_done']} of {cycles}" if facts["achieved_porosity"] is not None
+             else f"during the preparation (0 of {cycles} cycles)")
     if interrupted:
-        return f"interrupted ({interrupted}) after cycle {facts['cycles_done']} of {cycles}"
+        return f"interrupted ({interrupted}) {where}"
     if errors:
         return f"LIGGGHTS error: {errors[0]}"
     if returncode != 0:
-        return f"LIGGGHTS exited with code {returncode} after cycle {facts['cycles_done']} of {cycles} (see screen.txt)"
+        return f"LIGGGHTS exited with code {returncode} {where} (see screen.txt)"
     if nan_lines:
         return f"NaN in the output: {nan_lines[0]}"
     if facts["particles"] is not None and facts["atoms_at_end"] is not None and facts["atoms_at_end"] < facts["particles"]:

@@ -44,6 +44,8 @@ def test_sigterm_marks_the_run_failed_and_keeps_its_log(tmp_path, repo):
     assert proc.returncode == 128 + signal.SIGTERM          # as a shell reports a signalled command
     summary = json.loads((folder / "summary.json").read_text())
     assert summary["status"] == "failed" and "interrupted (SIGTERM)" in summary["failure"]
+    # stopped while the specimen was being made: no cycle 0 to count from
+    assert "during the preparation" in summary["failure"], summary["failure"]
     assert runfolder.status(folder)["status"] == "failed"
     assert "SRMGEN inserted" in screen.read_text()
     # no LIGGGHTS rank outlives the interrupted run

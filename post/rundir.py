@@ -116,23 +116,36 @@ def history_at(history: pd.DataFrame, step: int, columns) -> dict:
     return {name: float(np.interp(step, steps, history[name].to_numpy(dtype=float))) for name in columns}
 
 
-def solid_volume(state: CycleState) -> tuple[float, float]:
+def volume_factors(manifest: dict) -> dict[int, float]:
+    """Solid volume per sphere volume of each atom type, from a run's manifest (``atom_types``).
+
+    Below 1 for the spheres of clumps: they overlap each other, and their union
+    is that fraction of their sum (the deck's own porosity uses the same factor).
+    """
+    return {int(t["atom_type"]): float(t["volume_factor"]) for t in manifest.get("atom_types", [])}
+
+
+def solid_volume(state: CycleState, factors: dict[int, float] | None = None) -> tuple[float, float]:
     """Solid volume inside the cell and the overlap volume removed from it (m^3).
 
-    Sum of the sphere volumes, minus the lens of every overlapping pair and
-    the cap of each sphere beyond a wall it touches (one cap per particle
-    and wall mesh: a particle on the edge between two triangles of one
-    mesh is listed twice).
+    Sum of the sphere volumes, each times its atom type's factor in ``factors``
+    (:func:`volume_factors`; 1 for a type not in it: the spheres of one clump are
+    never in contact with each other, so the contact lenses below do not remove
+    their overlap), minus the lens of every overlapping pair and the cap of each
+    sphere beyond a wall it touches (one cap per particle and wall mesh: a
+    particle on the edge between two triangles of one mesh is listed twice).
     """
     ids = state.particles["id"].to_numpy()
     radius = state.particles["radius"].to_numpy(dtype=float)
+    types = state.particles["type"].to_numpy()
+    factor = pd.Series(types).map(factors or {}).fillna(1.0).to_numpy(dtype=float)
     lenses, _ = (overlap_lenses(state.contacts, ids, radius, state.period) if len(state.contacts)
                  else (np.zeros(0), None))
     deepest = state.walls.groupby(["mesh_id", "particle_id"], sort=False)["delta"].max()
     particle = deepest.index.get_level_values("particle_id").to_numpy()
     caps = cap_volume(radius[index_of(ids, particle)], np.clip(deepest.to_numpy(), 0.0, None))
     overlap = float(lenses.sum() + caps.sum())
-    return float(sphere_volume(radius).sum()) - overlap, overlap
+    return float((factor * sphere_volume(radius)).sum()) - overlap, overlap
 
 
 def network_metrics(state: CycleState) -> dict:
@@ -182,7 +195,7 @@ def _relative(value: float, reference: float) -> float:
     return (value - reference) / reference if reference else math.nan
 
 
-def cell_state(state: CycleState, history: pd.DataFrame) -> tuple[dict, dict]:
+def cell_state(state: CycleState, history: pd.DataFrame, factors: dict[int, float] | None = None) -> tuple[dict, dict]:
     """The cell at a dump: geometry and porosity, and the deck's wall stresses.
 
     Returns
@@ -190,14 +203,15 @@ def cell_state(state: CycleState, history: pd.DataFrame) -> tuple[dict, dict]:
     (dict, dict)
         Height (platens of the mesh dump), cross-section area (the deck's,
         from the panel positions, interpolated to the dump step), volumes,
-        solid volume and porosity (from the dumps, next to the deck's
-        value); and the deck's ``sig_axial_pa`` and ``sig_lateral_pa`` at
+        solid volume and porosity (from the dumps, each atom type's spheres
+        counted with its ``factors`` as in :func:`solid_volume`, next to the
+        deck's value); and the deck's ``sig_axial_pa`` and ``sig_lateral_pa`` at
         the dump step.
     """
     at = history_at(history, state.step, ("area_m2", "volume_m3", "porosity", "sig_axial_pa", "sig_lateral_pa"))
     height = state.z_top_m - state.z_bottom_m
     volume = height * at["area_m2"]
-    solid, overlap = solid_volume(state)
+    solid, overlap = solid_volume(state, factors)
     cell = {"z_bottom_m": state.z_bottom_m, "z_top_m": state.z_top_m, "height_m": height,
             "area_m2": at["area_m2"], "volume_m3": volume,
             "volume_history_m3": at["volume_m3"], "solid_volume_m3": solid, "overlap_volume_m3": overlap,
@@ -292,6 +306,7 @@ def analyse(run: RunFolder) -> Analysis:
     cycles = sorted(run.dumps)
     snapshots, states, first, previous, step_maps = {}, [], None, None, {}
     wanted = step_map_cycles(cycles)
+    factors = volume_factors(run.manifest)
     # Strains, volumes and wall stresses need the history (two samples at least for the load clock).
     usable_history = run.history is not None and len(run.history) >= 2
     state = None
@@ -299,7 +314,7 @@ def analyse(run: RunFolder) -> Analysis:
         state = read_cycle(k, run.dumps[k])
         row = {"cycle": k, "snapshot": True, "step": state.step, **network_metrics(state)}
         if usable_history:
-            cell, wall = cell_state(state, run.history)
+            cell, wall = cell_state(state, run.history, factors)
             row.update(cell)
             row.update(stress_metrics(state, cell["volume_m3"], wall))
             row["platen_axial_stress_pa"] = platen_stress(state, cell["area_m2"])

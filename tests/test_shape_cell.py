@@ -9,9 +9,10 @@ import tomli_w
 
 from post.readers import last_snapshot
 from post.report import write_report
-from post.rundir import write_metrics
+from post.rundir import read_cycle, solid_volume, volume_factors, write_metrics
 from srmgen import liggghts
 from srmgen.run import run
+from srmgen.runfolder import RunFolder
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
@@ -60,5 +61,16 @@ def test_stone_bearing_smoke_case_runs_rigid_and_on_target(repo, tmp_path):
     # multisphere data's complaint at exit, and the crash after it, for a bad file)
     assert all(liggghts.restart_readable(path) for path in (folder / "restart").glob("cycle_*.restart"))
     write_metrics(folder)
+    # the dumps' solid counts a clump's overlapping spheres by their union, as the deck's porosity
+    # does: with the contact lenses and wall caps put back, the two are the same number; without
+    # the union factor the solid was overstated by the clumps' own overlaps (0.05 in porosity here)
+    prepared = json.loads((folder / "metrics.json").read_text())["cycles"][0]
+    state = read_cycle(0, RunFolder.open(folder).dumps[0])
+    unions, lenses_and_caps = solid_volume(state, volume_factors(manifest))
+    sums, _ = solid_volume(state)
+    volume = prepared["volume_history_m3"]
+    assert 1 - (unions + lenses_and_caps) / volume == pytest.approx(prepared["porosity_history"], abs=1e-6)
+    assert prepared["porosity"] == pytest.approx(1 - unions / prepared["volume_m3"], rel=1e-12)
+    assert (sums - unions) / volume > 0.01
     page = write_report(folder).read_text()
     assert "clumps of 20 spheres" in page and "clumps of 3 spheres" in page     # what each class is modelled as

@@ -57,10 +57,11 @@ models that hold it); the verdict is the effects whose probability reaches
 
 An effect is weighed over the parameter values where the expected ``2 log``
 Bayes factor of its signature (its squared whitened size over ``phi``)
-reaches :data:`RESOLVABLE_2LOGBF`. It is *resolvable* at a value when a
-specimen showing its signature there would get it claimed by that same
-weighing, priors and Occam factor included (:func:`claimable_range`): a
-narrower range than the first, since a signature 20 times likelier than noise
+reaches :data:`RESOLVABLE_2LOGBF`. It is *resolvable* at a value when
+specimens showing its signature there (drawn from the noise model, with the
+signature's own spread) get it claimed by that same weighing, priors and Occam
+factor included, at least :data:`CLAIM_RATE` of the time (:func:`claimable_range`):
+a narrower range than the first, since a signature 20 times likelier than noise
 at one value is not yet a claim once its parameter's whole range is weighed.
 Both come from the model's runs alone, before any measurement is compared.
 """
@@ -91,8 +92,13 @@ CORRELATION_LENGTHS = np.geomspace(0.05, 50.0, 31)
 SMOOTHING_LN_N = 0.5
 GRID_SINGLE = 41
 GRID_PAIR = 17
-#: Parameter values per effect at which :func:`claimable_range` weighs a specimen showing it.
+#: Parameter values per effect at which :func:`claimable_range` weighs specimens showing it.
 CLAIM_CHECK_POINTS = 11
+#: Specimens :func:`claimable_range` draws at each of those values.
+CLAIM_CHECK_DRAWS = 30
+#: Share of the specimens showing an effect at a value that must get it claimed for the value
+#: to count as resolvable.
+CLAIM_RATE = 5.0 / 6.0
 #: Degrees of freedom of a curve's scale per replicate beyond the first (None: Gaussian curves).
 CURVE_DOF: float | None = 1.0
 #: Replicate sets drawn from the fitted noise model to calibrate the tempering.
@@ -290,10 +296,14 @@ class NoiseModel:
         x = np.atleast_2d(np.asarray(x, float))
         total = np.zeros(len(x))
         for idx, cov in zip(self.blocks, self._covariances(extra_variance)):
-            chol = linalg.cho_factor(cov, lower=True)
-            part = x[:, idx]
-            quad = np.sum(part.T * linalg.cho_solve(chol, part.T), axis=0)
-            logdet = 2.0 * float(np.sum(np.log(np.diag(chol[0]))))
+            # L^-1 of a curve's few points once, then a product: many deviations at once cost a
+            # matrix product, not a solve with as many right-hand sides (and numpy's small-matrix
+            # routines, not scipy's LAPACK calls, whose thread start-up costs milliseconds a call
+            # on a loaded machine)
+            lower = np.linalg.cholesky(cov)
+            whitener = np.linalg.inv(lower)
+            quad = np.sum((x[:, idx] @ whitener.T) ** 2, axis=1)
+            logdet = 2.0 * float(np.sum(np.log(np.diag(lower))))
             p = len(idx)
             if self.dof is None:
                 total -= 0.5 * (quad + logdet + p * math.log(2.0 * math.pi))
@@ -423,6 +433,17 @@ class ModelFit:
         return "+".join(self.effects) or "none"
 
 
+def _grid_table(signatures: tuple[Signature, ...], grids: list[np.ndarray]) -> tuple[list, np.ndarray, np.ndarray]:
+    """Every combination of the parameters on their ``grids`` (g of them), and the summed
+    signatures (g, n) and variances (g, n) of ``signatures`` there."""
+    combos = list(itertools.product(*grids))
+    index = np.array(list(itertools.product(*(range(len(g)) for g in grids))))
+    tables = [s.table(g) for s, g in zip(signatures, grids)]
+    means = np.sum([tab[0][index[:, i]] for i, tab in enumerate(tables)], axis=0)
+    variances = np.sum([tab[1][index[:, i]] for i, tab in enumerate(tables)], axis=0)
+    return combos, means, variances
+
+
 def _grid_fit(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signature, ...], phi: float,
               grids: list[np.ndarray], exact: bool = True) -> tuple[tuple[float, ...], float, float]:
     """(best parameters, best log-likelihood, tempered log evidence) of ``residual`` explained by the
@@ -431,11 +452,7 @@ def _grid_fit(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signatu
     ``exact``: the signatures' own variance at every grid point; otherwise its mean over the grid
     (one factorisation for the whole grid: for pairs and the tempering's many fits).
     """
-    combos = list(itertools.product(*grids))
-    index = np.array(list(itertools.product(*(range(len(g)) for g in grids))))
-    tables = [s.table(g) for s, g in zip(signatures, grids)]
-    means = np.sum([tab[0][index[:, i]] for i, tab in enumerate(tables)], axis=0)
-    variances = np.sum([tab[1][index[:, i]] for i, tab in enumerate(tables)], axis=0)
+    combos, means, variances = _grid_table(signatures, grids)
     if exact:
         loglik = np.array([noise.log_likelihood(residual - m, v) for m, v in zip(means, variances)])
     else:
@@ -443,6 +460,16 @@ def _grid_fit(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signatu
     best = int(np.argmax(loglik))
     evidence = float(special.logsumexp(loglik / phi) - math.log(len(loglik)))
     return tuple(float(t) for t in combos[best]), float(loglik[best]), evidence
+
+
+def _grid_evidence(noise: NoiseModel, residuals: np.ndarray, signatures: tuple[Signature, ...], phi: float,
+                   grids: list[np.ndarray]) -> np.ndarray:
+    """The tempered log evidence of :func:`_grid_fit` (``exact=False``) for each of many
+    ``residuals`` (m, n) at once: shape (m,)."""
+    _, means, variances = _grid_table(signatures, grids)
+    deviations = (residuals[:, None, :] - means[None, :, :]).reshape(-1, residuals.shape[1])
+    loglik = np.atleast_1d(noise.log_likelihood(deviations, variances.mean(axis=0))).reshape(len(residuals), -1)
+    return special.logsumexp(loglik / phi, axis=1) - math.log(loglik.shape[1])
 
 
 def resolvable_grid(noise: NoiseModel, signature: Signature, phi: float, size: int) -> np.ndarray:
@@ -632,25 +659,31 @@ def _domain(noise: NoiseModel, signatures: tuple[Signature, ...], phi: float, pa
     return _Domain(single_grids, pair_grids, claimable, combos)
 
 
+def _priors(domain: _Domain) -> tuple[float, float, float]:
+    """Prior of none, of each claimable effect alone, of each pair (the mass of a model class
+    nobody can claim goes to none)."""
+    unclaimed = (PRIOR["single"] if not domain.claimable else 0.0) + (PRIOR["pair"] if not domain.combos else 0.0)
+    return (PRIOR["none"] + unclaimed, PRIOR["single"] / max(len(domain.claimable), 1),
+            PRIOR["pair"] / max(len(domain.combos), 1))
+
+
 def _weigh(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signature, ...], phi: float,
            domain: _Domain, exact: bool = True) -> tuple[list[ModelFit], dict]:
     """Every model's posterior on ``residual``, most probable first, and each effect's fit alone."""
+    none_prior, single_prior, pair_prior = _priors(domain)
     null_ll = noise.log_likelihood(residual)
-    models = [ModelFit((), (), null_ll, null_ll / phi, PRIOR["none"])]
+    models = [ModelFit((), (), null_ll, null_ll / phi, none_prior)]
     singles = {}
     for s in signatures:
         grid = domain.single_grids[s.effect] if len(domain.single_grids[s.effect]) else s.grid(GRID_SINGLE)
         theta, ll, ev = _grid_fit(noise, residual, (s,), phi, [grid], exact=exact)
-        singles[s.effect] = ModelFit((s.effect,), theta, ll, ev, PRIOR["single"] / max(len(domain.claimable), 1))
+        singles[s.effect] = ModelFit((s.effect,), theta, ll, ev, single_prior)
         if s in domain.claimable:
             models.append(singles[s.effect])
     for a, b in domain.combos:
         theta, ll, ev = _grid_fit(noise, residual, (a, b), phi,
                                   [domain.pair_grids[a.effect], domain.pair_grids[b.effect]], exact=False)
-        models.append(ModelFit((a.effect, b.effect), theta, ll, ev, PRIOR["pair"] / len(domain.combos)))
-    # the mass of a model class nobody can claim goes to none
-    unclaimed = (PRIOR["single"] if not domain.claimable else 0.0) + (PRIOR["pair"] if not domain.combos else 0.0)
-    models[0] = replace(models[0], prior=PRIOR["none"] + unclaimed)
+        models.append(ModelFit((a.effect, b.effect), theta, ll, ev, pair_prior))
     weights = np.array([math.log(m.prior) + m.log_evidence for m in models])
     post = np.exp(weights - special.logsumexp(weights))
     models = sorted((ModelFit(m.effects, m.parameters, m.log_likelihood, m.log_evidence, m.prior, float(p))
@@ -663,31 +696,66 @@ def _presence(models: list[ModelFit], effect: str) -> float:
     return sum(m.posterior for m in models if effect in m.effects)
 
 
+def _presence_of_many(noise: NoiseModel, residuals: np.ndarray, effect: str, phi: float,
+                      domain: _Domain) -> np.ndarray:
+    """:func:`_presence` of ``effect`` as :func:`_weigh` (``exact=False``) gives it, on each of
+    many ``residuals`` (m, n) at once: shape (m,)."""
+    none_prior, single_prior, pair_prior = _priors(domain)
+    weights = [math.log(none_prior) + np.atleast_1d(noise.log_likelihood(residuals)) / phi]
+    holds = [False]
+    for s in domain.claimable:
+        weights.append(math.log(single_prior)
+                       + _grid_evidence(noise, residuals, (s,), phi, [domain.single_grids[s.effect]]))
+        holds.append(s.effect == effect)
+    for a, b in domain.combos:
+        weights.append(math.log(pair_prior) + _grid_evidence(
+            noise, residuals, (a, b), phi, [domain.pair_grids[a.effect], domain.pair_grids[b.effect]]))
+        holds.append(effect in (a.effect, b.effect))
+    weights = np.array(weights)                                    # (models, m)
+    post = np.exp(weights - special.logsumexp(weights, axis=0))
+    return post[np.array(holds)].sum(axis=0)
+
+
+def _measurement_draws(noise: NoiseModel, size: int, rng: np.random.Generator,
+                       extra_variance: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """``size`` residuals (size, n) a measured specimen of the baseline would show: the noise
+    model's whole covariance (a specimen, the replicates' mean, the measurement uncertainty), with
+    ``extra_variance`` (n,) added as in :meth:`NoiseModel.log_likelihood`, times ``scale``."""
+    out = np.zeros((size, len(noise.points)))
+    for idx, cov in zip(noise.blocks, noise._covariances(extra_variance)):
+        out[:, idx] = rng.multivariate_normal(np.zeros(len(idx)), scale * cov, size=size, method="cholesky")
+    return out
+
+
 def claimable_range(noise: NoiseModel, signature: Signature, signatures: tuple[Signature, ...], phi: float,
-                    domain: _Domain, size: int = CLAIM_CHECK_POINTS) -> tuple[float, float] | None:
+                    domain: _Domain, size: int = CLAIM_CHECK_POINTS, draws: int = CLAIM_CHECK_DRAWS,
+                    seed: int = 0) -> tuple[float, float] | None:
     """The parameter values at which a specimen showing ``signature`` would get the effect claimed:
     where it is resolvable, before any measurement is compared.
 
-    At each of ``size`` values over the effect's evidence grid the residual is its signature
-    there, shrunk by one standard deviation of the evidence it carries (``r = (1 - 1/|s|) s``,
-    ``|s|`` the whitened size over ``sqrt(phi)``, whitened by the noise and the signature's own
-    variance, which a specimen's response carries too: the tempered ``2 log`` likelihood ratio of the
-    signature over noise scatters by ``2 |s|`` about ``|s|^2``, so this is a specimen at the 16th
-    percentile of the evidence); the value is claimable when the same weighing as the diagnosis
-    (every model, its prior, the Occam factor of the effect's parameter range) gives the effect a
-    probability of at least :data:`CLAIM_LEVEL`: about five in six specimens at that value get
-    it named. None where no value does.
+    At each of ``size`` values over the effect's evidence grid, ``draws`` specimens are drawn
+    that show the effect there: its signature plus a residual of the noise model, with the
+    signature's own variance (another specimen responds as one more specimen would) and the
+    covariance scaled by ``phi`` (the noise as large as the tempering found it). Each is weighed
+    as a measurement would be (every model, its prior, the Occam factor of the effect's
+    parameter range); the value is claimable when the effect's probability reaches
+    :data:`CLAIM_LEVEL` on at least :data:`CLAIM_RATE` of them. The range runs from the
+    smallest to the largest such value; None where none is.
+
+    (Measured, not approximated: up to 2026-12-25 one specimen at the 16th percentile of the
+    evidence stood for all, and rolling resistance at 0.55 was called resolvable and then
+    named on 4 of 7 specimens: a claim rate the approximation put at five in six.)
     """
     grid = domain.single_grids[signature.effect]
     if not len(grid):
         return None
     thetas = np.unique(grid[np.round(np.linspace(0, len(grid) - 1, min(size, len(grid)))).astype(int)])
+    rng = np.random.default_rng(seed)
     ok = []
     for theta, s, v in zip(thetas, *signature.table(thetas)):
-        size_w = math.sqrt(noise.whitened_norm2(s, v) / phi)
-        shrink = max(0.0, 1.0 - 1.0 / size_w) if size_w > 0 else 0.0
-        models, _ = _weigh(noise, shrink * s, signatures, phi, domain, exact=False)
-        if _presence(models, signature.effect) >= CLAIM_LEVEL:
+        residuals = s[None, :] + _measurement_draws(noise, draws, rng, v, phi)
+        claimed = int(np.sum(_presence_of_many(noise, residuals, signature.effect, phi, domain) >= CLAIM_LEVEL))
+        if claimed >= CLAIM_RATE * draws:
             ok.append(float(theta))
     return (min(ok), max(ok)) if ok else None
 

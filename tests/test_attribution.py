@@ -202,19 +202,52 @@ def test_simulated_values_interpolate_in_n_and_stop_at_the_runs_range():
 
 
 def test_a_signature_that_varies_between_specimens_is_claimable_over_less_of_its_range():
-    """claimable_range weighs a specimen at the 16th percentile of its evidence, with the signature's
-    own variance in that evidence: the same mean response, scattering more between specimens, is
-    claimable over less of the range, and not at all when specimens respond +-200 % (the specimen at
-    the 16th percentile then shows nothing; noise-only evidence still claimed it at 0.4)."""
+    """claimable_range draws specimens showing the effect, the signature's own variance in their
+    response: the same mean response, scattering +-50 % between specimens, is claimable from a
+    larger value on."""
     rng = np.random.default_rng(21)
     pts = points()
     noise = NoiseModel.from_replicates(pts, correlated(pts, np.full(len(pts), 1.0), 2.0, 4, rng))
     exact = signature("a", pts, SHAPES["a"])                            # no scatter between specimens
     spans = []
-    for scatter in (0.0, 0.5, 2.0):
+    for scatter in (0.0, 0.5):
         sig = replace(exact, variance=(scatter * exact.mean) ** 2)
         spans.append(attribution.claimable_range(noise, sig, (sig,), 1.0,
                                                  attribution._domain(noise, (sig,), 1.0, pairs=False)))
     assert spans[0] is not None and spans[1] is not None
     assert spans[1][0] > spans[0][0] and spans[1][1] <= spans[0][1]
-    assert spans[2] is None
+
+
+def test_at_a_resolvable_value_five_specimens_in_six_get_the_effect_named():
+    """The claim rate claimable_range measures (30 specimens a value, weighed all at once) is the
+    one the diagnosis' own weighing gives, one specimen at a time, on 300 fresh specimens: at the
+    smallest resolvable value at least 5 in 6 (less the draws' errors), at the checked value below
+    it fewer."""
+    rng = np.random.default_rng(5)
+    pts = points()
+    noise = NoiseModel.from_replicates(pts, correlated(pts, np.full(len(pts), 1.0), 2.0, 4, rng))
+    plain = signature("a", pts, SHAPES["a"])
+    sigs = (replace(plain, variance=(0.3 * plain.mean) ** 2), signature("b", pts, SHAPES["b"]))
+    domain = attribution._domain(noise, sigs, 1.0, pairs=True)
+    low, _ = attribution.claimable_range(noise, sigs[0], sigs, 1.0, domain)
+    grid = domain.single_grids["a"]
+    checked = np.unique(grid[np.round(np.linspace(0, len(grid) - 1, attribution.CLAIM_CHECK_POINTS)).astype(int)])
+    below = checked[checked < low]
+    assert len(below), "the smallest checked value is resolvable: nothing to compare with"
+
+    def claim_rate(theta, draws=300):
+        s, v = sigs[0].at(theta)
+        named = 0
+        for _ in range(draws):
+            e = np.zeros(len(pts))
+            for idx, cov in zip(noise.blocks, noise._covariances(v)):
+                e[idx] = rng.multivariate_normal(np.zeros(len(idx)), cov)
+            models, _ = attribution._weigh(noise, s + e, sigs, 1.0, domain, exact=False)
+            named += sum(m.posterior for m in models if "a" in m.effects) >= attribution.CLAIM_LEVEL
+        return named / draws
+
+    # 2 sigma of 300 draws, and as much again for the 30 draws the range was judged on
+    margin = 2 * math.sqrt(attribution.CLAIM_RATE * (1 - attribution.CLAIM_RATE) / 300)
+    slack = 2 * math.sqrt(attribution.CLAIM_RATE * (1 - attribution.CLAIM_RATE) / attribution.CLAIM_CHECK_DRAWS)
+    assert claim_rate(low) >= attribution.CLAIM_RATE - margin - slack
+    assert claim_rate(below[-1]) < attribution.CLAIM_RATE + margin

@@ -6,8 +6,9 @@ model's own runs, before any laboratory run is spent); every "laboratory" specim
 random seed and 2-3 % measurement noise with its own noise seed. Each case is diagnosed against
 the model runs, which all cases share (baseline replicates, candidates at their design values on
 two specimens). Prints the confusion matrix, the accuracy, the false claims on null cases, the
-confident wrong verdicts, a reliability table (stated confidence against hit rate), the
-two-effect results and the cost; writes everything to ``<work>/accuracy.json``.
+confident wrong verdicts (and how many of them name only effects that act, missing another), a
+reliability table (stated confidence against hit rate), the two-effect results and the cost;
+writes everything to ``<work>/accuracy.json``.
 
 Usage: ``.venv/bin/python benchmarks/bench_diagnose_accuracy.py [--case decks/diagnose_smoke.toml]
 [--cases 24] [--seed 2026] [--workers 2] [--work DIR] [--effects a b ...] [--signature-seeds 2]
@@ -163,6 +164,11 @@ def main() -> None:
         "accuracy": float(np.mean([r["right"] for r in rows])) if rows else None,
         "null_cases": len(nulls), "null_claims": sum(bool(r["verdicts"]) for r in nulls),
         "confident_wrong": sum((not r["right"]) and r["confidence"] >= 0.9 for r in rows),
+        # of those: a claim that is false (an effect named that is absent, or none while one acts) and
+        # one that is true as far as it goes (every effect named acts, another one too: the loop's next
+        # round is there to find it)
+        "confident_incomplete": sum((not r["right"]) and r["confidence"] >= 0.9 and bool(r["verdicts"])
+                                    and set(r["verdicts"]) < set(r["truth"]) for r in rows),
         "pairs": len(pairs), "pairs_both_found": sum(r["right"] for r in pairs),
         "pairs_one_found": sum(bool(set(r["verdicts"]) & set(r["truth"])) and not r["right"] for r in pairs),
         "reliability": reliability(rows),
@@ -174,7 +180,8 @@ def main() -> None:
     for item in summary["confusion"]:
         print(f"  {item['truth']:45s} -> {item['verdict']:45s} {item['count']}")
     print(f"\naccuracy {summary['right']}/{summary['cases']} = {100 * summary['accuracy']:.0f} %; null claims "
-          f"{summary['null_claims']}/{summary['null_cases']}; wrong with confidence >= 0.9: {summary['confident_wrong']}; "
+          f"{summary['null_claims']}/{summary['null_cases']}; wrong with confidence >= 0.9: {summary['confident_wrong']} "
+          f"({summary['confident_incomplete']} of them every named effect present, another missed); "
           f"two effects: both found {summary['pairs_both_found']}/{summary['pairs']}, one {summary['pairs_one_found']}")
     print("reliability (stated confidence vs hit rate):")
     for b in summary["reliability"]:

@@ -727,8 +727,8 @@ def _measurement_draws(noise: NoiseModel, size: int, rng: np.random.Generator,
     return out
 
 
-def claimable_range(noise: NoiseModel, signature: Signature, signatures: tuple[Signature, ...], phi: float,
-                    domain: _Domain, size: int = CLAIM_CHECK_POINTS, draws: int = CLAIM_CHECK_DRAWS,
+def claimable_range(noise: NoiseModel, signature: Signature, phi: float, domain: _Domain,
+                    size: int = CLAIM_CHECK_POINTS, draws: int = CLAIM_CHECK_DRAWS,
                     seed: int = 0) -> tuple[float, float] | None:
     """The parameter values at which a specimen showing ``signature`` would get the effect claimed:
     where it is resolvable, before any measurement is compared.
@@ -790,7 +790,7 @@ def attribute(points: Points, measured: np.ndarray, replicates: np.ndarray,
         fit = singles[s.effect]
         explained, _ = s.at(fit.parameters[0])
         remaining = noise.whitened_norm2(residual - explained)
-        span = claimable_range(noise, s, signatures, phi, domain)
+        span = claimable_range(noise, s, phi, domain)
         snr = max(math.sqrt(noise.whitened_norm2(row)) for row in s.mean)
         ranking.append(Candidate(
             s.effect, s.parameter, fit.parameters[0], (chi2 - remaining) / chi2 if chi2 > 0 else 0.0,

@@ -212,8 +212,7 @@ def test_a_signature_that_varies_between_specimens_is_claimable_over_less_of_its
     spans = []
     for scatter in (0.0, 0.5):
         sig = replace(exact, variance=(scatter * exact.mean) ** 2)
-        spans.append(attribution.claimable_range(noise, sig, (sig,), 1.0,
-                                                 attribution._domain(noise, (sig,), 1.0, pairs=False)))
+        spans.append(attribution.claimable_range(noise, sig, 1.0, attribution._domain(noise, (sig,), 1.0, pairs=False)))
     assert spans[0] is not None and spans[1] is not None
     assert spans[1][0] > spans[0][0] and spans[1][1] <= spans[0][1]
 
@@ -229,7 +228,7 @@ def test_at_a_resolvable_value_five_specimens_in_six_get_the_effect_named():
     plain = signature("a", pts, SHAPES["a"])
     sigs = (replace(plain, variance=(0.3 * plain.mean) ** 2), signature("b", pts, SHAPES["b"]))
     domain = attribution._domain(noise, sigs, 1.0, pairs=True)
-    low, _ = attribution.claimable_range(noise, sigs[0], sigs, 1.0, domain)
+    low, _ = attribution.claimable_range(noise, sigs[0], 1.0, domain)
     grid = domain.single_grids["a"]
     checked = np.unique(grid[np.round(np.linspace(0, len(grid) - 1, attribution.CLAIM_CHECK_POINTS)).astype(int)])
     below = checked[checked < low]

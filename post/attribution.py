@@ -74,7 +74,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
-from scipy import linalg, special
+from scipy import special
 
 from .measurements import QUANTITIES
 
@@ -295,15 +295,8 @@ class NoiseModel:
         ``dof`` is None."""
         x = np.atleast_2d(np.asarray(x, float))
         total = np.zeros(len(x))
-        for idx, cov in zip(self.blocks, self._covariances(extra_variance)):
-            # L^-1 of a curve's few points once, then a product: many deviations at once cost a
-            # matrix product, not a solve with as many right-hand sides (and numpy's small-matrix
-            # routines, not scipy's LAPACK calls, whose thread start-up costs milliseconds a call
-            # on a loaded machine)
-            lower = np.linalg.cholesky(cov)
-            whitener = np.linalg.inv(lower)
+        for idx, whitener, logdet in self._whiteners(extra_variance):
             quad = np.sum((x[:, idx] @ whitener.T) ** 2, axis=1)
-            logdet = 2.0 * float(np.sum(np.log(np.diag(lower))))
             p = len(idx)
             if self.dof is None:
                 total -= 0.5 * (quad + logdet + p * math.log(2.0 * math.pi))
@@ -320,14 +313,25 @@ class NoiseModel:
         return tuple(cov + np.sqrt(np.outer(extra_variance[idx], extra_variance[idx])) * corr
                      for idx, cov, corr in zip(self.blocks, self.covariances, self.correlations))
 
+    def _whiteners(self, extra_variance: np.ndarray | None):
+        """Per curve: its indices, ``L^-1`` of its covariance ``L L^T`` (``extra_variance`` added as in
+        :meth:`log_likelihood`) and the covariance's log-determinant.
+
+        A curve's few points are inverted once, so many deviations at once cost a matrix product,
+        not a solve with as many right-hand sides; and with numpy's small-matrix routines, not
+        scipy's LAPACK calls, whose thread start-up costs milliseconds a call on a loaded machine.
+        """
+        for idx, cov in zip(self.blocks, self._covariances(extra_variance)):
+            lower = np.linalg.cholesky(cov)
+            yield idx, np.linalg.inv(lower), 2.0 * float(np.sum(np.log(np.diag(lower))))
+
     def whitened_norm2(self, x: np.ndarray, extra_variance: np.ndarray | None = None) -> np.ndarray | float:
         """``x^T C^-1 x``: the squared size of ``x`` (shape (n,), or (n, m) for m vectors at once) in
         noise units, correlations included (``extra_variance`` added as in :meth:`log_likelihood`)."""
         x = np.asarray(x, float)
         total = 0.0
-        for idx, cov in zip(self.blocks, self._covariances(extra_variance)):
-            part = x[idx]
-            total = total + np.sum(part * linalg.cho_solve(linalg.cho_factor(cov, lower=True), part), axis=0)
+        for idx, whitener, _ in self._whiteners(extra_variance):
+            total = total + np.sum((whitener @ x[idx]) ** 2, axis=0)
         return total if x.ndim > 1 else float(total)
 
     def floor(self) -> dict[str, float]:
@@ -452,23 +456,33 @@ def _grid_fit(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signatu
     ``exact``: the signatures' own variance at every grid point; otherwise its mean over the grid
     (one factorisation for the whole grid: for pairs and the tempering's many fits).
     """
-    combos, means, variances = _grid_table(signatures, grids)
     if exact:
+        combos, means, variances = _grid_table(signatures, grids)
         loglik = np.array([noise.log_likelihood(residual - m, v) for m, v in zip(means, variances)])
     else:
-        loglik = np.atleast_1d(noise.log_likelihood(residual[None, :] - means, variances.mean(axis=0)))
+        combos, table = _grid_loglik(noise, residual[None, :], signatures, grids)
+        loglik = table[0]
     best = int(np.argmax(loglik))
     evidence = float(special.logsumexp(loglik / phi) - math.log(len(loglik)))
     return tuple(float(t) for t in combos[best]), float(loglik[best]), evidence
+
+
+def _grid_loglik(noise: NoiseModel, residuals: np.ndarray, signatures: tuple[Signature, ...],
+                 grids: list[np.ndarray]) -> tuple[list, np.ndarray]:
+    """The grid's combinations (g) and the log-likelihood (m, g) of each of ``residuals`` (m, n)
+    explained by the summed ``signatures`` at each, their variance the grid's mean (one
+    factorisation for the whole grid)."""
+    combos, means, variances = _grid_table(signatures, grids)
+    deviations = (residuals[:, None, :] - means[None, :, :]).reshape(-1, residuals.shape[1])
+    loglik = np.atleast_1d(noise.log_likelihood(deviations, variances.mean(axis=0)))
+    return combos, loglik.reshape(len(residuals), -1)
 
 
 def _grid_evidence(noise: NoiseModel, residuals: np.ndarray, signatures: tuple[Signature, ...], phi: float,
                    grids: list[np.ndarray]) -> np.ndarray:
     """The tempered log evidence of :func:`_grid_fit` (``exact=False``) for each of many
     ``residuals`` (m, n) at once: shape (m,)."""
-    _, means, variances = _grid_table(signatures, grids)
-    deviations = (residuals[:, None, :] - means[None, :, :]).reshape(-1, residuals.shape[1])
-    loglik = np.atleast_1d(noise.log_likelihood(deviations, variances.mean(axis=0))).reshape(len(residuals), -1)
+    _, loglik = _grid_loglik(noise, residuals, signatures, grids)
     return special.logsumexp(loglik / phi, axis=1) - math.log(loglik.shape[1])
 
 
@@ -727,6 +741,12 @@ def _measurement_draws(noise: NoiseModel, size: int, rng: np.random.Generator,
     return out
 
 
+def claim_check_values(grid: np.ndarray, size: int = CLAIM_CHECK_POINTS) -> np.ndarray:
+    """The (at most ``size``) values of an effect's evidence ``grid`` at which
+    :func:`claimable_range` draws specimens, evenly spread over it."""
+    return np.unique(grid[np.round(np.linspace(0, len(grid) - 1, min(size, len(grid)))).astype(int)])
+
+
 def claimable_range(noise: NoiseModel, signature: Signature, phi: float, domain: _Domain,
                     size: int = CLAIM_CHECK_POINTS, draws: int = CLAIM_CHECK_DRAWS,
                     seed: int = 0) -> tuple[float, float] | None:
@@ -749,7 +769,7 @@ def claimable_range(noise: NoiseModel, signature: Signature, phi: float, domain:
     grid = domain.single_grids[signature.effect]
     if not len(grid):
         return None
-    thetas = np.unique(grid[np.round(np.linspace(0, len(grid) - 1, min(size, len(grid)))).astype(int)])
+    thetas = claim_check_values(grid, size)
     rng = np.random.default_rng(seed)
     ok = []
     for theta, s, v in zip(thetas, *signature.table(thetas)):
@@ -816,5 +836,5 @@ def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray) -> dict:
 
 
 __all__ = ["Points", "measured_points", "simulated_at", "smoothed_variance", "specimen_noise", "NoiseModel",
-           "Signature", "ModelFit", "Candidate", "Attribution", "Tempering", "tempering", "claimable_range", "attribute",
-           "misfit", "QUANTITIES"]
+           "Signature", "ModelFit", "Candidate", "Attribution", "Tempering", "tempering", "claim_check_values",
+           "claimable_range", "attribute", "misfit", "QUANTITIES"]

@@ -230,7 +230,7 @@ def test_at_a_resolvable_value_five_specimens_in_six_get_the_effect_named():
     domain = attribution._domain(noise, sigs, 1.0, pairs=True)
     low, _ = attribution.claimable_range(noise, sigs[0], 1.0, domain)
     grid = domain.single_grids["a"]
-    checked = np.unique(grid[np.round(np.linspace(0, len(grid) - 1, attribution.CLAIM_CHECK_POINTS)).astype(int)])
+    checked = attribution.claim_check_values(grid)
     below = checked[checked < low]
     assert len(below), "the smallest checked value is resolvable: nothing to compare with"
 

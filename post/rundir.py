@@ -116,20 +116,11 @@ def history_at(history: pd.DataFrame, step: int, columns) -> dict:
     return {name: float(np.interp(step, steps, history[name].to_numpy(dtype=float))) for name in columns}
 
 
-def volume_factors(manifest: dict) -> dict[int, float]:
-    """Solid volume per sphere volume of each atom type, from a run's manifest (``atom_types``).
-
-    Below 1 for the spheres of clumps: they overlap each other, and their union
-    is that fraction of their sum (the deck's own porosity uses the same factor).
-    """
-    return {int(t["atom_type"]): float(t["volume_factor"]) for t in manifest.get("atom_types", [])}
-
-
 def solid_volume(state: CycleState, factors: dict[int, float] | None = None) -> tuple[float, float]:
     """Solid volume inside the cell and the overlap volume removed from it (m^3).
 
     Sum of the sphere volumes, each times its atom type's factor in ``factors``
-    (:func:`volume_factors`; 1 for a type not in it: the spheres of one clump are
+    (:func:`srmgen.runfolder.volume_factors`; 1 for a type not in it: the spheres of one clump are
     never in contact with each other, so the contact lenses below do not remove
     their overlap), minus the lens of every overlapping pair and the cap of each
     sphere beyond a wall it touches (one cap per particle and wall mesh: a
@@ -306,7 +297,7 @@ def analyse(run: RunFolder) -> Analysis:
     cycles = sorted(run.dumps)
     snapshots, states, first, previous, step_maps = {}, [], None, None, {}
     wanted = step_map_cycles(cycles)
-    factors = volume_factors(run.manifest)
+    factors = runfolder.volume_factors(run.manifest.get("atom_types", []))
     # Strains, volumes and wall stresses need the history (two samples at least for the load clock).
     usable_history = run.history is not None and len(run.history) >= 2
     state = None

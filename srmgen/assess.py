@@ -145,12 +145,9 @@ def rock_content_from_dump(path: Path | None, atom_types: list[dict]) -> float |
         else:
             return None
     table = pd.read_csv(path, sep=r"\s+", skiprows=9, names=names, usecols=["type", "radius"])
-    types = np.array([t["atom_type"] for t in atom_types])
-    factor = np.array([t["volume_factor"] for t in atom_types])
-    stone = np.array([t["phase"] == "stone" for t in atom_types])
-    index = np.searchsorted(types, table["type"].to_numpy())
-    volume = table["radius"].to_numpy() ** 3 * factor[index]
-    return float(100.0 * volume[stone[index]].sum() / volume.sum())
+    stone_types = {t["atom_type"] for t in atom_types if t["phase"] == "stone"}
+    volume = table["radius"].to_numpy() ** 3 * table["type"].map(runfolder.volume_factors(atom_types)).to_numpy()
+    return float(100.0 * volume[table["type"].isin(stone_types).to_numpy()].sum() / volume.sum())
 
 
 def throughput(folder: Path, executions: list[dict]) -> tuple[float, float | None]:

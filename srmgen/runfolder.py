@@ -162,6 +162,15 @@ def write_json_atomic(path: Path, data) -> None:
     replace_atomic(path, dump)
 
 
+def volume_factors(atom_types: list[dict]) -> dict[int, float]:
+    """Solid volume per sphere volume of each atom type, from the manifest's ``atom_types``.
+
+    Below 1 for the spheres of clumps: they overlap each other, and their union
+    is that fraction of their sum (the deck's own porosity uses the same factor).
+    """
+    return {int(t["atom_type"]): float(t["volume_factor"]) for t in atom_types}
+
+
 def read_json(path: Path, field: str = "run folder") -> dict:
     """A JSON object from ``path``; InputError naming ``field`` if it is not one (missing, a folder, not
     UTF-8, not JSON, not an object), through :func:`srmgen.inputfiles.read_json`."""

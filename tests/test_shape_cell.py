@@ -9,10 +9,10 @@ import tomli_w
 
 from post.readers import last_snapshot
 from post.report import write_report
-from post.rundir import read_cycle, solid_volume, volume_factors, write_metrics
+from post.rundir import read_cycle, solid_volume, write_metrics
 from srmgen import liggghts
 from srmgen.run import run
-from srmgen.runfolder import RunFolder
+from srmgen.runfolder import RunFolder, volume_factors
 
 pytestmark = pytest.mark.liggghts      # every test here runs the LIGGGHTS binary
 
@@ -66,7 +66,7 @@ def test_stone_bearing_smoke_case_runs_rigid_and_on_target(repo, tmp_path):
     # the union factor the solid was overstated by the clumps' own overlaps (0.05 in porosity here)
     prepared = json.loads((folder / "metrics.json").read_text())["cycles"][0]
     state = read_cycle(0, RunFolder.open(folder).dumps[0])
-    unions, lenses_and_caps = solid_volume(state, volume_factors(manifest))
+    unions, lenses_and_caps = solid_volume(state, volume_factors(manifest["atom_types"]))
     sums, _ = solid_volume(state)
     volume = prepared["volume_history_m3"]
     assert 1 - (unions + lenses_and_caps) / volume == pytest.approx(prepared["porosity_history"], abs=1e-6)

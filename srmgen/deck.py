@@ -41,7 +41,7 @@ from typing import Callable
 
 from . import runfolder, walls
 from .deckinputs import DeckInputs, ParticleClass
-from .deckplan import FOURIER_EVERY, LEAD_MAX, MEAN_COMMAND_MIN_BIAS, Plan, plan
+from .deckplan import FOURIER_EVERY, LEAD_MAX, MEAN_COMMAND_MIN_BIAS, Plan, plan, preparation_inputs
 from .effects import HOOKS
 from .particlekinds import PARTICLE_KINDS
 from .templating import environment
@@ -162,6 +162,8 @@ def render_context(inputs: DeckInputs, p: Plan) -> dict:
         "hist": history_columns(g.n_panels),
         "dump_cycle_condition": " || ".join(f"${{c}} == {c}" for c in sorted(set(inputs.dump_cycles))),
         "snapshot_condition": snapshot_condition(inputs),
+        # the softer contacts of a preparation at prep_stiffness_scale below 1
+        "prep": contact_context(preparation_inputs(inputs)),
     }
 
 

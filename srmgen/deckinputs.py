@@ -167,6 +167,8 @@ class DeckInputs:
     cell: str = "cylinder"                  # "periodic": srmgen.periodic (no lateral walls)
     axial_strain_rate_per_s: float | None = None   # monotonic: the platen moves at this rate x height_m
                                                    # for ``cycles`` stages of 1/frequency_hz; None: cyclic
+    prep_stiffness_scale: float = 1.0       # the preparation's contact stiffness over ``contact``'s (below 1:
+                                            # prepared softer, loaded at ``contact``; srmgen.deckplan.preparation)
 
     @property
     def monotonic(self) -> bool:
@@ -220,6 +222,11 @@ class DeckInputs:
             raise ValueError(f"cell must be 'cylinder' or 'periodic', got {self.cell!r}")
         if self.monotonic and (self.axial_strain_rate_per_s <= 0 or self.sigma1_max_pa != self.sigma1_min_pa):
             raise ValueError("a monotonic deck needs axial_strain_rate_per_s > 0 and no sigma1 band")
+        if not 0 < self.prep_stiffness_scale <= 1:
+            raise ValueError("prep_stiffness_scale must be in (0, 1]")
+        if self.prep_stiffness_scale != 1 and (self.cell != "cylinder" or self.pair_normal_model != "hooke/stiffness"):
+            # the periodic cell's box servo and a normal model of its own take their gains from the contacts
+            raise ValueError("prep_stiffness_scale below 1 needs the cylinder cell and hooke/stiffness contacts")
 
     def pair(self, i: int, j: int) -> ContactPair:
         return self.contact[(i, j)] if (i, j) in self.contact else self.contact[(j, i)]

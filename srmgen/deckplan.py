@@ -137,6 +137,29 @@ class Plan:
     axial_schedule: AxialSchedule | None = None   # cyclic, cylinder, wide load range: the platen's gain schedule
     cyclic_lateral_servo: ServoGains | None = None  # the same loadings: the panels' PI gains (their command
                                                     # also learns sigma3's first harmonic)
+    stiffening: Stiffening | None = None          # prepared at softer contacts than the loading's
+
+
+@dataclass(frozen=True)
+class Stiffening:
+    """A preparation at softer contacts than the loading's (``DeckInputs.prep_stiffness_scale`` below 1).
+
+    The preparation's compaction runs at the servos' damping limit, which falls as ``1/sqrt(k)``
+    (:func:`auto_servo_gains`: the dashpots grow as ``sqrt(k)``), and its time step falls the same
+    way: a packing four times stiffer took four times the steps to prepare (docs/ballast.md). Prepared
+    at ``scale`` times the stiffness (dashpots ``sqrt(scale)`` times, the same damping ratio), with that
+    stiffness' time step and servo gains, the specimen is switched to the loading's contacts, time step
+    and gains when its consolidation has reached the porosity (before full friction comes back), its
+    tangential springs cleared (LIGGGHTS stores them as displacements, which would carry ``1/scale``
+    times the force), and settles for ``settle_steps`` at them, and again at full friction. The
+    switch shrinks the overlaps by ``1 - scale``; the packing's fabric is the soft one's.
+    """
+
+    scale: float
+    prep_dt_s: float
+    prep_axial_servo: ServoGains
+    prep_lateral_servo: ServoGains
+    settle_steps: int       # one preparation stage at the loading's contacts and gains
 
 
 @dataclass(frozen=True)
@@ -219,6 +242,18 @@ MAX_RUN_STEPS = 2**31 - 1
 SKIN_FRACTION = 0.5
 
 
+def preparation_inputs(inputs: DeckInputs) -> DeckInputs:
+    """``inputs`` as the preparation runs them: every contact's ``kn``, ``kt`` times
+    ``prep_stiffness_scale``, its dashpots times the scale's square root (the damping ratio kept)."""
+    scale = inputs.prep_stiffness_scale
+    if scale == 1.0:
+        return inputs
+    root = math.sqrt(scale)
+    soft = {key: replace(p, kn_n_per_m=scale * p.kn_n_per_m, kt_n_per_m=scale * p.kt_n_per_m,
+                         gamman=root * p.gamman, gammat=root * p.gammat) for key, p in inputs.contact.items()}
+    return replace(inputs, contact=soft, prep_stiffness_scale=1.0)
+
+
 def _skin_m(inputs: DeckInputs) -> float:
     return SKIN_FRACTION * min(min(pc.radii_m) for pc in inputs.particle_classes)
 
@@ -296,21 +331,28 @@ def plan(inputs: DeckInputs) -> Plan:
     box = (-half, half, -half, half, -8 * r_max, panel_top + 8 * r_max)
     axial, lateral = _servos(inputs)
     schedule = axial_schedule(inputs, axial, every)
-    speeds = _wall_speeds(inputs, axial, lateral, schedule)
     skin = _skin_m(inputs)
+    # the preparation's contacts, gains and time step (the loading's unless prepared softer)
+    prep = preparation_inputs(inputs)
+    prep_axial, prep_lateral = _servos(prep)
+    prep_dt = dt if prep is inputs else timestep_choice(prep).dt_s
+    _check_wall_speeds(_wall_speeds(inputs, axial, lateral, schedule), skin, dt)
+    _check_wall_speeds(_wall_speeds(prep, prep_axial, prep_lateral, None), skin, prep_dt)
+    stiffening = None if prep is inputs else Stiffening(
+        scale=inputs.prep_stiffness_scale, prep_dt_s=prep_dt, prep_axial_servo=prep_axial,
+        prep_lateral_servo=prep_lateral,
+        settle_steps=max(1, round(prep_stage_time_s(inputs, axial, lateral) / dt)))
     ramp = spc // 2 if abs(inputs.sigma1_min_pa - inputs.sigma3_pa) > 1e-9 * inputs.sigma3_pa else 0
-    chunk = max(1, round(prep_stage_time_s(inputs, axial, lateral) / dt / 4))
-    approach_chunk = max(1, round(1e-3 / (inputs.prep_approach_speed_m_s * dt)))
-    for name, speed in speeds:
-        if speed >= skin / (2 * dt):
-            raise ValueError(f"{name} {speed} m/s must stay below skin/(2 dt) = {skin / (2 * dt):.4g} m/s "
-                             "(LIGGGHTS check)")
+    chunk = max(1, round(prep_stage_time_s(prep, prep_axial, prep_lateral) / prep_dt / 4))
+    approach_chunk = max(1, round(1e-3 / (inputs.prep_approach_speed_m_s * prep_dt)))
     return Plan(
         dt_s=dt, timestep=ts, steps_per_cycle=spc, history_every=every, ramp_steps=ramp,
         prep_compaction_chunks=max(4, math.ceil(
-            (2.0 * (top_z - inputs.height_m) / axial.vel_max_m_s + inputs.prep_compaction_time_s)
-            / (chunk * dt))),
-        prep_chunk_steps=chunk, settle_steps=4 * chunk, probe_steps=max(1, spc // 4),
+            (2.0 * (top_z - inputs.height_m) / prep_axial.vel_max_m_s + inputs.prep_compaction_time_s)
+            / (chunk * prep_dt))),
+        # the settling at full friction runs at the loading's contacts when prepared softer
+        prep_chunk_steps=chunk, settle_steps=stiffening.settle_steps if stiffening else 4 * chunk,
+        probe_steps=max(1, spc // 4),
         approach_chunk_steps=approach_chunk,
         approach_chunks=max(1, math.ceil((top_z - 0.5 * inputs.height_m) / 1e-3)),
         radius_m=R, r_max_m=r_max, r_min_m=r_min, skin_m=skin, insertion_top_m=ins_top,
@@ -322,7 +364,15 @@ def plan(inputs: DeckInputs) -> Plan:
         monotonic_lateral_servo=monotonic_lateral_servo(inputs, lateral) if inputs.monotonic else None,
         axial_schedule=schedule,
         cyclic_lateral_servo=cyclic_lateral_servo(inputs, lateral) if schedule is not None else None,
+        stiffening=stiffening,
     )
+
+
+def _check_wall_speeds(speeds: list[tuple[str, float]], skin_m: float, dt_s: float) -> None:
+    for name, speed in speeds:
+        if speed >= skin_m / (2 * dt_s):
+            raise ValueError(f"{name} {speed} m/s must stay below skin/(2 dt) = {skin_m / (2 * dt_s):.4g} m/s "
+                             "(LIGGGHTS check)")
 
 
 def axial_schedule(inputs: DeckInputs, axial: ServoGains, segment_steps: int) -> AxialSchedule | None:

@@ -80,6 +80,10 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     inputs = effects.apply_all(inputs, spec.effects, spec.effect_parameters)
     if spec.cell == "periodic":      # after the effects: they may turn stones into clumps
         inputs = periodic.configure(inputs)
+    if spec.resolution.prep_stiffness_scale is not None:
+        phases = {c.phase for c in design.classes} | {"wall"}
+        e_min = min(props.e_mpa for key, props in table.items() if set(key) <= phases and key != ("wall", "wall"))
+        inputs = prepared_softer(inputs, spec.resolution.prep_stiffness_scale, e_min)
     if spec.resolution.timestep_margin is not None:     # the case's margin over the cell's default
         inputs = replace(inputs, timestep_safety=1.0 / spec.resolution.timestep_margin)
     check_deck_limits(spec, inputs)
@@ -92,6 +96,60 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
         check_quasi_static(inputs)
     return ResolvedCase(spec=spec, design=design, inputs=inputs, timestep=deckplan.plan(inputs).timestep,
                         inertia=inertia)
+
+
+#: The smallest stiffness level :func:`stiffness_level` a preparation at softer contacts may run at. The
+#: switch to the loading's contacts shrinks every overlap by ``1 - scale``; the packing must not
+#: rearrange on the way. Measured on one packing switched to two loading stiffnesses (docs/ballast.md,
+#: "Prepared soft, loaded stiff"): at the level 785 (ballast at 10 kPa, softest row 10 MPa) the axial
+#: stiffness rose 4.07 times for 4 times stiffer contacts; at 589 (the smoke specimen at 4 kPa) 1.90
+#: times for 2, the porosity 0.002-0.003 up at the switch; at 118 (20 kPa) 1.63 times, 0.009-0.014 up;
+#: at 12 (200 kPa) the specimen had not come to rest by the stiffness probe.
+PREP_STIFFNESS_LEVEL_MIN = 500.0
+
+
+def stiffness_level(e_mpa: float, sigma_pa: float) -> float:
+    """``kappa = kn / (sigma d)`` of two equal spheres with the linear law of :mod:`srmgen.contact`:
+    ``pi E* / (4 sigma)``, the inverse of their overlap per diameter at the stress ``sigma`` (Pa)
+    up to the packing's coordination; large in the rigid-grain limit."""
+    return math.pi * e_mpa * 1e6 / (4.0 * sigma_pa)
+
+
+def prepared_softer(inputs: DeckInputs, scale: float, e_min_mpa: float) -> DeckInputs:
+    """``inputs`` prepared at ``scale`` times their contact stiffness (:class:`srmgen.deckplan.Stiffening`).
+
+    Parameters
+    ----------
+    inputs : DeckInputs
+        The resolved case, at the loading's contacts.
+    scale : float
+        The preparation's stiffness over the loading's, (0, 1].
+    e_min_mpa : float
+        The smallest effective modulus of the contact rows the case uses, MPa.
+
+    Raises
+    ------
+    InputError
+        ``resolution.prep_stiffness_scale`` below 1 in the periodic cell (its box servo's gain is the
+        contacts'), with an effect that sets its own normal model (its stiffness is not a kn table),
+        or whose softest contacts at sigma3 fall below :data:`PREP_STIFFNESS_LEVEL_MIN`.
+    """
+    if scale == 1.0:
+        return inputs
+    field = "resolution.prep_stiffness_scale"
+    if inputs.cell != "cylinder" or inputs.pair_normal_model != "hooke/stiffness":
+        why = (f"the {inputs.cell} cell" if inputs.cell != "cylinder"
+               else f"the normal model {inputs.pair_normal_model} of an effect")
+        raise InputError(field, f"{plain(scale)} cannot be used with {why}",
+                         "1 unless cell = \"cylinder\" with Hooke contacts")
+    level = stiffness_level(scale * e_min_mpa, inputs.sigma3_pa)
+    if level < PREP_STIFFNESS_LEVEL_MIN:
+        lowest = PREP_STIFFNESS_LEVEL_MIN / stiffness_level(e_min_mpa, inputs.sigma3_pa)
+        allowed = f"[{_rounded(lowest, math.ceil)}, 1] for this case" if lowest < 1 else "1 for this case"
+        raise InputError(field, f"{plain(scale)} prepares the softest contacts ({plain(e_min_mpa)} MPa) at the "
+                         f"stiffness level pi E / (4 sigma3) = {level:.3g}, below {plain(PREP_STIFFNESS_LEVEL_MIN)}: "
+                         "the switch to the loading's contacts would move the packing", allowed)
+    return replace(inputs, prep_stiffness_scale=scale)
 
 
 def check_deck_limits(spec: CaseSpec, inputs: DeckInputs) -> None:
@@ -127,11 +185,33 @@ def check_deck_limits(spec: CaseSpec, inputs: DeckInputs) -> None:
         raise InputError("resolution.timestep_margin", f"{plain(margin)} gives {_rounded(dt, math.floor)} s, "
                          f"too long: {why} is {_rounded(longest, math.floor)} s",
                          f"[{_rounded(choice.dt_crit_s / longest, math.ceil)}, 100] for this case")
+    if inputs.prep_stiffness_scale != 1.0 and not _prep_runs(inputs, inputs.prep_stiffness_scale):
+        lowest = _lowest_prep_scale(inputs)
+        raise InputError("resolution.prep_stiffness_scale",
+                         f"{plain(inputs.prep_stiffness_scale)} gives the preparation a time step at which a wall "
+                         f"moves more than half the neighbour skin in one step (LIGGGHTS' check)",
+                         f"[{_rounded(lowest, math.ceil)}, 1] for this case")
     lowest_hz = 1.0 / (dt * (deckplan.MAX_RUN_STEPS - 4))
     if inputs.frequency_hz < lowest_hz:
         raise InputError("loading.frequency_hz", f"{plain(spec.loading.frequency_hz)} Hz needs more than "
                          f"{deckplan.MAX_RUN_STEPS} steps per cycle (LIGGGHTS' limit for one run) at the time step "
                          f"{_rounded(dt, math.floor)} s", f">= {_rounded(lowest_hz, math.ceil)} Hz for this case")
+
+
+def _prep_runs(inputs: DeckInputs, scale: float) -> bool:
+    """Whether the preparation at ``scale`` times the contact stiffness keeps every wall within
+    LIGGGHTS' skin check at its time step (softer: a longer step and faster servos)."""
+    prep = deckplan.preparation_inputs(replace(inputs, prep_stiffness_scale=scale))
+    return deckplan.timestep_choice(prep).dt_s < deckplan.timestep_range_s(prep)[1]
+
+
+def _lowest_prep_scale(inputs: DeckInputs) -> float:
+    """The smallest stiffness scale whose preparation passes :func:`_prep_runs` (bisection on log scale)."""
+    lo, hi = 1e-6, 1.0
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if _prep_runs(inputs, mid) else (mid, hi)
+    return hi
 
 
 #: Largest inertial number of a quasi-static compression (GDR MiDi 2004: below about 1e-3 the

@@ -52,6 +52,9 @@ cylinder and 1 in the periodic cell unless ``[resolution] timestep_margin``
 (in [1, 100]) says otherwise; ``timestep_s`` fixes it instead (not both). A
 margin below the cell's default belongs to a case whose response was checked
 at half that step (``benchmarks/bench_cycles.py --dt-check``).
+``[resolution] prep_stiffness_scale`` (in (0, 1]) prepares the specimen at that fraction of the
+contact stiffness and loads it at the full one (stiff stone contacts whose preparation would
+crawl at the servos' damping limit; the cylinder cell with Hooke contacts only).
 
 A few limits depend on the whole case and are checked when it is resolved,
 still before anything is written: ``resolution.timestep_s`` and a low
@@ -111,6 +114,7 @@ class Resolution:
     timestep_s: float | None = None
     timestep_margin: float | None = None   # None: the cell's (srmgen.resolve.timestep_safety)
     density_scale: float | None = None     # None: 1 (srmgen.densityscale)
+    prep_stiffness_scale: float | None = None  # None: 1 (prepared at the loading's contacts; srmgen.deckplan.Stiffening)
 
 
 @dataclass(frozen=True)
@@ -193,7 +197,7 @@ MONOTONIC_STAGE_PERCENT = 1.0
 SPECIMEN_KEYS = {"diameter_mm", "height_mm", "cell"}
 CELLS = ("cylinder", "periodic")
 RESOLUTION_KEYS = {"preset", "target_particles", "coarse_graining", "min_particle_mm", "timestep_s", "timestep_margin",
-                   "density_scale"}
+                   "density_scale", "prep_stiffness_scale"}
 OUTPUT_KEYS = {"dump_cycles", "snapshot_cycles"}
 SNAPSHOT_STYLES = ("auto", "all", "log")
 #: "auto" snapshots every cycle up to this many cycles, 1-2-5 per decade beyond.
@@ -467,6 +471,8 @@ def _resolution(table) -> Resolution:
             "resolution.timestep_margin", table["timestep_margin"], 1, 100),
         density_scale=None if "density_scale" not in table else _num("resolution.density_scale",
                                                                      table["density_scale"], 1, 1000),
+        prep_stiffness_scale=None if "prep_stiffness_scale" not in table else _num(
+            "resolution.prep_stiffness_scale", table["prep_stiffness_scale"], 0, 1, lo_open=True),
     )
 
 

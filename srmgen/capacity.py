@@ -17,7 +17,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import deckplan, densityscale
+from . import deckplan, densityscale, resolve
 from .effects import real_shape
 from .errors import InputError
 from .particlekinds import PARTICLE_KINDS
@@ -197,6 +197,14 @@ def describe(case: ResolvedCase, table: dict) -> list[str]:
                  f"(diameter {case.spec.diameter_mm:g} mm, largest particle {largest_mm:.3g} mm)")
     if case.inertia is not None:
         lines.append(densityscale.describe(case.inertia))
+    plan = deckplan.plan(case.inputs)
+    soft = plan.stiffening
+    if soft is not None:
+        level = resolve.stiffness_level(soft.scale * resolve.softest_e_mpa(case.spec, design), case.inputs.sigma3_pa)
+        lines.append(f"preparation at {soft.scale:g} x the contact stiffness: time step {soft.prep_dt_s / plan.dt_s:.3g} x "
+                     f"and servo speed {soft.prep_axial_servo.vel_max_m_s / plan.axial_servo.vel_max_m_s:.3g} x the "
+                     f"loading's; its softest contacts at the stiffness level {level:.3g} (at least "
+                     f"{resolve.PREP_STIFFNESS_LEVEL_MIN:g})")
     return lines
 
 

@@ -81,9 +81,7 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
     if spec.cell == "periodic":      # after the effects: they may turn stones into clumps
         inputs = periodic.configure(inputs)
     if spec.resolution.prep_stiffness_scale is not None:
-        phases = {c.phase for c in design.classes} | {"wall"}
-        e_min = min(props.e_mpa for key, props in table.items() if set(key) <= phases and key != ("wall", "wall"))
-        inputs = prepared_softer(inputs, spec.resolution.prep_stiffness_scale, e_min)
+        inputs = prepared_softer(inputs, spec.resolution.prep_stiffness_scale, softest_e_mpa(spec, design))
     if spec.resolution.timestep_margin is not None:     # the case's margin over the cell's default
         inputs = replace(inputs, timestep_safety=1.0 / spec.resolution.timestep_margin)
     check_deck_limits(spec, inputs)
@@ -106,6 +104,12 @@ def resolve(spec: CaseSpec) -> ResolvedCase:
 #: times for 2, the porosity 0.002-0.003 up at the switch; at 118 (20 kPa) 1.63 times, 0.009-0.014 up;
 #: at 12 (200 kPa) the specimen had not come to rest by the stiffness probe.
 PREP_STIFFNESS_LEVEL_MIN = 500.0
+
+
+def softest_e_mpa(spec: CaseSpec, design: specimen.SpecimenDesign) -> float:
+    """The smallest effective modulus (MPa) of the contact rows between the case's phases and the walls."""
+    phases = {c.phase for c in design.classes} | {"wall"}
+    return min(props.e_mpa for key, props in contact.with_rows(spec.contact).items() if set(key) <= phases)
 
 
 def stiffness_level(e_mpa: float, sigma_pa: float) -> float:

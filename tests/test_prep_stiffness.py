@@ -140,3 +140,14 @@ def test_a_scale_whose_preparation_fails_the_skin_check_is_refused_with_the_smal
 def test_the_resolved_spec_keeps_the_scale(base_case, decks):
     case = _case(base_case, decks, SCALE).spec
     assert spec.parse_spec(spec.to_input_dict(case), decks).resolution.prep_stiffness_scale == SCALE
+
+
+def test_generate_says_how_the_specimen_is_prepared(base_case, decks):
+    from srmgen import capacity
+
+    case = _case(base_case, decks, SCALE)
+    line = capacity.describe(case, {})[-1]
+    level = resolve.stiffness_level(SCALE * 6.0, LOW_STRESS["confining_kpa"] * 1e3)
+    assert line.startswith(f"preparation at {SCALE:g} x the contact stiffness: time step 2 x and servo speed 2 x")
+    assert f"stiffness level {level:.3g}" in line
+    assert not any(l.startswith("preparation at") for l in capacity.describe(_case(base_case, decks), {}))

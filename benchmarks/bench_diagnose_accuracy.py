@@ -29,14 +29,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from post import simulated  # noqa: E402
+from post import reliability, simulated  # noqa: E402
 from srmgen import diagnose, ensemble  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
 
 CANDIDATES = ("rolling_resistance", "contact_plasticity", "rate_damping", "cohesion", "fouling_lubrication",
               "soil_softening")
 KINDS = (("none", 0.2), ("single", 0.65), ("pair", 0.15))
-BINS = (0.0, 0.5, 0.75, 0.9, 0.97, 1.0001)
 
 
 def draw_strength(rng, span, nodes) -> float:
@@ -61,20 +60,21 @@ def draw_cases(rng, count: int, resolvable: dict, nodes: dict) -> list[dict]:
     return cases
 
 
+def resolvable_truth(case: dict, resolvable: dict) -> list[str]:
+    """The case's acting effects at a strength the resolvability check calls resolvable."""
+    return sorted(e for e, v in case["parameters"].items()
+                  if e in resolvable and resolvable[e][0] * (1 - 1e-9) <= v <= resolvable[e][1] * (1 + 1e-9))
+
+
 def lab_variant(case: dict) -> ensemble.Variant:
     params = {e: {diagnose.first_parameter(e).name: v} for e, v in case["parameters"].items()}
     return ensemble.Variant(f"lab{case['case']:02d}", case["lab_seed"], tuple(case["truth"]), params)
 
 
-def reliability(rows: list[dict]) -> list[dict]:
-    out = []
-    for lo, hi in zip(BINS[:-1], BINS[1:]):
-        inside = [r for r in rows if lo <= r["confidence"] < hi]
-        if inside:
-            out.append({"bin": f"{lo:.2f}-{min(hi, 1):.2f}", "verdicts": len(inside),
-                        "stated": float(np.mean([r["confidence"] for r in inside])),
-                        "hit_rate": float(np.mean([r["right"] for r in inside]))})
-    return out
+def reliability_rows(rows: list[dict]) -> list[dict]:
+    """The benchmark's reliability table (:func:`post.reliability.table`) as JSON rows."""
+    return [{"bin": f"{b.lo:.2f}-{b.hi:.2f}", "verdicts": b.verdicts, "stated": b.stated, "hit_rate": b.hit_rate}
+            for b in reliability.table(rows)]
 
 
 def main() -> None:
@@ -145,8 +145,10 @@ def main() -> None:
                                                                work_dir=work, workers=args.workers,
                                                                signature_seeds=args.signature_seeds)
         found = sorted(result.attribution.missing_effects)
+        acting = resolvable_truth(case, resolvable)
         row = {**case, "verdicts": found, "verdict": result.verdict, "confidence": result.attribution.confidence,
-               "right": found == case["truth"], "phi": result.attribution.phi,
+               "truth_resolvable": acting, "right": reliability.is_right(found, case["truth"], acting),
+               "phi": result.attribution.phi,
                "fitted": {c.effect: c.value for c in result.attribution.ranking if c.effect in found}}
         rows.append(row)
         print(f"case {case['case']:2d}: truth {'+'.join(case['truth']) or 'none':40s} "
@@ -171,7 +173,7 @@ def main() -> None:
                                     and set(r["verdicts"]) < set(r["truth"]) for r in rows),
         "pairs": len(pairs), "pairs_both_found": sum(r["right"] for r in pairs),
         "pairs_one_found": sum(bool(set(r["verdicts"]) & set(r["truth"])) and not r["right"] for r in pairs),
-        "reliability": reliability(rows),
+        "reliability": reliability_rows(rows),
         "runs": len(model) + len(cases), "minutes": (time.monotonic() - started) / 60,
         "confusion": [{"truth": t, "verdict": v, "count": n} for (t, v), n in sorted(confusion.items())],
         "resolvable": {e: list(r) for e, r in resolvable.items()},

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from post import attribution, matching, measurements, simulated
+from post import attribution, matching, measurements, reliability, simulated
 from post.attribution import Points
 
 from . import effects as effect_library
@@ -35,6 +35,9 @@ from .resolve import resolve
 from .spec import CaseSpec, load_spec
 
 DEFAULT_REPLICATES = 4
+#: The accuracy benchmark's pooled reliability table (benchmarks/pool_reliability.py), quoted beside a
+#: verdict's stated confidence
+RELIABILITY_FILE = Path(__file__).resolve().parent / "data" / "diagnose_reliability.json"
 #: Specimens each signature is measured on (the first seeds of the baseline).
 SIGNATURE_SEEDS = 2
 #: Seeds of the baseline replicates: the case's seed, then these offsets from it.
@@ -223,6 +226,7 @@ class Diagnosis:
         blind = [c.effect for c in a.ranking if not c.resolvable]
         if blind:
             tail += f" Not resolvable anywhere in the range of their runs: {', '.join(blind)}."
+        tail = self._measured_text() + tail
         if not a.claimed:
             none = next(m for m in a.models if not m.effects)
             top = a.ranking[0] if a.ranking else None
@@ -244,6 +248,26 @@ class Diagnosis:
         return (head + f" Missing effects: {values} (both: {100 * a.confidence:.0f} %); add {self.verdict} first, "
                 "calibrate it, and diagnose again." + tail)
 
+    def measured_reliability(self) -> reliability.Bin | None:
+        """The benchmark's bin of verdicts stated as confidently as this one (None: no table, or no
+        verdict in that bin)."""
+        table = reliability.load(RELIABILITY_FILE)
+        return None if table is None else table.bin_for(self.attribution.confidence)
+
+    def _measured_json(self) -> dict | None:
+        b = self.measured_reliability()
+        return None if b is None else {"bin": [b.lo, b.hi], "verdicts": b.verdicts, "right": b.right,
+                                       "hit_rate": b.hit_rate, "interval": list(b.interval())}
+
+    def _measured_text(self) -> str:
+        b = self.measured_reliability()
+        if b is None:
+            return ""
+        lo, hi = b.interval()
+        return (f" In the accuracy benchmark's twin cases, verdicts stated at {b.label()} were right in {b.right} of "
+                f"{b.verdicts} ({100 * b.hit_rate:.0f} %, {100 * reliability.INTERVAL:.0f} % interval "
+                f"{100 * lo:.0f}-{100 * hi:.0f} %; docs/diagnose.md).")
+
     def _value_text(self, effect: str, value: float) -> str:
         p = first_parameter(effect)
         return f"{p.name} = {value:.3g}" if p is not None else "on"
@@ -259,6 +283,7 @@ class Diagnosis:
             "verdict": self.verdict,
             "verdicts": list(a.missing_effects),
             "confidence": a.confidence,
+            "confidence_measured": self._measured_json(),
             "statement": self.statement(),
             "models": [{"effects": list(m.effects), "parameters": list(m.parameters), "posterior": m.posterior,
                         "log_evidence": m.log_evidence} for m in a.models],

@@ -105,6 +105,7 @@ def test_nothing_is_written(outcomes):
     assert all(o.stdout == "" for o in outcomes if o.verdict == "refused")
 
 
+@pytest.mark.slow       # a subprocess per input kind: 11 s
 def test_a_real_process_says_the_same(outcomes, tmp_path):
     """One input of each kind and command through ``python -m srmgen.cli``: the in-process harness is faithful."""
     sample = {}

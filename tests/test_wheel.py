@@ -22,6 +22,9 @@ import pytest
 
 from conftest import REPO
 
+# building and installing the wheel costs 7 s: the full suite's, not the developer's loop
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> dict:

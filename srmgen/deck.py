@@ -163,7 +163,7 @@ def render_context(inputs: DeckInputs, p: Plan) -> dict:
         "dump_cycle_condition": " || ".join(f"${{c}} == {c}" for c in sorted(set(inputs.dump_cycles))),
         "snapshot_condition": snapshot_condition(inputs),
         # the softer contacts of a preparation at prep_stiffness_scale below 1
-        "prep": contact_context(preparation_inputs(inputs)),
+        "prep": contact_context(preparation_inputs(inputs)) if p.stiffening else None,
     }
 
 

@@ -151,7 +151,8 @@ class Stiffening:
     stiffness' time step and servo gains, the specimen is switched to the loading's contacts, time step
     and gains when its consolidation has reached the porosity (before full friction comes back), its
     tangential springs cleared (LIGGGHTS stores them as displacements, which would carry ``1/scale``
-    times the force), and settles for ``settle_steps`` at them, and again at full friction. The
+    times the force), and settles one preparation stage (``Plan.settle_steps``) at them, and again at
+    full friction. The
     switch shrinks the overlaps by ``1 - scale``; the packing's fabric is the soft one's.
     """
 
@@ -159,7 +160,6 @@ class Stiffening:
     prep_dt_s: float
     prep_axial_servo: ServoGains
     prep_lateral_servo: ServoGains
-    settle_steps: int       # one preparation stage at the loading's contacts and gains
 
 
 @dataclass(frozen=True)
@@ -337,11 +337,11 @@ def plan(inputs: DeckInputs) -> Plan:
     prep_axial, prep_lateral = _servos(prep)
     prep_dt = dt if prep is inputs else timestep_choice(prep).dt_s
     _check_wall_speeds(_wall_speeds(inputs, axial, lateral, schedule), skin, dt)
-    _check_wall_speeds(_wall_speeds(prep, prep_axial, prep_lateral, None), skin, prep_dt)
-    stiffening = None if prep is inputs else Stiffening(
-        scale=inputs.prep_stiffness_scale, prep_dt_s=prep_dt, prep_axial_servo=prep_axial,
-        prep_lateral_servo=prep_lateral,
-        settle_steps=max(1, round(prep_stage_time_s(inputs, axial, lateral) / dt)))
+    stiffening = None
+    if prep is not inputs:
+        _check_wall_speeds(_wall_speeds(prep, prep_axial, prep_lateral, None), skin, prep_dt)
+        stiffening = Stiffening(scale=inputs.prep_stiffness_scale, prep_dt_s=prep_dt, prep_axial_servo=prep_axial,
+                                prep_lateral_servo=prep_lateral)
     ramp = spc // 2 if abs(inputs.sigma1_min_pa - inputs.sigma3_pa) > 1e-9 * inputs.sigma3_pa else 0
     chunk = max(1, round(prep_stage_time_s(prep, prep_axial, prep_lateral) / prep_dt / 4))
     approach_chunk = max(1, round(1e-3 / (inputs.prep_approach_speed_m_s * prep_dt)))
@@ -350,8 +350,9 @@ def plan(inputs: DeckInputs) -> Plan:
         prep_compaction_chunks=max(4, math.ceil(
             (2.0 * (top_z - inputs.height_m) / prep_axial.vel_max_m_s + inputs.prep_compaction_time_s)
             / (chunk * prep_dt))),
-        # the settling at full friction runs at the loading's contacts when prepared softer
-        prep_chunk_steps=chunk, settle_steps=stiffening.settle_steps if stiffening else 4 * chunk,
+        # a settling is one preparation stage; prepared softer, it runs at the loading's contacts and gains
+        prep_chunk_steps=chunk,
+        settle_steps=(max(1, round(prep_stage_time_s(inputs, axial, lateral) / dt)) if stiffening else 4 * chunk),
         probe_steps=max(1, spc // 4),
         approach_chunk_steps=approach_chunk,
         approach_chunks=max(1, math.ceil((top_z - 0.5 * inputs.height_m) / 1e-3)),

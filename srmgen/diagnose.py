@@ -18,6 +18,7 @@ calibrating afterwards (:mod:`srmgen.calibrate`) reuses them.
 """
 from __future__ import annotations
 
+import functools
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -251,7 +252,7 @@ class Diagnosis:
     def measured_reliability(self) -> reliability.Bin | None:
         """The benchmark's bin of verdicts stated as confidently as this one (None: no table, or no
         verdict in that bin)."""
-        table = reliability.load(RELIABILITY_FILE)
+        table = _reliability_table()
         return None if table is None else table.bin_for(self.attribution.confidence)
 
     def _measured_json(self) -> dict | None:
@@ -300,6 +301,12 @@ class Diagnosis:
             "runs": {label: {"run_dir": str(o.run_dir), "status": o.status, "reason": o.reason}
                      for label, o in self.runs.items()},
         }
+
+
+@functools.cache
+def _reliability_table() -> reliability.Measured | None:
+    """:data:`RELIABILITY_FILE`, read once (a statement and its JSON both quote it)."""
+    return reliability.load(RELIABILITY_FILE)
 
 
 def check_request(table: pd.DataFrame, spec: CaseSpec, replicates: int, signature_seeds: int,

@@ -44,7 +44,7 @@ def test_the_soft_preparation_runs_at_its_own_criterion_step_and_servo_limit(bas
     soft_time = deckplan.prep_stage_time_s(deckplan.preparation_inputs(case), st.prep_axial_servo,
                                            st.prep_lateral_servo)
     assert p.prep_chunk_steps * st.prep_dt_s == pytest.approx(soft_time / 4, rel=0.01)
-    assert st.settle_steps * p.dt_s == pytest.approx(
+    assert p.settle_steps * p.dt_s == pytest.approx(
         deckplan.prep_stage_time_s(case, p.axial_servo, p.lateral_servo), rel=0.01)
 
 

@@ -106,6 +106,17 @@ def _seed_stream(seed: int) -> Callable[[], int]:
     return nxt
 
 
+#: The order in which LIGGGHTS' pair gran reads the sub-models after ``model`` and ``tangential``
+#: (pair_gran_base.h: "Unknown argument or wrong keyword order" otherwise): effects add theirs in
+#: any order, so rolling resistance and cohesion together once failed at the first step.
+PAIR_MODEL_ORDER = ("cohesion", "rolling_friction", "surface")
+
+
+def _pair_model_rank(fragment: str) -> int:
+    word = fragment.split()[0] if fragment.split() else ""
+    return PAIR_MODEL_ORDER.index(word) if word in PAIR_MODEL_ORDER else len(PAIR_MODEL_ORDER)
+
+
 def contact_context(inputs: DeckInputs) -> dict:
     """Template variables of ``inputs``' contact model (``contact.j2``): the per-type-pair tables
     (row-major over all ``n_types``), the effects' texts per hook and the pair style's extra words."""
@@ -115,6 +126,7 @@ def contact_context(inputs: DeckInputs) -> dict:
         return [getattr(inputs.contact_pair(i, j), attr) for i in range(1, n + 1) for j in range(1, n + 1)]
 
     hooks = {h: [e.text.rstrip("\n") for e in inputs.effects if e.hook == h] for h in HOOKS}
+    hooks["pair_model"].sort(key=_pair_model_rank)
     return {
         "n_types": n, "kn": table("kn_n_per_m"), "kt": table("kt_n_per_m"), "gamman": table("gamman"),
         "gammat": table("gammat"), "friction": table("friction"), "hooks": hooks,

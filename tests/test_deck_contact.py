@@ -62,3 +62,19 @@ def test_tangential_stiffness_within_one_percent(contact_run):
     stretch = float(rows[k][0]) - (k - 0.5) * spacing
     kt = inputs.contact_pair(p.i, p.j).kt_n_per_m
     assert p.tangential_n / stretch == pytest.approx(kt, rel=0.01)
+
+
+def test_rolling_resistance_and_cohesion_together_run(resolved, tmp_path):
+    """Effects add their pair-model words in the order they are named; LIGGGHTS reads them in its own
+    (cohesion before rolling_friction) and stops at the first step otherwise: the pair runs of a
+    diagnosis named rolling resistance first and failed so."""
+    inputs = resolved(["rolling_resistance", "cohesion"]).inputs
+    soil = next(pc for pc in inputs.particle_classes if pc.phase == "soil")
+    rs = min(soil.radii_m)
+    deck_path = contactcheck.write_contact_check(
+        inputs, [ContactProbe("pair", soil.atom_type, soil.atom_type, rs, rs, 4.0)], tmp_path)
+    pair_style = next(line for line in deck_path.read_text().splitlines() if line.startswith("pair_style"))
+    assert pair_style.index("cohesion sjkr") < pair_style.index("rolling_friction epsd2")
+    done = liggghts.run(deck_path.name, cwd=tmp_path, np=1, timeout_s=300)
+    assert done.ok, done.output[-3000:]
+    assert len(PROBE_RE.findall(done.output)) == 1

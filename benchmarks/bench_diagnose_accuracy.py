@@ -29,7 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from post import reliability, simulated  # noqa: E402
+from post import attribution, reliability, simulated  # noqa: E402
 from srmgen import diagnose, ensemble  # noqa: E402
 from srmgen.spec import load_spec  # noqa: E402
 
@@ -60,10 +60,18 @@ def draw_cases(rng, count: int, resolvable: dict, nodes: dict) -> list[dict]:
     return cases
 
 
-def resolvable_truth(case: dict, resolvable: dict) -> list[str]:
-    """The case's acting effects at a strength the resolvability check calls resolvable."""
-    return sorted(e for e, v in case["parameters"].items()
-                  if e in resolvable and resolvable[e][0] * (1 - 1e-9) <= v <= resolvable[e][1] * (1 + 1e-9))
+def resolvable_truth(case: dict, resolvable: dict, model: diagnose.Diagnosis) -> tuple[list[str], dict]:
+    """The case's acting effects at a strength the resolvability check calls resolvable and, with two
+    acting, resolvable beside the other too, with each one's claim rate there (:meth:`Diagnosis.claim_rates`,
+    from the model's runs alone): one may mask the other, and a masked effect is resolvable no more
+    than a weak one."""
+    alone = sorted(e for e, v in case["parameters"].items()
+                   if e in resolvable and resolvable[e][0] * (1 - 1e-9) <= v <= resolvable[e][1] * (1 + 1e-9))
+    known = {s.effect for s in model.signatures}
+    if not alone or len(case["parameters"]) < 2 or not set(case["parameters"]) <= known:
+        return alone, {}
+    rates = model.claim_rates(case["parameters"])
+    return sorted(e for e in alone if rates[e] >= attribution.CLAIM_RATE), rates
 
 
 def lab_variant(case: dict) -> ensemble.Variant:
@@ -145,9 +153,10 @@ def main() -> None:
                                                                work_dir=work, workers=args.workers,
                                                                signature_seeds=args.signature_seeds)
         found = sorted(result.attribution.missing_effects)
-        acting = resolvable_truth(case, resolvable)
+        acting, beside = resolvable_truth(case, resolvable, first)
         row = {**case, "verdicts": found, "verdict": result.verdict, "confidence": result.attribution.confidence,
-               "truth_resolvable": acting, "right": reliability.is_right(found, case["truth"], acting),
+               "truth_resolvable": acting, "claim_rates_beside": beside,
+               "right": reliability.is_right(found, case["truth"], acting),
                "phi": result.attribution.phi,
                "fitted": {c.effect: c.value for c in result.attribution.ranking if c.effect in found}}
         rows.append(row)

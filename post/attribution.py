@@ -23,7 +23,9 @@ the model ``e`` says ``r = s_e(theta) + noise``, with ``s_e`` interpolated
 piecewise linearly between the design values (and the *neutral* value, where
 the effect is the baseline and the signature is zero): never extrapolated
 beyond the outermost run, so a signature near the noise floor is not blown up
-until it fits noise.
+until it fits noise. A pair's response is the sum of its two signatures plus
+its measured :class:`Interaction` (one effect can mask another), scaled by the
+product of both signatures' sizes relative to where it was measured.
 
 **Noise.** One specimen's deviation from the mean of ``k`` replicates is
 Gaussian with a covariance estimated from the replicates themselves: per
@@ -420,6 +422,52 @@ class Signature:
                 (1 - t) ** 2 * self.variance[j] + t ** 2 * self.variance[j + 1])
 
 
+@dataclass(frozen=True)
+class Interaction:
+    """How two effects acting together depart from the sum of their signatures.
+
+    Measured where both are at the values ``at`` (their top design values), on the signatures'
+    specimens: per specimen, (both effects) - (first alone) - (second alone) + baseline, four runs
+    of one prepared packing. Elsewhere it is taken to scale with the product of the two signatures'
+    sizes relative to theirs at ``at`` (:func:`_interaction_weights`): zero where either effect is
+    absent, the measured value where both are at ``at``.
+
+    Attributes
+    ----------
+    effects : tuple of str
+    at : tuple of float
+        Each effect's parameter value in the joint runs (0.0 for an effect without a parameter).
+    mean, variance : ndarray, shape (n,)
+        The departure's mean over the specimens, and another specimen's variance about it.
+    seeds : int
+    """
+
+    effects: tuple[str, str]
+    at: tuple[float, float]
+    mean: np.ndarray
+    variance: np.ndarray
+    seeds: int
+
+    @classmethod
+    def from_runs(cls, effects: tuple[str, str], at: tuple[float, float], points: Points, joint: np.ndarray,
+                  first: np.ndarray, second: np.ndarray, baseline: np.ndarray,
+                  single_variance: np.ndarray) -> "Interaction":
+        """``joint``, ``first``, ``second``, ``baseline``: runs (m, n) of the same m specimens with
+        both effects, each alone, and neither; ``single_variance`` (n,) as in
+        :meth:`Signature.from_runs`."""
+        departures = joint - first - second + baseline
+        m = len(departures)
+        spread = smoothed_variance(points, departures) if m > 1 else np.asarray(single_variance, float)
+        return cls(tuple(effects), tuple(float(a) for a in at), departures.mean(axis=0), spread * (1.0 + 1.0 / m), m)
+
+
+def _interaction_weights(noise: "NoiseModel", signature: Signature, thetas: np.ndarray, at: float) -> np.ndarray:
+    """The size (noise units) of ``signature`` at each of ``thetas`` over its size at ``at``: shape (g,)."""
+    size = np.sqrt(np.atleast_1d(noise.whitened_norm2(signature.table(np.asarray(thetas, float))[0].T)))
+    ref = math.sqrt(noise.whitened_norm2(signature.at(at)[0]))
+    return size / ref if ref > 0 else np.zeros(len(size))
+
+
 # ------------------------------------------------------------------ evidence
 @dataclass(frozen=True)
 class ModelFit:
@@ -437,30 +485,40 @@ class ModelFit:
         return "+".join(self.effects) or "none"
 
 
-def _grid_table(signatures: tuple[Signature, ...], grids: list[np.ndarray]) -> tuple[list, np.ndarray, np.ndarray]:
+def _grid_table(signatures: tuple[Signature, ...], grids: list[np.ndarray], noise: "NoiseModel | None" = None,
+                interaction: Interaction | None = None) -> tuple[list, np.ndarray, np.ndarray]:
     """Every combination of the parameters on their ``grids`` (g of them), and the summed
-    signatures (g, n) and variances (g, n) of ``signatures`` there."""
+    signatures (g, n) and variances (g, n) of ``signatures`` there, with the pair's measured
+    ``interaction`` (its weights need the ``noise``) added."""
     combos = list(itertools.product(*grids))
     index = np.array(list(itertools.product(*(range(len(g)) for g in grids))))
     tables = [s.table(g) for s, g in zip(signatures, grids)]
     means = np.sum([tab[0][index[:, i]] for i, tab in enumerate(tables)], axis=0)
     variances = np.sum([tab[1][index[:, i]] for i, tab in enumerate(tables)], axis=0)
+    if interaction is not None:
+        at = dict(zip(interaction.effects, interaction.at))
+        weight = np.prod([_interaction_weights(noise, s, g, at[s.effect])[index[:, i]]
+                          for i, (s, g) in enumerate(zip(signatures, grids))], axis=0)[:, None]
+        means = means + weight * interaction.mean
+        variances = variances + weight ** 2 * interaction.variance
     return combos, means, variances
 
 
 def _grid_fit(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signature, ...], phi: float,
-              grids: list[np.ndarray], exact: bool = True) -> tuple[tuple[float, ...], float, float]:
+              grids: list[np.ndarray], exact: bool = True,
+              interaction: Interaction | None = None) -> tuple[tuple[float, ...], float, float]:
     """(best parameters, best log-likelihood, tempered log evidence) of ``residual`` explained by the
     sum of ``signatures``, each parameter on its grid in ``grids`` (equal prior mass per grid point).
 
     ``exact``: the signatures' own variance at every grid point; otherwise its mean over the grid
     (one factorisation for the whole grid: for pairs and the tempering's many fits).
+    ``interaction``: a pair's measured departure from the sum (:class:`Interaction`).
     """
     if exact:
-        combos, means, variances = _grid_table(signatures, grids)
+        combos, means, variances = _grid_table(signatures, grids, noise, interaction)
         loglik = np.array([noise.log_likelihood(residual - m, v) for m, v in zip(means, variances)])
     else:
-        combos, table = _grid_loglik(noise, residual[None, :], signatures, grids)
+        combos, table = _grid_loglik(noise, residual[None, :], signatures, grids, interaction)
         loglik = table[0]
     best = int(np.argmax(loglik))
     evidence = float(special.logsumexp(loglik / phi) - math.log(len(loglik)))
@@ -468,21 +526,21 @@ def _grid_fit(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signatu
 
 
 def _grid_loglik(noise: NoiseModel, residuals: np.ndarray, signatures: tuple[Signature, ...],
-                 grids: list[np.ndarray]) -> tuple[list, np.ndarray]:
+                 grids: list[np.ndarray], interaction: Interaction | None = None) -> tuple[list, np.ndarray]:
     """The grid's combinations (g) and the log-likelihood (m, g) of each of ``residuals`` (m, n)
     explained by the summed ``signatures`` at each, their variance the grid's mean (one
     factorisation for the whole grid)."""
-    combos, means, variances = _grid_table(signatures, grids)
+    combos, means, variances = _grid_table(signatures, grids, noise, interaction)
     deviations = (residuals[:, None, :] - means[None, :, :]).reshape(-1, residuals.shape[1])
     loglik = np.atleast_1d(noise.log_likelihood(deviations, variances.mean(axis=0)))
     return combos, loglik.reshape(len(residuals), -1)
 
 
 def _grid_evidence(noise: NoiseModel, residuals: np.ndarray, signatures: tuple[Signature, ...], phi: float,
-                   grids: list[np.ndarray]) -> np.ndarray:
+                   grids: list[np.ndarray], interaction: Interaction | None = None) -> np.ndarray:
     """The tempered log evidence of :func:`_grid_fit` (``exact=False``) for each of many
     ``residuals`` (m, n) at once: shape (m,)."""
-    _, loglik = _grid_loglik(noise, residuals, signatures, grids)
+    _, loglik = _grid_loglik(noise, residuals, signatures, grids, interaction)
     return special.logsumexp(loglik / phi, axis=1) - math.log(loglik.shape[1])
 
 
@@ -655,22 +713,27 @@ class Attribution:
 @dataclass(frozen=True)
 class _Domain:
     """Where each model is weighed: the effects' evidence grids, which of them can be claimed at
-    all, and the pairs."""
+    all, the pairs, and the pairs' measured interactions (by the frozenset of their effects)."""
 
     single_grids: dict
     pair_grids: dict
     claimable: tuple[Signature, ...]
     combos: tuple[tuple[Signature, Signature], ...]
+    interactions: dict
+
+    def interaction(self, a: Signature, b: Signature) -> Interaction | None:
+        return self.interactions.get(frozenset((a.effect, b.effect)))
 
 
-def _domain(noise: NoiseModel, signatures: tuple[Signature, ...], phi: float, pairs: bool) -> _Domain:
+def _domain(noise: NoiseModel, signatures: tuple[Signature, ...], phi: float, pairs: bool,
+            interactions: tuple[Interaction, ...] = ()) -> _Domain:
     # each effect is weighed over the parameter values at which it can be told from noise
     single_grids = {s.effect: resolvable_grid(noise, s, phi, GRID_SINGLE) for s in signatures}
     pair_grids = {s.effect: resolvable_grid(noise, s, phi, GRID_PAIR) for s in signatures}
     claimable = tuple(s for s in signatures if len(single_grids[s.effect]))
     combos = tuple((a, b) for a, b in itertools.combinations(claimable, 2)
                    if len(pair_grids[a.effect]) and len(pair_grids[b.effect])) if pairs else ()
-    return _Domain(single_grids, pair_grids, claimable, combos)
+    return _Domain(single_grids, pair_grids, claimable, combos, {frozenset(i.effects): i for i in interactions})
 
 
 def _priors(domain: _Domain) -> tuple[float, float, float]:
@@ -695,8 +758,8 @@ def _weigh(noise: NoiseModel, residual: np.ndarray, signatures: tuple[Signature,
         if s in domain.claimable:
             models.append(singles[s.effect])
     for a, b in domain.combos:
-        theta, ll, ev = _grid_fit(noise, residual, (a, b), phi,
-                                  [domain.pair_grids[a.effect], domain.pair_grids[b.effect]], exact=False)
+        theta, ll, ev = _grid_fit(noise, residual, (a, b), phi, [domain.pair_grids[a.effect],
+                                  domain.pair_grids[b.effect]], exact=False, interaction=domain.interaction(a, b))
         models.append(ModelFit((a.effect, b.effect), theta, ll, ev, pair_prior))
     weights = np.array([math.log(m.prior) + m.log_evidence for m in models])
     post = np.exp(weights - special.logsumexp(weights))
@@ -723,7 +786,8 @@ def _presence_of_many(noise: NoiseModel, residuals: np.ndarray, effect: str, phi
         holds.append(s.effect == effect)
     for a, b in domain.combos:
         weights.append(math.log(pair_prior) + _grid_evidence(
-            noise, residuals, (a, b), phi, [domain.pair_grids[a.effect], domain.pair_grids[b.effect]]))
+            noise, residuals, (a, b), phi, [domain.pair_grids[a.effect], domain.pair_grids[b.effect]],
+            domain.interaction(a, b)))
         holds.append(effect in (a.effect, b.effect))
     weights = np.array(weights)                                    # (models, m)
     post = np.exp(weights - special.logsumexp(weights, axis=0))
@@ -780,9 +844,45 @@ def claimable_range(noise: NoiseModel, signature: Signature, phi: float, domain:
     return (min(ok), max(ok)) if ok else None
 
 
+def weighed_pairs(points: Points, replicates: np.ndarray, signatures: tuple[Signature, ...],
+                  phi: float) -> tuple[tuple[str, str], ...]:
+    """The pairs of effects :func:`attribute` weighs (both can be told from noise somewhere in their
+    range), from the model's runs alone: the pairs whose joint runs an :class:`Interaction` needs."""
+    noise = NoiseModel.from_replicates(points, replicates)
+    return tuple((a.effect, b.effect) for a, b in _domain(noise, signatures, phi, True).combos)
+
+
+def claim_rates(points: Points, replicates: np.ndarray, signatures: tuple[Signature, ...], acting: dict[str, float],
+                interactions: tuple[Interaction, ...] = (), temper: Tempering | None = None, pairs: bool = True,
+                draws: int = CLAIM_CHECK_DRAWS, seed: int = 0) -> dict[str, float]:
+    """How often a specimen showing the ``acting`` effects (one or two, at their parameter values)
+    gets each of them claimed, weighed as a measurement would be: :func:`claimable_range`'s draws
+    for a given combination. An effect beside another is resolvable where its rate reaches
+    :data:`CLAIM_RATE`; one effect can mask another (their measured :class:`Interaction`), and then
+    it is not, though it would be alone.
+    """
+    if not 1 <= len(acting) <= 2:
+        raise ValueError(f"one or two acting effects, not {len(acting)}")
+    noise = NoiseModel.from_replicates(points, replicates)
+    temper = temper or tempering(points, replicates, signatures)
+    domain = _domain(noise, signatures, temper.phi, pairs, interactions)
+    by_name = {s.effect: s for s in signatures}
+    chosen = tuple(by_name[e] for e in acting)
+    joint = domain.interaction(*chosen) if len(chosen) == 2 else None
+    _, means, variances = _grid_table(chosen, [np.array([float(acting[s.effect])]) for s in chosen], noise, joint)
+    residuals = means[0][None, :] + _measurement_draws(noise, draws, np.random.default_rng(seed), variances[0],
+                                                         temper.phi)
+    return {e: float(np.mean(_presence_of_many(noise, residuals, e, temper.phi, domain) >= CLAIM_LEVEL))
+            for e in acting}
+
+
 def attribute(points: Points, measured: np.ndarray, replicates: np.ndarray,
-              signatures: tuple[Signature, ...], pairs: bool = True) -> Attribution:
+              signatures: tuple[Signature, ...], pairs: bool = True, interactions: tuple[Interaction, ...] = (),
+              temper: Tempering | None = None) -> Attribution:
     """Rank the candidate effects and choose among none, each alone and (``pairs``) each pair.
+
+    A pair's joint response is the sum of its signatures plus its measured ``interaction`` where
+    there is one, the sum alone where not.
 
     Parameters
     ----------
@@ -792,17 +892,20 @@ def attribute(points: Points, measured: np.ndarray, replicates: np.ndarray,
     replicates : ndarray, shape (k, n)
         The baseline at ``k >= 2`` seeds.
     signatures : tuple of Signature
+    interactions : tuple of Interaction
+    temper : Tempering, optional
+        :func:`tempering` of these replicates and signatures, if already computed.
     """
     noise = NoiseModel.from_replicates(points, replicates)
     residual = measured - replicates.mean(axis=0)
-    temper = tempering(points, replicates, signatures)
+    temper = temper or tempering(points, replicates, signatures)
     phi = temper.phi
     null_ll = noise.log_likelihood(residual)
     chi2 = noise.whitened_norm2(residual)
     # with the covariance right, the whitened chi2 of noise alone is chi-square(n)
     n = len(points)
     p_value = float(special.gammaincc(n / 2.0, chi2 / (2.0 * phi))) if n else 1.0
-    domain = _domain(noise, signatures, phi, pairs)
+    domain = _domain(noise, signatures, phi, pairs, interactions)
     models, singles = _weigh(noise, residual, signatures, phi, domain)
     none = next(m for m in models if not m.effects)
     ranking = []
@@ -836,5 +939,5 @@ def misfit(points: Points, simulated: np.ndarray, sigma: np.ndarray) -> dict:
 
 
 __all__ = ["Points", "measured_points", "simulated_at", "smoothed_variance", "specimen_noise", "NoiseModel",
-           "Signature", "ModelFit", "Candidate", "Attribution", "Tempering", "tempering", "claim_check_values",
-           "claimable_range", "attribute", "misfit", "QUANTITIES"]
+           "Signature", "Interaction", "ModelFit", "Candidate", "Attribution", "Tempering", "tempering", "claim_check_values",
+           "claimable_range", "claim_rates", "weighed_pairs", "attribute", "misfit", "QUANTITIES"]

@@ -86,10 +86,40 @@ def candidate_variants(spec: CaseSpec, effect: str, seeds: list[int] | None = No
     of ``seeds`` (default: the case's): a signature can change shape along the parameter, and one
     specimen's signature carries that specimen's noise."""
     seeds = seeds or [spec.seed]
+    return [single_variant(spec, effect, v, s) for v in _design_values(effect) for s in seeds]
+
+
+def _design_values(effect: str) -> tuple[float, ...]:
+    p = first_parameter(effect)
+    return p.design_values() if p is not None else (0.0,)
+
+
+def single_variant(spec: CaseSpec, effect: str, value: float, seed: int) -> Variant:
+    """One of :func:`candidate_variants`: ``effect`` at ``value`` of its first parameter (ignored for
+    an effect without one) on ``seed``."""
     p = first_parameter(effect)
     if p is None:
-        return [Variant(effect + ("" if s == spec.seed else f"-seed{s}"), s, (effect,)) for s in seeds]
-    return [effect_variant(spec, effect, p.name, v, s) for v in p.design_values() for s in seeds]
+        return Variant(effect + ("" if seed == spec.seed else f"-seed{seed}"), seed, (effect,))
+    return effect_variant(spec, effect, p.name, value, seed)
+
+
+def completed_top(spec: CaseSpec, effect: str, runs: dict[str, Outcome], seeds: list[int]) -> float | None:
+    """The largest design value whose runs of ``effect`` completed on every one of ``seeds`` (None: at
+    none): where a pair's interaction is measured, inside the range the signatures cover."""
+    for value in sorted(_design_values(effect), reverse=True):
+        outcomes = [runs.get(single_variant(spec, effect, value, s).label) for s in seeds]
+        if all(o is not None and o.ok for o in outcomes):
+            return value
+    return None
+
+
+def pair_variants(spec: CaseSpec, first: str, second: str, values: tuple[float, float],
+                  seeds: list[int]) -> list[Variant]:
+    """Both effects, at ``values``, on each of ``seeds``: with the baseline and each effect alone on the
+    same specimens, the pair's :class:`post.attribution.Interaction`."""
+    parameters = {e: {first_parameter(e).name: v} for e, v in zip((first, second), values) if first_parameter(e)}
+    return [Variant(f"pair-{first}-{second}" + ("" if s == spec.seed else f"-seed{s}"), s, (first, second),
+                    parameters) for s in seeds]
 
 
 def load_case(case_path) -> CaseSpec:
@@ -196,6 +226,34 @@ def signatures(evidence: Evidence, designs: dict[str, list[Variant]]) -> tuple[a
     return tuple(out)
 
 
+def interactions(evidence: Evidence, spec: CaseSpec, runs: dict[str, Outcome],
+                 joint: dict[tuple[str, str], list[Variant]]) -> tuple[attribution.Interaction, ...]:
+    """Each pair's :class:`post.attribution.Interaction` from the specimens on which its joint run,
+    both effects' top runs and the baseline replicate all completed (a pair with none is left out:
+    weighed as the sum of its signatures)."""
+    row = {seed: i for i, seed in enumerate(evidence.baseline_seeds)}
+    out = []
+    for (a, b), variants in joint.items():
+        at = tuple(_value_in(variants[0], e) for e in (a, b))
+        sets = []
+        for v in variants:
+            first, second = (single_variant(spec, e, value, v.seed).label for e, value in zip((a, b), at))
+            if v.label not in runs or not runs[v.label].ok or v.seed not in row:
+                continue
+            values = attribution.simulated_at(evidence.points, simulated.simulation(runs[v.label].run_dir).cycles)
+            if first in evidence.values and second in evidence.values and np.all(np.isfinite(values)):
+                sets.append((values, evidence.values[first], evidence.values[second], evidence.baseline[row[v.seed]]))
+        if sets:
+            out.append(attribution.Interaction.from_runs(
+                (a, b), at, evidence.points, *(np.array(x) for x in zip(*sets)), evidence.sigma ** 2))
+    return tuple(out)
+
+
+def _value_in(variant: Variant, effect: str) -> float:
+    p = first_parameter(effect)
+    return variant.effect_parameters[effect][p.name] if p is not None else 0.0
+
+
 @dataclass(frozen=True)
 class Diagnosis:
     attribution: attribution.Attribution
@@ -203,6 +261,41 @@ class Diagnosis:
     runs: dict
     candidates: tuple[str, ...]
     signatures: tuple[attribution.Signature, ...]
+    interactions: tuple[attribution.Interaction, ...] = ()
+    pairs: bool = True
+
+    def claim_rates(self, acting: dict[str, float]) -> dict[str, float]:
+        """How often a specimen showing the ``acting`` effects (one or two: effect -> parameter value)
+        would get each of them named by this diagnosis' runs (:func:`post.attribution.claim_rates`):
+        an effect is resolvable there, beside the other, where its rate reaches
+        :data:`post.attribution.CLAIM_RATE`."""
+        e = self.evidence
+        return attribution.claim_rates(e.points, e.baseline, self.signatures, acting, self.interactions,
+                                       self.attribution.tempering, self.pairs)
+
+    @functools.cached_property
+    def hidden_beside(self) -> tuple[str, ...]:
+        """With one effect claimed: the partners (resolvable alone, their pair with it measured) that a
+        specimen showing both, the claimed one at its fitted value and the partner where the pair was
+        measured, would get named less often than :data:`post.attribution.CLAIM_RATE`: what this
+        verdict cannot rule out."""
+        found = self.attribution.missing_effects
+        if len(found) != 1:
+            return ()
+        claimed = found[0]
+        value = next(c.value for c in self.attribution.ranking if c.effect == claimed)
+        resolvable = {c.effect for c in self.attribution.ranking if c.resolvable}
+        partners = {e: v for i in self.interactions if claimed in i.effects
+                    for e, v in zip(i.effects, i.at) if e != claimed and e in resolvable}
+        return tuple(e for e, v in partners.items()
+                     if self.claim_rates({claimed: value, e: v})[e] < attribution.CLAIM_RATE)
+
+    def interaction_rows(self) -> list[dict]:
+        """The measured pair interactions: effects, where measured, on how many specimens, and their
+        size in noise units (whitened norm, as a signature's ``signal_to_noise``)."""
+        noise = attribution.NoiseModel.from_replicates(self.evidence.points, self.evidence.baseline)
+        return [{"effects": list(i.effects), "at": list(i.at), "seeds": i.seeds,
+                 "size": float(np.sqrt(noise.whitened_norm2(i.mean)))} for i in self.interactions]
 
     def best_parameters(self, effect: str) -> dict:
         """The most likely value of the candidate's parameter, alone ({} for an effect without one)."""
@@ -222,8 +315,13 @@ class Diagnosis:
                 f"Evidence tempered by phi = {a.phi:.2g} ({a.tempering.estimation:.2g} for a covariance from "
                 f"{self.evidence.baseline.shape[0]} replicates, {a.tempering.misspecification:.2g} from the "
                 "replicates left out in turn as measurements of the baseline).")
-        failed = [f"{label} ({o.reason})" for label, o in self.runs.items() if not o.ok]
+        failed = [f"{label} ({o.reason})" for label, o in self.runs.items() if not o.ok and len(o.variant.effects) < 2]
         tail = f" Runs that failed and were left out: {', '.join(failed)}." if failed else ""
+        measured = {frozenset(i.effects) for i in self.interactions}
+        summed = sorted({"+".join(o.variant.effects) for o in self.runs.values()
+                         if len(o.variant.effects) == 2 and frozenset(o.variant.effects) not in measured})
+        if summed:
+            tail += (f" Pairs whose joint runs failed, weighed as the sum of their signatures: {', '.join(summed)}.")
         blind = [c.effect for c in a.ranking if not c.resolvable]
         if blind:
             tail += f" Not resolvable anywhere in the range of their runs: {', '.join(blind)}."
@@ -244,8 +342,12 @@ class Diagnosis:
         values = ", ".join(f"{c.effect} {self._value_text(c.effect, c.value)} ({100 * c.confidence:.0f} % present)"
                            for c in rows)
         if len(rows) == 1:
+            hidden = "" if not self.hidden_beside else (
+                f" Beside it the runs could not tell {', '.join(self.hidden_beside)} (a specimen showing both, this "
+                "one at its value and the other where their joint runs were made, gets the other named in less "
+                f"than {100 * attribution.CLAIM_RATE:.0f} % of draws), so this verdict does not rule them out.")
             return (head + f" Missing effect: {values}; alone it explains {100 * rows[0].explained_fraction:.0f} % "
-                    "of the residual." + tail)
+                    "of the residual." + hidden + tail)
         return (head + f" Missing effects: {values} (both: {100 * a.confidence:.0f} %); add {self.verdict} first, "
                 "calibrate it, and diagnose again." + tail)
 
@@ -296,6 +398,8 @@ class Diagnosis:
             "noise_floor": self.noise_floor(),
             "replicates": int(self.evidence.baseline.shape[0]),
             "signature_seeds": min((s.seeds for s in self.signatures), default=0),
+            "interactions": self.interaction_rows(),
+            "hidden_beside": list(self.hidden_beside),
             "dropped_points": self.evidence.dropped_points,
             "candidates": list(self.candidates),
             "runs": {label: {"run_dir": str(o.run_dir), "status": o.status, "reason": o.reason}
@@ -369,5 +473,16 @@ def diagnose(meas_csv, case_path, effects=None, replicates: int = DEFAULT_REPLIC
         raise RuntimeError(f"the baseline run failed: {first.reason} ({first.run_dir})")
     evidence = gather(table, runs, base, quantities)
     found = signatures(evidence, designs)
-    result = attribution.attribute(evidence.points, evidence.points.value, evidence.baseline, found, pairs=pairs)
-    return Diagnosis(result, evidence, runs, tuple(names), found)
+    temper = attribution.tempering(evidence.points, evidence.baseline, found)
+    # a pair's joint response is measured, not assumed the sum of its signatures: one effect can mask
+    # another (contact plasticity leaves soil softening's porosity and resilient strain invisible)
+    wanted = attribution.weighed_pairs(evidence.points, evidence.baseline, found, temper.phi) if pairs else ()
+    tops = {e: completed_top(spec, e, runs, seeds) for pair in wanted for e in pair}
+    joint = {(a, b): pair_variants(spec, a, b, (tops[a], tops[b]), seeds) for a, b in wanted
+             if tops[a] is not None and tops[b] is not None}
+    runs = {**runs, **run_all(spec, [v for vs in joint.values() for v in vs], work_dir or work_dir_for(spec),
+                              np=np, workers=workers, progress=progress)}
+    measured = interactions(evidence, spec, runs, joint)
+    result = attribution.attribute(evidence.points, evidence.points.value, evidence.baseline, found, pairs=pairs,
+                                   interactions=measured, temper=temper)
+    return Diagnosis(result, evidence, runs, tuple(names), found, measured, pairs)

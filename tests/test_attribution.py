@@ -250,3 +250,70 @@ def test_at_a_resolvable_value_five_specimens_in_six_get_the_effect_named():
     slack = 2 * math.sqrt(attribution.CLAIM_RATE * (1 - attribution.CLAIM_RATE) / attribution.CLAIM_CHECK_DRAWS)
     assert claim_rate(low) >= attribution.CLAIM_RATE - margin - slack
     assert claim_rate(below[-1]) < attribution.CLAIM_RATE + margin
+
+
+def _interaction(pts, mean, seeds=2, at=(0.4, 0.4)):
+    zero = np.zeros((seeds, len(pts)))
+    return attribution.Interaction.from_runs(("a", "b"), at, pts, np.tile(mean, (seeds, 1)), zero, zero, zero,
+                                             np.full(len(pts), 1e-12))
+
+
+def test_an_interaction_is_the_joint_runs_departure_from_the_sum_exact_where_measured():
+    """Interaction.from_runs: per specimen joint - first - second + baseline; in a pair's table the
+    sum of the signatures plus the departure times the product of both sizes relative to theirs
+    where it was measured: all of it at the top values, half with one effect at half its top,
+    nothing with one absent."""
+    rng = np.random.default_rng(2)
+    pts = points()
+    joint, first, second, base = (rng.normal(size=(3, len(pts))) for _ in range(4))
+    inter = attribution.Interaction.from_runs(("a", "b"), (0.4, 0.4), pts, joint, first, second, base,
+                                              np.ones(len(pts)))
+    departures = joint - first - second + base
+    np.testing.assert_allclose(inter.mean, departures.mean(axis=0))
+    np.testing.assert_allclose(inter.variance, attribution.smoothed_variance(pts, departures) * (1 + 1 / 3))
+    sigs = tuple(signature(e, pts, shape) for e, shape in SHAPES.items())
+    noise = NoiseModel.from_replicates(pts, correlated(pts, np.full(len(pts), 1.0), 2.0, 4, rng))
+    extra = np.linspace(-3.0, 5.0, len(pts))
+    departure = _interaction(pts, extra)
+    _, means, variances = attribution._grid_table(sigs, [np.array([0.4, 0.2, 0.0]), np.array([0.4])], noise,
+                                                  departure)
+    sum_at = lambda ta, tb: ta * SHAPES["a"] + tb * SHAPES["b"]  # noqa: E731
+    np.testing.assert_allclose(means[0], sum_at(0.4, 0.4) + extra)
+    np.testing.assert_allclose(means[1], sum_at(0.2, 0.4) + 0.5 * extra)
+    np.testing.assert_allclose(means[2], sum_at(0.0, 0.4))
+    np.testing.assert_allclose(variances[0] - variances[2], departure.variance, atol=1e-9)
+
+
+def test_an_effect_masked_by_another_is_not_resolvable_beside_it():
+    """b alone is resolvable at its top value; measured together with a, the joint runs show a's
+    response only (the interaction cancels b's): claim_rates says b is not resolvable beside a.
+    On specimens of that pair the diagnosis with the interaction is undecided about b (a and a+b
+    look the same), where the sum of the signatures would say b is absent though it acts."""
+    rng = np.random.default_rng(8)
+    pts = points()
+    sigs = tuple(signature(e, pts, shape) for e, shape in SHAPES.items())
+    replicates = correlated(pts, np.full(len(pts), 1.0), 2.0, 4, rng)
+    masking = (_interaction(pts, -0.4 * SHAPES["b"]),)
+    temper = attribution.tempering(pts, replicates, sigs)
+    both = {"a": 0.4, "b": 0.4}
+    summed = attribution.claim_rates(pts, replicates, sigs, both, temper=temper)
+    assert min(summed.values()) >= attribution.CLAIM_RATE, summed
+    masked = attribution.claim_rates(pts, replicates, sigs, both, masking, temper=temper)
+    assert masked["a"] >= attribution.CLAIM_RATE and masked["b"] < 1 - attribution.CLAIM_RATE, masked
+    alone = attribution.claim_rates(pts, replicates, sigs, {"b": 0.4}, masking, temper=temper)
+    assert alone["b"] >= attribution.CLAIM_RATE, alone
+    assert len(attribution.weighed_pairs(pts, replicates, sigs, temper.phi)) == 1
+
+    noise = NoiseModel.from_replicates(pts, replicates)
+
+    def presence_of_b(interactions):
+        """attribute's weighing of every model (its ranking's confidence), without its range checks"""
+        residual = 0.4 * SHAPES["a"] + correlated(pts, np.full(len(pts), 1.0), 2.0, 1, rng)[0]
+        domain = attribution._domain(noise, sigs, temper.phi, True, interactions)
+        models, _ = attribution._weigh(noise, residual, sigs, temper.phi, domain)
+        assert attribution._presence(models, "a") >= attribution.CLAIM_LEVEL
+        return attribution._presence(models, "b")
+
+    measured = np.median([presence_of_b(masking) for _ in range(20)])
+    assumed = np.median([presence_of_b(()) for _ in range(20)])
+    assert 0.2 < measured < 0.8 and assumed < 0.1, (measured, assumed)

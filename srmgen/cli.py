@@ -727,7 +727,8 @@ def _diagnose_arguments(p) -> None:
     p.add_argument("--effects", nargs="+", default=None, help="candidate effects (default: all the case lacks)")
     p.add_argument("--signature-seeds", type=int, default=2,
                    help="specimens each candidate's signature is measured on (default 2)")
-    p.add_argument("--no-pairs", action="store_true", help="weigh single effects only, not pairs acting together")
+    p.add_argument("--no-pairs", action="store_true", help="weigh single effects only, not pairs acting together (and make no joint runs of "
+                        "pairs: each weighed pair costs one run per signature specimen)")
     p.add_argument("--max-effects", type=int, default=1,
                    help="rounds of diagnose, add the winner, calibrate it, diagnose again (default 1: diagnose only)")
     _run_options(p)

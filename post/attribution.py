@@ -426,10 +426,9 @@ class Signature:
 class Interaction:
     """How two effects acting together depart from the sum of their signatures.
 
-    Measured where both are at the values ``at`` (in srmgen.diagnose each one's largest design value
-    whose runs completed), on the signatures'
-    specimens: per specimen, (both effects) - (first alone) - (second alone) + baseline, four runs
-    of one prepared packing. Elsewhere it is taken to scale with the product of the two signatures'
+    Measured where both are at the values ``at`` (in srmgen.diagnose each one's largest design
+    value whose runs completed), on the signatures' specimens: per specimen, (both effects) -
+    (first alone) - (second alone) + baseline, four runs of one prepared packing. Elsewhere it is taken to scale with the product of the two signatures'
     sizes relative to theirs at ``at`` (:func:`_interaction_weights`): zero where either effect is
     absent, the measured value where both are at ``at``.
 
